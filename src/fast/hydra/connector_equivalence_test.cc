@@ -1,0 +1,82 @@
+// The same packet stream gives the same received bytes and order through inproc, shm and dds.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "fast/hydra/connector.h"
+#include "fast/hydra/packet.h"
+#include "fast/hydra/test_support.h"
+
+namespace fast::hydra {
+namespace {
+
+std::vector<std::vector<std::byte>> Stream() {
+  std::vector<std::vector<std::byte>> out;
+  for (std::uint32_t i = 0; i < 400; ++i) {
+    std::vector<std::byte> payload((i * 37) % 1000 + (i % 5 == 0 ? 0 : 1));
+    for (std::size_t k = 0; k < payload.size(); ++k) payload[k] = static_cast<std::byte>((i + k * 13) & 0xFF);
+    PacketHeader h;
+    h.type_id = 100 + i % 3;
+    h.sequence = i;
+    h.sclk_ns = static_cast<std::int64_t>(i) * 1'000'000 + 7;
+    h.true_time_ns = static_cast<std::int64_t>(i) * 1'000'000;
+    std::vector<std::byte> pkt;
+    EXPECT_TRUE(EncodePacket(h, payload, pkt).ok());
+    out.push_back(std::move(pkt));
+  }
+  return out;
+}
+
+std::vector<std::vector<std::byte>> RunThrough(Transport t,
+                                               const std::vector<std::vector<std::byte>>& stream) {
+  LinkSpec spec;
+  spec.name = std::string("equiv-") + std::string(ToString(t)) + "-" + std::to_string(getpid());
+  spec.max_message_bytes = 2048;
+  spec.depth = 64;
+  spec.send_timeout_ns = 5'000'000'000;
+  auto c = GetConnector(t);
+  EXPECT_TRUE(c.ok());
+  auto w = c.value()->OpenWriter(spec);
+  EXPECT_TRUE(w.ok()) << w.error().message;
+  auto r = c.value()->OpenReader(spec, WaitMode::kBlocking);
+  EXPECT_TRUE(r.ok()) << r.error().message;
+  std::vector<std::vector<std::byte>> got;
+  if (!w.ok() || !r.ok()) return got;
+  EXPECT_TRUE(w.value()->WaitForReader(10'000'000'000).ok());
+  std::vector<std::byte> buf(2048);
+  PacketDecoder dec;
+  // Interleave sending and receiving so the 64-deep rings never block the single thread.
+  std::size_t sent = 0;
+  while (got.size() < stream.size()) {
+    while (sent < stream.size() && sent < got.size() + 32) {
+      EXPECT_TRUE(w.value()->Send(stream[sent]).ok());
+      ++sent;
+    }
+    auto n = r.value()->Receive(buf, 5'000'000'000);
+    EXPECT_TRUE(n.ok());
+    if (!n.ok() || *n == 0) break;  // a 5 s silence is a failure the comparison reports
+    got.emplace_back(buf.begin(), buf.begin() + static_cast<long>(*n));
+    EXPECT_TRUE(dec.Decode(got.back()).ok());
+  }
+  EXPECT_EQ(dec.counters().accepted, stream.size());
+  EXPECT_EQ(dec.counters().rejected_total(), 0u);
+  return got;
+}
+
+TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
+  // DDS binds every address: keep it inside a network namespace of this test's own.
+  const std::string why = testing::EnterPrivateNetworkNamespace();
+  if (!why.empty()) GTEST_SKIP() << why;
+  const auto stream = Stream();
+  const auto inproc = RunThrough(Transport::kInproc, stream);
+  const auto shm = RunThrough(Transport::kShm, stream);
+  const auto dds = RunThrough(Transport::kDds, stream);
+  ASSERT_EQ(inproc.size(), stream.size());
+  EXPECT_EQ(inproc, stream);
+  EXPECT_EQ(shm, stream);
+  EXPECT_EQ(dds, stream);
+  EXPECT_EQ(inproc, shm);
+  EXPECT_EQ(shm, dds);
+}
+
+}  // namespace
+}  // namespace fast::hydra
