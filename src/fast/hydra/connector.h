@@ -34,6 +34,11 @@ struct LinkSpec {
   std::int64_t lease_ns = kDefaultLeaseNs;       // DDS liveliness lease
   std::int64_t send_timeout_ns = 1'000'000'000;  // how long a reliable send waits for space
   std::uint32_t dds_domain = 0;
+
+  template <typename V>
+  void Fields(V& v) {
+    v(name, delivery, max_message_bytes, depth, lease_ns, send_timeout_ns, dds_domain);
+  }
 };
 
 class LinkWriter {
