@@ -1,0 +1,2 @@
+# Cross-layer and integration tests.
+add_subdirectory(simbody)
