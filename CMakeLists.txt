@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(FAST VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(FAST_WERROR "Treat warnings as errors" OFF)
+option(FAST_BUILD_TESTS "Build the tests" ON)
+option(FAST_BUILD_BENCH "Build the benchmarks" ON)
+set(FAST_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address;undefined' or 'thread'")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+add_library(fast_warnings INTERFACE)
+target_compile_options(fast_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                               -Wold-style-cast -Wconversion -Wno-sign-conversion)
+if(FAST_WERROR)
+  target_compile_options(fast_warnings INTERFACE -Werror)
+endif()
+if(FAST_SANITIZE)
+  string(REPLACE ";" "," _san "${FAST_SANITIZE}")
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${_san})
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6 REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense sunnonlinsolfixedpoint)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 QUIET)
+
+if(FAST_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+include(cmake/FastTargets.cmake)
+
+add_subdirectory(src/fast)
+add_subdirectory(apps)
+if(FAST_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+if(FAST_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

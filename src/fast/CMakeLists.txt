@@ -1,0 +1,9 @@
+# Layers in dependency order (DESIGN.md section 6); each links only those before it.
+add_subdirectory(core)
+add_subdirectory(math)
+add_subdirectory(dynamics)
+add_subdirectory(integrate)
+# HYDRA depends on core only (no physics).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hydra/CMakeLists.txt)
+  add_subdirectory(hydra)
+endif()

@@ -1,0 +1,103 @@
+#include "fast/integrate/multibody_system.h"
+
+#include <algorithm>
+
+namespace fast::integrate {
+
+using dynamics::Loads;
+using dynamics::State;
+
+MultibodySystem::MultibodySystem(const dynamics::Model& model)
+    : model_(model),
+      ws_(model),
+      state_(State::Zero(model)),
+      eval_(State::Zero(model)),
+      inputs_(model),
+      eval_loads_(model),
+      x_(Eigen::VectorXd::Zero(model.nq() + model.nu())),
+      xdot_scratch_(Eigen::VectorXd::Zero(model.nq() + model.nu())) {
+  x_.head(model.nq()) = state_.q;
+  Refresh();
+}
+
+int MultibodySystem::AddContinuousModel(std::shared_ptr<const ContinuousModel> m) {
+  const int offset = static_cast<int>(x_.size());
+  const int n = m->num_states();
+  Eigen::VectorXd x(offset + n);
+  x.head(offset) = x_;
+  m->InitialState({x.data() + offset, size_t(n)});
+  x_ = std::move(x);
+  xdot_scratch_.resize(x_.size());
+  models_.push_back({std::move(m), offset, n});
+  Refresh();
+  return offset;
+}
+
+void MultibodySystem::SetState(const State& s) {
+  FAST_CHECK(s.q.size() == model_.nq() && s.u.size() == model_.nu(), "state of the wrong size");
+  x_.head(model_.nq()) = s.q;
+  x_.segment(model_.nq(), model_.nu()) = s.u;
+  dynamics::NormalizeQuaternions(model_, x_.head(model_.nq()));
+  Refresh();
+}
+
+void MultibodySystem::SetModelStates(int offset, std::span<const double> v) {
+  std::copy(v.begin(), v.end(), x_.data() + offset);
+  Refresh();
+}
+
+void MultibodySystem::SetInputs(const Loads& loads) {
+  if (loads == inputs_) return;
+  inputs_ = loads;
+  ++epoch_;
+}
+
+core::Status MultibodySystem::Advance(Integrator& integrator, core::SimTime dt) {
+  const core::Status s = integrator.Advance(*this, time_.seconds(), dt.seconds(), x_);
+  if (!s.ok()) return s;
+  time_ += dt;
+  Refresh();
+  return {};
+}
+
+void MultibodySystem::Refresh() {
+  Evaluate(time_.seconds(), x_.data(), xdot_scratch_.data());
+  state_.q = eval_.q;
+  state_.u = eval_.u;
+}
+
+void MultibodySystem::Evaluate(double t, const double* x, double* xdot) {
+  const int nq = model_.nq(), nu = model_.nu();
+  eval_.q = Eigen::Map<const Eigen::VectorXd>(x, nq);
+  eval_.u = Eigen::Map<const Eigen::VectorXd>(x + nq, nu);
+  dynamics::NormalizeQuaternions(model_, eval_.q);
+  const Loads* loads = &inputs_;
+  if (!models_.empty()) {
+    dynamics::ForwardKinematics(model_, eval_, ws_);
+    eval_loads_ = inputs_;
+    for (const Entry& e : models_) {
+      const ModelContext ctx{t, model_, eval_, ws_, {x + e.offset, size_t(e.n)}};
+      e.model->AddLoads(ctx, eval_loads_);
+    }
+    loads = &eval_loads_;
+  }
+  dynamics::ForwardDynamics(model_, eval_, *loads, ws_);
+  dynamics::CoordinateRates(model_, eval_, ws_);
+  // q rates from the unnormalised coordinates, so the quaternion-norm stabilisation sees them.
+  Eigen::Map<Eigen::VectorXd>(xdot, nq) = ws_.qdot;
+  Eigen::Map<Eigen::VectorXd>(xdot + nq, nu) = ws_.udot;
+  for (const Entry& e : models_) {
+    const ModelContext ctx{t, model_, eval_, ws_, {x + e.offset, size_t(e.n)}};
+    e.model->Derivatives(ctx, {xdot + e.offset, size_t(e.n)});
+  }
+}
+
+void MultibodySystem::Derivative(double t, const double* x, double* xdot) {
+  Evaluate(t, x, xdot);
+}
+
+void MultibodySystem::Project(double* x) {
+  dynamics::NormalizeQuaternions(model_, Eigen::Map<Eigen::VectorXd>(x, model_.nq()));
+}
+
+}  // namespace fast::integrate

@@ -1,0 +1,93 @@
+// A multibody model plus the continuous states of other models (wheels, tanks, filters), as one
+// OdeSystem with state vector x = [q; u; x_model_1; x_model_2; ...].
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fast/core/time.h"
+#include "fast/dynamics/multibody.h"
+#include "fast/integrate/integrator.h"
+
+namespace fast::integrate {
+
+// What a continuous model sees during a derivative evaluation.
+struct ModelContext {
+  double t;
+  const dynamics::Model& model;
+  const dynamics::State& state;
+  const dynamics::Workspace& ws;  // kinematics valid; accelerations valid in Derivatives()
+  std::span<const double> x;      // this model's own continuous states
+};
+
+// A model with continuous states integrated together with the dynamics.
+class ContinuousModel {
+ public:
+  virtual ~ContinuousModel() = default;
+  virtual std::string name() const = 0;
+  virtual int num_states() const = 0;
+  virtual void InitialState(std::span<double> x) const = 0;
+  // Before the dynamics: add the loads that depend on the own state (a wheel's reaction torque).
+  virtual void AddLoads(const ModelContext& ctx, dynamics::Loads& loads) const {
+    (void)ctx;
+    (void)loads;
+  }
+  // After the dynamics: derivatives of the own states. Must not allocate or throw.
+  virtual void Derivatives(const ModelContext& ctx, std::span<double> xdot) const = 0;
+};
+
+class MultibodySystem final : public OdeSystem {
+ public:
+  explicit MultibodySystem(const dynamics::Model& model);
+
+  // Registers a model's states; before the first Advance. Returns the offset of its states in x.
+  int AddContinuousModel(std::shared_ptr<const ContinuousModel> m);
+
+  const dynamics::Model& model() const { return model_; }
+  core::SimTime time() const { return time_; }
+  void set_time(core::SimTime t) { time_ = t; }
+  // Generalised coordinates and speeds (quaternions unit-norm).
+  const dynamics::State& state() const { return state_; }
+  void SetState(const dynamics::State& s);
+  std::span<const double> model_states(int offset, int n) const { return {x_.data() + offset, size_t(n)}; }
+  void SetModelStates(int offset, std::span<const double> v);
+
+  // Inputs held constant over an Advance; a change bumps the input epoch (CVODE restarts there).
+  const dynamics::Loads& inputs() const { return inputs_; }
+  void SetInputs(const dynamics::Loads& loads);
+
+  // Advances by dt with the given integrator, then refreshes kinematics and accelerations.
+  core::Status Advance(Integrator& integrator, core::SimTime dt);
+
+  // Kinematics, loads and accelerations at the current state (for sensors and telemetry).
+  const dynamics::Workspace& workspace() const { return ws_; }
+
+  // OdeSystem
+  int size() const override { return static_cast<int>(x_.size()); }
+  void Derivative(double t, const double* x, double* xdot) override;
+  void Project(double* x) override;
+  std::uint64_t input_epoch() const override { return epoch_; }
+  const Eigen::VectorXd& x() const { return x_; }
+
+ private:
+  void Refresh();
+  void Evaluate(double t, const double* x, double* xdot);
+
+  const dynamics::Model& model_;
+  dynamics::Workspace ws_;
+  dynamics::State state_, eval_;
+  dynamics::Loads inputs_, eval_loads_;
+  struct Entry {
+    std::shared_ptr<const ContinuousModel> model;
+    int offset;
+    int n;
+  };
+  std::vector<Entry> models_;
+  Eigen::VectorXd x_, xdot_scratch_;
+  core::SimTime time_{};
+  std::uint64_t epoch_ = 0;
+};
+
+}  // namespace fast::integrate
