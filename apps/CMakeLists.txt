@@ -1,1 +1,1 @@
-# The `fast` command (added with its first subcommand).
+add_subdirectory(fast)

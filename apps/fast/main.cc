@@ -1,0 +1,12 @@
+// The `fast` command.
+#include <CLI/CLI.hpp>
+
+#include "demo_dynamics.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"FAST: Formation Algorithms and Simulation Testbed"};
+  app.require_subcommand(1);
+  fast::apps::AddDemoCommand(app);
+  CLI11_PARSE(app, argc, argv);
+  return 0;
+}
