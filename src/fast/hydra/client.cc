@@ -486,7 +486,10 @@ core::Status Publisher::Publish(std::span<const std::byte> payload, PublishTags 
 std::size_t Publisher::consumer_count() const {
   std::lock_guard lock(state_->mu);
   std::size_t n = 0;
-  for (auto& o : state_->outs) n += o.up ? 1 : 0;
+  for (auto& o : state_->outs) {
+    if (o.up && !o.matched && o.writer->WaitForReader(0).ok()) o.matched = true;
+    n += o.up && o.matched ? 1 : 0;
+  }
   return n;
 }
 

@@ -69,6 +69,7 @@ class Publisher {
     enc.Put(value);
     return Publish(payload, tags);
   }
+  // Consumers the next Publish reaches (link up and, for DDS, the reader discovered).
   std::size_t consumer_count() const;
   const Service& service() const { return service_; }
   std::uint64_t published() const;

@@ -1,0 +1,135 @@
+#include "apps/fast/server_command.h"
+
+#include <csignal>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "fast/hydra/client.h"
+#include "fast/hydra/demo.h"
+#include "fast/hydra/server.h"
+
+namespace fast::apps {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void OnStopSignal(int /*sig*/) {
+  g_stop.store(true);
+}
+
+void InstallStopHandler() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+void Check(int code) {
+  if (code != 0) throw CLI::RuntimeError(code);
+}
+
+struct DemoArgs {
+  std::string mode;
+  std::string transport = "auto";
+  int lease_ms = 200;
+  bool quiet = false;
+  hydra::DemoOptions options;
+};
+
+struct CtlArgs {
+  std::string command;
+  std::string server = "127.0.0.1:7400";
+};
+
+}  // namespace
+
+void AddServerCommands(CLI::App& app) {
+  {
+    auto opts = std::make_shared<hydra::ServerOptions>();
+    auto pps_ms = std::make_shared<int>(1000);
+    CLI::App* sub = app.add_subcommand("server",
+                                       "Run the HYDRA server: matches Services, watches liveliness, "
+                                       "broadcasts PPS and run control");
+    sub->add_option("--listen", opts->listen, "address:port to listen on (loopback unless told)")
+        ->capture_default_str();
+    sub->add_option("--pps-period-ms", *pps_ms, "PPS broadcast period in ms (0: off)")->capture_default_str();
+    sub->add_option("--dds-domain", opts->dds_domain, "DDS domain for dds links")->capture_default_str();
+    sub->callback([opts, pps_ms] {
+      InstallStopHandler();
+      hydra::ServerOptions o = *opts;
+      o.pps_period_ns = std::int64_t{*pps_ms} * 1'000'000;
+      Check(hydra::RunServer(o, g_stop, std::cout));
+    });
+  }
+  {
+    auto args = std::make_shared<DemoArgs>();
+    CLI::App* sub =
+        app.add_subcommand("hydra-demo", "Provide or consume a demo Service through the HYDRA server");
+    sub->add_option("mode", args->mode, "provide or consume")
+        ->required()
+        ->check(CLI::IsMember({"provide", "consume"}));
+    sub->add_option("--server", args->options.server, "server address:port")->capture_default_str();
+    sub->add_option("--name", args->options.name, "client name (unique)")->required();
+    sub->add_option("--service", args->options.service, "Service name")->capture_default_str();
+    sub->add_option("--spacecraft", args->options.spacecraft, "spacecraft id of the Service")
+        ->capture_default_str();
+    sub->add_option("--rate-hz", args->options.rate_hz, "publication rate")->capture_default_str();
+    sub->add_option("--count", args->options.count, "stop after this many samples (0: run until stopped)")
+        ->capture_default_str();
+    sub->add_option("--transport", args->transport, "auto, inproc, shm or dds")->capture_default_str();
+    sub->add_option("--type-version", args->options.type_version, "data type version")->capture_default_str();
+    sub->add_option("--lease-ms", args->lease_ms, "liveliness lease")->capture_default_str();
+    sub->add_flag("--quiet", args->quiet, "do not print data lines");
+    sub->callback([args] {
+      InstallStopHandler();
+      hydra::DemoOptions o = args->options;
+      auto t = hydra::ParseTransport(args->transport);
+      if (!t.ok()) {
+        std::cerr << t.error().message << '\n';
+        throw CLI::RuntimeError(2);
+      }
+      o.transport = t.value();
+      o.lease_ns = std::int64_t{args->lease_ms} * 1'000'000;
+      o.print_data = !args->quiet;
+      Check(args->mode == "provide" ? hydra::RunDemoProvider(o, g_stop, std::cout)
+                                    : hydra::RunDemoConsumer(o, g_stop, std::cout));
+    });
+  }
+  {
+    auto args = std::make_shared<CtlArgs>();
+    CLI::App* sub =
+        app.add_subcommand("hydra-ctl", "Send run control (start, pause, stop) to every HYDRA client");
+    sub->add_option("command", args->command, "start, pause or stop")
+        ->required()
+        ->check(CLI::IsMember({"start", "pause", "stop"}));
+    sub->add_option("--server", args->server, "server address:port")->capture_default_str();
+    sub->callback([args] {
+      auto state = hydra::ParseRunCommand(args->command);
+      hydra::ClientOptions co;
+      co.name = "hydra-ctl-" + std::to_string(getpid());
+      co.server = args->server;
+      auto c = hydra::Client::Connect(co);
+      if (!c.ok()) {
+        std::cerr << c.error().message << '\n';
+        throw CLI::RuntimeError(1);
+      }
+      if (auto st = c.value()->RequestRunControl(state.value()); !st.ok()) {
+        std::cerr << st.message() << '\n';
+        throw CLI::RuntimeError(1);
+      }
+      // Wait for the broadcast to come back: then every connected client has been sent it.
+      for (int i = 0; i < 500 && c.value()->run_state() != state.value(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+      if (c.value()->run_state() != state.value()) {
+        std::cerr << "no run-control broadcast came back from the server\n";
+        throw CLI::RuntimeError(1);
+      }
+      std::cout << "run state " << hydra::ToString(state.value()) << '\n';
+    });
+  }
+}
+
+}  // namespace fast::apps
