@@ -21,3 +21,4 @@ fast_test(hydra_server_client_test SOURCES server_client_test.cc DEPS FAST::hydr
 
 # Multi-process and network-namespace tests, and the decoder fuzzer.
 add_subdirectory(${PROJECT_SOURCE_DIR}/tests/integration/hydra ${CMAKE_BINARY_DIR}/tests/integration/hydra)
+add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz/hydra ${CMAKE_BINARY_DIR}/fuzz/hydra)

@@ -1,0 +1,27 @@
+# libFuzzer target for the HYDRA packet decoder, built with clang whatever the project compiler is,
+# and a bounded CI run of it (ctest -R hydra_packet_fuzz).
+find_program(FAST_CLANGXX NAMES clang++ clang++-14)
+if(NOT FAST_CLANGXX)
+  message(WARNING "clang++ not found: the HYDRA decoder fuzzer is not built (scripts/setup installs it)")
+  return()
+endif()
+set(_hydra_src ${PROJECT_SOURCE_DIR}/src/fast/hydra)
+set(_fuzz_sources ${CMAKE_CURRENT_SOURCE_DIR}/packet_fuzz.cc ${_hydra_src}/packet.cc ${_hydra_src}/crc32c.cc
+                  ${_hydra_src}/control.cc ${PROJECT_SOURCE_DIR}/src/fast/core/error.cc)
+file(GLOB _fuzz_headers ${_hydra_src}/*.h ${PROJECT_SOURCE_DIR}/src/fast/core/*.h)
+set(_fuzz_bin ${CMAKE_CURRENT_BINARY_DIR}/hydra_packet_fuzzer)
+add_custom_command(
+  OUTPUT ${_fuzz_bin}
+  COMMAND ${FAST_CLANGXX} -std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+          -Wall -Wextra -Werror -I${PROJECT_SOURCE_DIR}/src ${_fuzz_sources} -lfmt -o ${_fuzz_bin}
+  DEPENDS ${_fuzz_sources} ${_fuzz_headers}
+  COMMENT "Building the HYDRA packet decoder fuzzer with clang (libFuzzer + ASan + UBSan)"
+  VERBATIM)
+add_custom_target(hydra_packet_fuzz ALL DEPENDS ${_fuzz_bin})
+if(FAST_BUILD_TESTS)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/corpus)
+  add_test(NAME hydra_packet_fuzz
+           COMMAND ${_fuzz_bin} -max_total_time=15 -seed=1 -timeout=5 -rss_limit_mb=1024 -print_final_stats=1
+                   ${CMAKE_CURRENT_BINARY_DIR}/corpus ${CMAKE_CURRENT_SOURCE_DIR}/seeds)
+  set_tests_properties(hydra_packet_fuzz PROPERTIES LABELS "hydra;fuzz" TIMEOUT 120)
+endif()
