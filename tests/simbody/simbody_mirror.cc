@@ -211,7 +211,7 @@ void Mirror::RealizeAcceleration() {
 }
 
 void Mirror::InvalidatePositions() {
-  impl_->state.invalidateAllCacheAtOrAbove(SimTK::Stage::Position);
+  (void)impl_->state.updQ();  // what writing a new q does: Position and every later stage are stale
 }
 
 void Mirror::UdotSimbody(Eigen::VectorXd& udot) const {
@@ -305,6 +305,9 @@ void Mirror::Rk4Step(double dt) {
     n = std::sqrt(n);
     for (int k = 0; k < 4; ++k) q[qi + k] /= n;
   }
+  // Leave accelerations at the new state available, as FAST's MultibodySystem::Advance does; the
+  // next step's first stage then finds them cached.
+  I.system.realize(st, SimTK::Stage::Acceleration);
 }
 
 }  // namespace fast::simbody_mirror

@@ -59,8 +59,10 @@ class Mirror {
   math::Vec6 BodyVelocity(int i) const;
   math::Vec6 BodyAcceleration(int i) const;
 
-  // One classical RK4 step of Simbody's own equations (four realize(Acceleration) with the stage
-  // states written into the Simbody state, q from Simbody's qdot), quaternions renormalised.
+  // One classical RK4 step of Simbody's own equations: realize(Acceleration) at the four stage
+  // states (the first is cached from the previous step), quaternions renormalised, and a final
+  // realize(Acceleration) so accelerations at the new state are available (as after FAST's Advance).
+  // Loads stay as set (body forces constant in ground over the step).
   void Rk4Step(double dt);
 
  private:
