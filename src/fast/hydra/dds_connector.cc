@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstring>
 #include <thread>
+#include <vector>
 
 #include "fast/hydra/dds_wrapper.h"
 #include "hydra_frame.h"
@@ -94,27 +95,19 @@ class DdsReader final : public LinkReader {
   Transport transport() const override { return Transport::kDds; }
 
   core::Result<std::size_t> TryReceive(std::span<std::byte> buf) override {
-    for (;;) {
-      void* samples[1] = {nullptr};
-      dds_sample_info_t info[1];
-      const dds_return_t n = dds_take(reader_.get(), samples, info, 1, 1);
-      if (n < 0) return core::Error{fmt::format("dds_take: {}", RetcodeName(n))};
-      if (n == 0) return std::size_t{0};
-      const auto* f = static_cast<const fast_hydra_Frame*>(samples[0]);
-      std::size_t len = 0;
-      bool fits = true;
-      if (info[0].valid_data) {
-        len = f->data._length;
-        fits = len <= buf.size();
-        if (fits && len > 0) std::memcpy(buf.data(), f->data._buffer, len);
-      }
-      dds_return_loan(reader_.get(), samples, n);
-      if (!info[0].valid_data) continue;  // a dispose or no-writers notification, not data
-      if (!fits)
-        return core::Error{fmt::format("DDS sample of {} bytes exceeds the {} byte buffer", len, buf.size())};
-      if (len == 0) continue;
-      return len;
+    if (next_ == batch_.size()) {
+      if (auto st = TakeBatch(); !st.ok()) return st.error();
+      if (batch_.empty()) return std::size_t{0};
     }
+    const std::vector<std::byte>& m = batch_[next_];
+    if (m.size() > buf.size()) {
+      ++next_;
+      return core::Error{
+          fmt::format("DDS sample of {} bytes exceeds the {} byte buffer", m.size(), buf.size())};
+    }
+    std::memcpy(buf.data(), m.data(), m.size());
+    ++next_;
+    return m.size();
   }
 
   core::Result<std::size_t> Receive(std::span<std::byte> buf, std::int64_t timeout_ns) override {
@@ -133,11 +126,33 @@ class DdsReader final : public LinkReader {
   }
 
  private:
+  // Takes up to kBatch samples in one call (one lock and one loan instead of one per sample).
+  core::Status TakeBatch() {
+    constexpr int kBatch = 32;
+    void* samples[kBatch] = {};
+    dds_sample_info_t info[kBatch];
+    batch_.clear();
+    next_ = 0;
+    const dds_return_t n = dds_take(reader_.get(), samples, info, kBatch, kBatch);
+    if (n < 0) return core::Error{fmt::format("dds_take: {}", RetcodeName(n))};
+    for (int i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;  // a dispose or no-writers notification, not data
+      const auto* f = static_cast<const fast_hydra_Frame*>(samples[i]);
+      if (f->data._length == 0) continue;
+      const auto* p = reinterpret_cast<const std::byte*>(f->data._buffer);
+      batch_.emplace_back(p, p + f->data._length);
+    }
+    if (n > 0) dds_return_loan(reader_.get(), samples, n);
+    return {};
+  }
+
   TopicEnds ends_;
   Entity reader_;
   Entity waitset_;
   Entity cond_;
   bool seen_alive_ = false;
+  std::vector<std::vector<std::byte>> batch_;
+  std::size_t next_ = 0;
 };
 
 class DdsConnectorImpl final : public Connector {
