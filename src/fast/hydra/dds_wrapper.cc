@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cstdlib>
 #include <map>
 #include <mutex>
 
@@ -37,10 +38,14 @@ core::Result<std::shared_ptr<Participant>> Participant::Get(std::uint32_t domain
   std::lock_guard lock(g_mu);
   if (auto p = g_participants[domain].lock()) return p;
   // The participant lease bounds how fast a dead process is noticed (DESIGN.md section 9).
-  const std::string config = fmt::format(
-      "<CycloneDDS><Domain id=\"any\"><Discovery><LeaseDuration>{} ms</LeaseDuration></Discovery>"
-      "</Domain></CycloneDDS>",
-      std::max<std::int64_t>(lease_ns / 1'000'000, 10));
+  // A user's CYCLONEDDS_URI (interfaces, peers) still applies; the lease fragment comes last and wins.
+  const char* user = std::getenv("CYCLONEDDS_URI");
+  const std::string config =
+      std::string(user != nullptr && *user != '\0' ? std::string(user) + "," : "") +
+      fmt::format(
+          "<CycloneDDS><Domain id=\"any\"><Discovery><LeaseDuration>{} ms</LeaseDuration></Discovery>"
+          "</Domain></CycloneDDS>",
+          std::max<std::int64_t>(lease_ns / 1'000'000, 10));
   const dds_entity_t d = dds_create_domain(domain, config.c_str());
   if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET) {
     return core::Error{fmt::format("dds_create_domain({}): {}", domain, RetcodeName(d))};

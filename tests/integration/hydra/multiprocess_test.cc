@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <condition_variable>
+#include <cstdio>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -222,6 +223,8 @@ TEST(MultiProcess, KillMinus9OverShmIsNoticedWithin50msAndTheRestartedClientIsRe
       EXPECT_EQ(e.message, "connection closed");
       EXPECT_LT(e.mono_ns - t_kill, 50 * kMs)
           << "peer noticed after " << (e.mono_ns - t_kill) / 1000 << " us";
+      std::printf("[measured] shm: kill -9 noticed by the peer after %lld us\n",
+                  static_cast<long long>((e.mono_ns - t_kill) / 1000));
       break;
     }
   }
@@ -232,6 +235,8 @@ TEST(MultiProcess, KillMinus9OverShmIsNoticedWithin50msAndTheRestartedClientIsRe
     ASSERT_NE(it, log.end());
     EXPECT_LT(it->first - t_kill, 50 * kMs)
         << "server noticed after " << (it->first - t_kill) / 1000 << " us";
+    std::printf("[measured] shm: kill -9 noticed by the server after %lld us\n",
+                static_cast<long long>((it->first - t_kill) / 1000));
   }
   // The rest keep running.
   ExpectValidStream(*sub2.value(), 2, 50);
@@ -350,6 +355,8 @@ TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill
   EXPECT_EQ(lf[2], "lost");
   EXPECT_EQ(lf[4], "dyn");
   EXPECT_LT(FirstField(*lost, 1) - t_kill, 300 * kMs) << *lost;
+  std::printf("[measured] dds: kill -9 noticed by the peer after %lld us\n",
+              static_cast<long long>((FirstField(*lost, 1) - t_kill) / 1000));
   ASSERT_TRUE(WaitFor(
       [&] {
         for (auto& l : server.Lines()) {
@@ -361,6 +368,8 @@ TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill
   for (auto& l : server.Lines()) {
     if (l.find("client 'dyn' lost:") != std::string::npos) {
       EXPECT_LT(FirstField(l, 0) - t_kill, 300 * kMs) << l;
+      std::printf("[measured] dds: kill -9 noticed by the server after %lld us\n",
+                  static_cast<long long>((FirstField(l, 0) - t_kill) / 1000));
       break;
     }
   }
@@ -394,6 +403,8 @@ TEST(MultiHost, DdsLivelinessLeaseNoticesAKilledWriterWithin300ms) {
   const std::int64_t dt = FirstField(*lost, 1) - t_kill;
   EXPECT_LT(dt, 300 * kMs) << "lease noticed after " << dt / 1000 << " us";
   EXPECT_GT(dt, 100 * kMs) << "faster than a 200 ms lease allows: not the lease that noticed";
+  std::printf("[measured] dds liveliness lease (200 ms): killed writer noticed after %lld us\n",
+              static_cast<long long>(dt / 1000));
 }
 
 }  // namespace
