@@ -53,10 +53,13 @@ std::atomic<long> g_news{0};     // operator new / new[]
 }  // namespace
 
 extern "C" {
-void* __libc_malloc(std::size_t size);  // NOLINT: glibc's own allocator entry points
+// glibc's own allocator entry points, which the interposed functions below forward to.
+// NOLINTBEGIN(bugprone-reserved-identifier)
+void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t n, std::size_t size);
 void* __libc_realloc(void* p, std::size_t size);
 void __libc_free(void* p);
+// NOLINTEND(bugprone-reserved-identifier)
 
 void* malloc(std::size_t size) noexcept {
   g_mallocs.fetch_add(1, std::memory_order_relaxed);

@@ -15,5 +15,5 @@ if(NOT TARGET fast_simbody_mirror)
   target_compile_options(fast_simbody_mirror PRIVATE -UNDEBUG)
 endif()
 
-fast_test(simbody_crosscheck_test SOURCES simbody_crosscheck_test.cc DEPS fast_simbody_mirror
+fast_test(simbody_crosscheck_test SOURCES simbody_crosscheck_test.cc DEPS fast_simbody_mirror FAST::integrate
           LABELS simbody)

@@ -17,8 +17,11 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/time.h"
 #include "fast/dynamics/model.h"
 #include "fast/dynamics/multibody.h"
+#include "fast/integrate/integrator.h"
+#include "fast/integrate/multibody_system.h"
 #include "fast/math/rotation.h"
 #include "tests/simbody/simbody_mirror.h"
 
@@ -347,6 +350,55 @@ TEST(SimbodyCrosscheck, DetectsASmallLoadError) {
   Eigen::VectorXd ud_s;
   mirror.UdotInFastConvention(c.state, ud_s);
   EXPECT_GT(MaxAbs(ws.udot - ud_s) / MaxAbs(ud_s), 10 * kTol);
+}
+
+// One RK4 step of 1 ms: FAST's integrate::MultibodySystem + MakeIntegrator("rk4") against classical
+// RK4 on Simbody's own equations. Loads are gravity and pin/slider torques only: those stay the same
+// over the step in both (Simbody's stored body and ball/free mobility forces would not rotate with
+// the body). The engines integrate different speeds (u in M vs in F), so the steps differ by the
+// truncation error only (measured 6e-13); relative (infinity norm over q and u) <= 1e-10.
+TEST(SimbodyCrosscheck, OneRk4StepAgrees) {
+  double worst = 0;
+  for (int k = 0; k < 40; ++k) {
+    const std::uint64_t seed = 9000u + static_cast<std::uint64_t>(k);
+    Rng pick(seed * 7919u);
+    CaseOptions opt;
+    opt.n_bodies = pick.Int(1, 12);
+    opt.root_joint = "";
+    opt.free_anywhere = k % 2 == 0;
+    opt.gravity = true;
+    Case c = MakeCase(seed, opt);
+    c.loads.Clear();
+    for (const dynamics::Body& b : c.model.bodies()) {
+      if (b.joint == dynamics::JointType::kPin || b.joint == dynamics::JointType::kSlider) {
+        c.loads.tau[b.u_index] = pick.Uniform(-3, 3);
+      }
+    }
+    integrate::MultibodySystem sys(c.model);
+    sys.SetState(c.state);
+    sys.SetInputs(c.loads);
+    integrate::IntegratorOptions io;
+    io.method = "rk4";
+    auto integ = integrate::MakeIntegrator(io);
+    ASSERT_TRUE(integ.ok());
+    ASSERT_TRUE(sys.Advance(**integ, core::SimTime::Milliseconds(1)).ok());
+
+    Mirror mirror(c.model);
+    mirror.SetState(c.state);
+    mirror.SetLoads(c.loads);
+    mirror.Rk4Step(1e-3);
+    dynamics::State s = dynamics::State::Zero(c.model);
+    mirror.GetState(s);
+
+    const dynamics::State& f = sys.state();
+    const double scale = std::max({1.0, MaxAbs(s.q), MaxAbs(s.u)});
+    const double err = std::max(MaxAbs(f.q - s.q), MaxAbs(f.u - s.u)) / scale;
+    // The step really moved the state (so agreement is not just the initial state twice).
+    EXPECT_GT(std::max(MaxAbs(f.q - c.state.q), MaxAbs(f.u - c.state.u)), 1e-4) << "case " << k;
+    EXPECT_LE(err, 1e-10) << "case " << k << " (" << opt.n_bodies << " bodies)";
+    worst = std::max(worst, err);
+  }
+  std::printf("OneRk4StepAgrees worst relative difference %.3g\n", worst);
 }
 
 }  // namespace

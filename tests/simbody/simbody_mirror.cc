@@ -169,6 +169,27 @@ void Mirror::SetState(const dynamics::State& s) {
   }
 }
 
+void Mirror::GetState(dynamics::State& s) const {
+  const Impl& I = *impl_;
+  const SimTK::Vector& q = I.state.getQ();
+  const SimTK::Vector& u = I.state.getU();
+  for (int i = 0; i < I.model.num_bodies(); ++i) {
+    const dynamics::Body& b = I.model.body(i);
+    const int qs = I.q_index[i], us = I.u_index[i];
+    for (int k = 0; k < b.nq_joint; ++k) s.q[b.q_index + k] = q[qs + k];
+    double* uf = s.u.data() + b.u_index;
+    if (b.joint == JointType::kBall || b.joint == JointType::kFree) {
+      const Mat3 Rt = JointRotation(s, b).transpose();
+      for (int blk = 0; blk < b.nu_joint; blk += 3) {
+        const Vec3 v = Rt * Vec3(u[us + blk], u[us + blk + 1], u[us + blk + 2]);
+        for (int k = 0; k < 3; ++k) uf[blk + k] = v[k];
+      }
+    } else {
+      for (int k = 0; k < b.nu_joint; ++k) uf[k] = u[us + k];
+    }
+  }
+}
+
 void Mirror::SetLoads(const dynamics::Loads& loads) {
   Impl& I = *impl_;
   I.system.realize(I.state, SimTK::Stage::Position);

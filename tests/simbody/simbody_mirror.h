@@ -37,6 +37,8 @@ class Mirror {
 
   // Writes FAST coordinates and speeds into the Simbody state (invalidates Position and later).
   void SetState(const dynamics::State& s);
+  // Reads the Simbody state back in FAST's convention (s sized for the model).
+  void GetState(dynamics::State& s) const;
   // Sets Simbody's mobility forces from loads.tau and its body forces from the node wrenches,
   // resolved with Simbody's own kinematics (realizes Position first). Call after SetState.
   void SetLoads(const dynamics::Loads& loads);
