@@ -314,14 +314,21 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
         msg::LinkDown d;
         if (!Parse(p, d)) return;
         std::string service;
+        Transport transport = Transport::kAuto;
         if (auto st = PubOfLink(d.link_id)) {
           std::lock_guard lock(st->mu);
+          for (auto& o : st->outs) {
+            if (o.link_id == d.link_id) transport = o.writer->transport();
+          }
           std::erase_if(st->outs, [&](auto& o) { return o.link_id == d.link_id; });
           service = st->service.key();
         }
         if (auto st = SubOfLink(d.link_id)) {
           std::lock_guard lock(st->mu);
-          if (st->link_id == d.link_id) st->reader.reset();
+          if (st->link_id == d.link_id) {
+            st->reader.reset();
+            transport = st->transport;
+          }
           service = st->service.key();
         }
         {
@@ -331,6 +338,7 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
         PeerEvent e;
         e.kind = PeerEvent::Kind::kLost;
         e.service = service;
+        e.transport = transport;
         e.peer = d.peer;
         e.message = d.reason;
         e.source = "server";

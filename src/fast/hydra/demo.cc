@@ -65,6 +65,11 @@ core::Result<std::unique_ptr<Client>> Connect(const DemoOptions& o, Printer& p) 
   auto c = Client::Connect(co);
   if (!c.ok()) return c;
   c.value()->OnPeer([&p](const PeerEvent& e) { p.Event(e); });
+  c.value()->OnRunControl([&p](RunState s, const std::string& by) {
+    p.Line(fmt::format("run {} {} {}", MonotonicNs(), ToString(s), by));
+  });
+  c.value()->OnPps(
+      [&p](std::uint64_t count, std::int64_t) { p.Line(fmt::format("pps {} {}", MonotonicNs(), count)); });
   return c;
 }
 

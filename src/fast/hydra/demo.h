@@ -3,6 +3,8 @@
 //   ready
 //   event <mono_ns> <appeared|lost|refused|gone> <service> <peer> <transport> <source> <message...>
 //   data <mono_ns> <sequence> <k> <spacecraft> <valid 0|1>
+//   run <mono_ns> <running|paused|stopped> <requested by>
+//   pps <mono_ns> <count>
 //   writer-lost <mono_ns>
 #pragma once
 
