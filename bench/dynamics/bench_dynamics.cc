@@ -8,11 +8,14 @@
 //   FAST forward dynamics  dynamics::ForwardDynamics(model, state, loads, ws): kinematics, loads and
 //                          the articulated-body algorithm from q, u.
 //   Simbody forward dyn.   state.updQ() (marks q changed, as a new q would) + realize(Acceleration).
+//                          (State::invalidateAllCacheAtOrAbove(Position) is not enough: Simbody then
+//                          skips work and times about half as long as after a real q change.)
 //   FAST RK4 step          integrate::MultibodySystem::Advance with MakeIntegrator("rk4"), dt = 1 ms
 //                          (4 derivative evaluations + the refresh of accelerations at the new state).
 //   Simbody RK4 step       hand-written classical RK4 on Simbody's state (simbody_mirror.h Rk4Step):
 //                          4 realize(Acceleration) (the first cached from the previous step's final
 //                          one), quaternion renormalisation, and a final realize(Acceleration).
+//   The RK4 rows run gravity only (no joint torques) so the motion stays bounded over the run.
 // Reported: medians over repetitions (default --benchmark_repetitions=5) of the time per call.
 // fast_ns and simbody_ns (and the ratio) are CPU time: the run is single-threaded and CPU time leaves
 // out the time a shared VM gives the core to other work. Wall-clock medians are in *_real_ns.
@@ -279,7 +282,7 @@ constexpr double kStep = 1e-3;
 void FastRk4Step(benchmark::State& st, const Case* c) {
   integrate::MultibodySystem sys(c->model);
   sys.SetState(c->state);
-  sys.SetInputs(c->loads);
+  sys.SetInputs(dynamics::Loads(c->model));  // gravity only: the motion stays bounded over the run
   integrate::IntegratorOptions opt;
   opt.method = "rk4";
   auto integ = integrate::MakeIntegrator(opt);
@@ -298,8 +301,8 @@ void FastRk4Step(benchmark::State& st, const Case* c) {
 void SimbodyRk4Step(benchmark::State& st, const Case* c) {
   simbody_mirror::Mirror mirror(c->model);
   mirror.SetState(c->state);
-  mirror.SetLoads(c->loads);
-  mirror.Rk4Step(kStep);  // warm
+  mirror.SetLoads(dynamics::Loads(c->model));  // gravity only, as for FAST
+  mirror.Rk4Step(kStep);                       // warm
   const long m0 = g_mallocs.load(), n0 = g_news.load();
   for (auto _ : st) {
     mirror.Rk4Step(kStep);

@@ -8,6 +8,9 @@
 //          each body's [angular acceleration; classical acceleration of the body origin] in ground,
 //          must be <= 1e-9.
 //   kinematics (sanity of the mirror): poses and ground velocities agree to 1e-12 relative.
+// Every case also asserts it is not trivial (max |udot| > 1e-3); a 1e-6 change of one torque is shown
+// to fail the 1e-9 bound by 10x, and the case mix is asserted (every joint type, branching, joints on nodes).
+// OneRk4StepAgrees compares one 1 ms RK4 step of both engines (q and u, 1e-10 relative).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -334,14 +337,14 @@ TEST(SimbodyCrosscheck, RandomTreesFreeAnywhere) {
               worst.udot, worst.body);
 }
 
-// The comparison is sharp: a wrong load (one generalised force changed by 1e-6 relative) shows.
+// The comparison is sharp: one generalised force off by 1e-6 of the largest shows.
 TEST(SimbodyCrosscheck, DetectsASmallLoadError) {
   CaseOptions opt;
   opt.n_bodies = 12;
   Case c = MakeCase(42, opt);
   dynamics::Workspace ws(c.model);
   dynamics::Loads perturbed = c.loads;
-  perturbed.tau[c.model.nu() - 1] *= 1.0 + 1e-6;
+  perturbed.tau[c.model.nu() - 1] += 1e-6 * MaxAbs(c.loads.tau);
   dynamics::ForwardDynamics(c.model, c.state, perturbed, ws);
   Mirror mirror(c.model);
   mirror.SetState(c.state);
