@@ -28,6 +28,7 @@ class Mirror {
  public:
   // Aborts on what is not mirrored: joints other than pin, slider, ball and free, flexible bodies,
   // prescribed joints, central-body gravity. Uniform gravity becomes Force::UniformGravity.
+  // Keeps a reference to the model, which must outlive the mirror.
   explicit Mirror(const dynamics::Model& model);
   ~Mirror();
   Mirror(const Mirror&) = delete;
