@@ -69,13 +69,17 @@ TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
   const auto stream = Stream();
   const auto inproc = RunThrough(Transport::kInproc, stream);
   const auto shm = RunThrough(Transport::kShm, stream);
-  const auto dds = RunThrough(Transport::kDds, stream);
   ASSERT_EQ(inproc.size(), stream.size());
   EXPECT_EQ(inproc, stream);
   EXPECT_EQ(shm, stream);
-  EXPECT_EQ(dds, stream);
   EXPECT_EQ(inproc, shm);
+#if defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "dds part skipped: libddsc is not built with ThreadSanitizer";
+#else
+  const auto dds = RunThrough(Transport::kDds, stream);
+  EXPECT_EQ(dds, stream);
   EXPECT_EQ(shm, dds);
+#endif
 }
 
 }  // namespace

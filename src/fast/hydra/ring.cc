@@ -131,13 +131,12 @@ core::Status Ring::Push(std::span<const std::byte> message, std::int64_t timeout
   }
   const auto len = static_cast<std::uint32_t>(message.size());
   if (geometry_->delivery == static_cast<std::uint32_t>(Delivery::kLatestValue)) {
-    const std::uint64_t s = control_->seq.load(std::memory_order_relaxed);
-    control_->seq.store(s + 1, std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_release);
+    // Odd while writing; the acquire half of the RMW keeps the copy from moving above it.
+    const std::uint64_t s = control_->seq.fetch_add(1, std::memory_order_acq_rel);
     std::byte* slot = SlotAt(0);
     std::memcpy(slot, &len, 4);
     std::memcpy(slot + kSlotPrefix, message.data(), len);
-    control_->seq.store(s + 2, std::memory_order_release);
+    control_->seq.store(s + 2, std::memory_order_seq_cst);
   } else {
     const std::uint64_t head = control_->head.load(std::memory_order_relaxed);
     if (head - control_->tail.load(std::memory_order_acquire) > mask_) {
@@ -167,11 +166,11 @@ core::Status Ring::Push(std::span<const std::byte> message, std::int64_t timeout
     std::byte* slot = SlotAt(head);
     std::memcpy(slot, &len, 4);
     std::memcpy(slot + kSlotPrefix, message.data(), len);
-    control_->head.store(head + 1, std::memory_order_release);
+    control_->head.store(head + 1, std::memory_order_seq_cst);
   }
-  // Pairs with the reader's seq_cst store of reader_waiting: one of the two sees the other.
-  std::atomic_thread_fence(std::memory_order_seq_cst);
-  if (control_->reader_waiting.load(std::memory_order_relaxed) != 0) {
+  // Dekker pairing with Pop: the reader stores reader_waiting then loads head, we store head then
+  // load reader_waiting, all seq_cst, so at least one side sees the other (no lost wake-up).
+  if (control_->reader_waiting.load(std::memory_order_seq_cst) != 0) {
     control_->data_futex.fetch_add(1, std::memory_order_seq_cst);
     FutexWakeAll(&control_->data_futex);
   }
@@ -207,15 +206,15 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
       std::memcpy(&len, slot, 4);
       const std::uint32_t n = std::min(len, cap);
       std::memcpy(buf.data(), slot + kSlotPrefix, n);
-      std::atomic_thread_fence(std::memory_order_acquire);
-      if (control_->seq.load(std::memory_order_relaxed) != s1) continue;  // torn: the writer was busy
+      // The release half of this RMW keeps the copy from moving below the re-check.
+      if (control_->seq.fetch_add(0, std::memory_order_acq_rel) != s1) continue;  // torn: the writer was busy
       last_seen_seq_ = s1;
       if (len == 0 || len > cap) return core::Error{fmt::format("corrupt slot length {}", len)};
       return std::size_t{len};
     }
   }
   const std::uint64_t tail = control_->tail.load(std::memory_order_relaxed);
-  if (control_->head.load(std::memory_order_acquire) == tail) return std::size_t{0};
+  if (control_->head.load(std::memory_order_seq_cst) == tail) return std::size_t{0};
   const std::byte* slot = SlotAt(tail);
   std::uint32_t len = 0;
   std::memcpy(&len, slot, 4);
@@ -224,9 +223,8 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
     return core::Error{fmt::format("corrupt slot length {}", len)};
   }
   std::memcpy(buf.data(), slot + kSlotPrefix, len);
-  control_->tail.store(tail + 1, std::memory_order_release);
-  std::atomic_thread_fence(std::memory_order_seq_cst);
-  if (control_->writer_waiting.load(std::memory_order_relaxed) != 0) {
+  control_->tail.store(tail + 1, std::memory_order_seq_cst);
+  if (control_->writer_waiting.load(std::memory_order_seq_cst) != 0) {
     control_->space_futex.fetch_add(1, std::memory_order_seq_cst);
     FutexWakeAll(&control_->space_futex);
   }

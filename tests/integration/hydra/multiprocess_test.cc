@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <condition_variable>
 #include <cstdio>
 #include <mutex>
@@ -23,6 +24,13 @@ namespace fast::hydra {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
+#if defined(__SANITIZE_THREAD__)
+constexpr bool kUnderTsan = true;
+#else
+constexpr bool kUnderTsan = false;
+#endif
+constexpr const char* kTsanReason =
+    "libddsc is not built with ThreadSanitizer; its internal atomics read as races";
 
 // A child process whose stdout is collected line by line.
 class Proc {
@@ -94,6 +102,11 @@ class Proc {
   std::size_t LineCount() {
     std::lock_guard lock(mu_);
     return lines_.size();
+  }
+  std::size_t CountLines(const std::string& prefix) {
+    std::lock_guard lock(mu_);
+    return static_cast<std::size_t>(std::count_if(
+        lines_.begin(), lines_.end(), [&](const std::string& l) { return l.rfind(prefix, 0) == 0; }));
   }
 
  private:
@@ -308,6 +321,7 @@ std::int64_t FirstField(const std::string& line, std::size_t index) {
 }
 
 TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill9Within300ms) {
+  if (kUnderTsan) GTEST_SKIP() << kTsanReason;
   if (geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces";
   Namespaces ns;
   ASSERT_TRUE(ns.ok()) << "could not create the namespaces and veth pairs";
@@ -332,7 +346,7 @@ TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill
   EXPECT_EQ(f[5], "dds");  // different network namespaces are different hosts
 
   // 100 samples arrive, each valid, k counting up by one.
-  ASSERT_TRUE(WaitFor([&] { return fsw.LineCount() > 110; }, 15000));
+  ASSERT_TRUE(WaitFor([&] { return fsw.CountLines("data ") >= 100; }, 15000));
   std::vector<std::string> data;
   for (auto& l : fsw.Lines()) {
     if (l.rfind("data ", 0) == 0) data.push_back(l);
@@ -387,6 +401,7 @@ TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill
 }
 
 TEST(MultiHost, DdsLivelinessLeaseNoticesAKilledWriterWithin300ms) {
+  if (kUnderTsan) GTEST_SKIP() << kTsanReason;
   if (geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces";
   Namespaces ns;
   ASSERT_TRUE(ns.ok());
@@ -395,7 +410,7 @@ TEST(MultiHost, DdsLivelinessLeaseNoticesAKilledWriterWithin300ms) {
   ASSERT_TRUE(reader.WaitLine("ready", 10000));
   Proc writer({HYDRA_PEER, "dds-writer", link}, ns.a());
   ASSERT_TRUE(writer.WaitLine("ready", 15000));
-  ASSERT_TRUE(WaitFor([&] { return reader.LineCount() > 10; }, 10000));
+  ASSERT_TRUE(WaitFor([&] { return reader.CountLines("data ") > 10; }, 10000));
   EXPECT_FALSE(reader.WaitLine("writer-lost", 0));
   const std::int64_t t_kill = writer.Kill9();
   auto lost = reader.WaitLine("writer-lost", 3000);
