@@ -82,5 +82,39 @@ TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
 #endif
 }
 
+// Latest-value delivery means the same on every connector: a reader that was away sees only the
+// newest message, once.
+TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector) {
+  const std::string why = testing::EnterPrivateNetworkNamespace();
+  if (!why.empty()) GTEST_SKIP() << why;
+  const auto stream = Stream();
+  std::vector<Transport> transports = {Transport::kInproc, Transport::kShm};
+#if !defined(__SANITIZE_THREAD__)
+  transports.push_back(Transport::kDds);
+#endif
+  for (Transport t : transports) {
+    LinkSpec spec;
+    spec.name = std::string("latest-") + std::string(ToString(t)) + "-" + std::to_string(getpid());
+    spec.delivery = Delivery::kLatestValue;
+    spec.max_message_bytes = 2048;
+    auto c = GetConnector(t);
+    ASSERT_TRUE(c.ok());
+    auto w = c.value()->OpenWriter(spec);
+    ASSERT_TRUE(w.ok()) << w.error().message;
+    auto r = c.value()->OpenReader(spec, WaitMode::kBlocking);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    ASSERT_TRUE(w.value()->WaitForReader(10'000'000'000).ok());
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE(w.value()->Send(stream[static_cast<std::size_t>(i)]).ok());
+    std::vector<std::byte> buf(2048);
+    auto n = r.value()->Receive(buf, 5'000'000'000);
+    ASSERT_TRUE(n.ok());
+    EXPECT_EQ(std::vector<std::byte>(buf.begin(), buf.begin() + static_cast<long>(*n)), stream[4])
+        << ToString(t);
+    auto again = r.value()->Receive(buf, 50'000'000);
+    ASSERT_TRUE(again.ok());
+    EXPECT_EQ(*again, 0u) << ToString(t);
+  }
+}
+
 }  // namespace
 }  // namespace fast::hydra
