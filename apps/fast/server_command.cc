@@ -1,4 +1,4 @@
-#include "apps/fast/server_command.h"
+#include "server_command.h"
 
 #include <csignal>
 #include <iostream>

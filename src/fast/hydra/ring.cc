@@ -59,6 +59,22 @@ void FutexWakeAll(std::atomic<std::uint32_t>* word) {
   syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(word), FUTEX_WAKE, INT32_MAX, nullptr, nullptr, 0);
 }
 
+#if defined(__SANITIZE_THREAD__)
+// ThreadSanitizer does not model fences: use seq_cst accesses instead (slower, same guarantees).
+constexpr auto kStoreOrder = std::memory_order_seq_cst;
+constexpr auto kLoadOrder = std::memory_order_seq_cst;
+constexpr auto kFlagOrder = std::memory_order_seq_cst;
+inline void StoreLoadFence() {}
+#else
+constexpr auto kStoreOrder = std::memory_order_release;
+constexpr auto kLoadOrder = std::memory_order_acquire;
+constexpr auto kFlagOrder = std::memory_order_relaxed;
+// Orders a preceding store before a following load (Dekker pairing of the wake-up flags).
+inline void StoreLoadFence() {
+  std::atomic_thread_fence(std::memory_order_seq_cst);
+}
+#endif
+
 inline void CpuRelax() {
 #if defined(__x86_64__)
   __builtin_ia32_pause();
@@ -154,6 +170,7 @@ core::Status Ring::Push(std::span<const std::byte> message, std::int64_t timeout
               fmt::format("ring full for {} ms: the reader is not draining", timeout_ns / 1000000)};
         }
         control_->writer_waiting.store(1, std::memory_order_seq_cst);
+        StoreLoadFence();
         const std::uint32_t f = control_->space_futex.load(std::memory_order_seq_cst);
         if (head - control_->tail.load(std::memory_order_seq_cst) <= mask_) {
           control_->writer_waiting.store(0, std::memory_order_relaxed);
@@ -166,11 +183,12 @@ core::Status Ring::Push(std::span<const std::byte> message, std::int64_t timeout
     std::byte* slot = SlotAt(head);
     std::memcpy(slot, &len, 4);
     std::memcpy(slot + kSlotPrefix, message.data(), len);
-    control_->head.store(head + 1, std::memory_order_seq_cst);
+    control_->head.store(head + 1, kStoreOrder);
   }
   // Dekker pairing with Pop: the reader stores reader_waiting then loads head, we store head then
-  // load reader_waiting, all seq_cst, so at least one side sees the other (no lost wake-up).
-  if (control_->reader_waiting.load(std::memory_order_seq_cst) != 0) {
+  // load reader_waiting, each with a store-load fence between, so one side sees the other.
+  StoreLoadFence();
+  if (control_->reader_waiting.load(kFlagOrder) != 0) {
     control_->data_futex.fetch_add(1, std::memory_order_seq_cst);
     FutexWakeAll(&control_->data_futex);
   }
@@ -214,7 +232,7 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
     }
   }
   const std::uint64_t tail = control_->tail.load(std::memory_order_relaxed);
-  if (control_->head.load(std::memory_order_seq_cst) == tail) return std::size_t{0};
+  if (control_->head.load(kLoadOrder) == tail) return std::size_t{0};
   const std::byte* slot = SlotAt(tail);
   std::uint32_t len = 0;
   std::memcpy(&len, slot, 4);
@@ -223,8 +241,9 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
     return core::Error{fmt::format("corrupt slot length {}", len)};
   }
   std::memcpy(buf.data(), slot + kSlotPrefix, len);
-  control_->tail.store(tail + 1, std::memory_order_seq_cst);
-  if (control_->writer_waiting.load(std::memory_order_seq_cst) != 0) {
+  control_->tail.store(tail + 1, kStoreOrder);
+  StoreLoadFence();
+  if (control_->writer_waiting.load(kFlagOrder) != 0) {
     control_->space_futex.fetch_add(1, std::memory_order_seq_cst);
     FutexWakeAll(&control_->space_futex);
   }
@@ -244,6 +263,7 @@ core::Result<std::size_t> Ring::Pop(std::span<std::byte> buf, std::int64_t timeo
   }
   for (;;) {
     control_->reader_waiting.store(1, std::memory_order_seq_cst);
+    StoreLoadFence();
     const std::uint32_t f = control_->data_futex.load(std::memory_order_seq_cst);
     r = TryPop(buf);
     if (!r.ok() || *r > 0 || WriterClosed()) {
