@@ -169,31 +169,33 @@ class Server::Impl {
   }
 
   void ReadFrom(ClientRec& c, std::vector<std::byte>& buf) {
+    std::string closed;  // why the connection ended, once what arrived before it is handled
     for (;;) {
       const ssize_t n = recv(c.fd.get(), buf.data(), buf.size(), 0);
       if (n == 0) {
-        if (c.dead.empty()) c.dead = "connection closed";
-        return;
+        closed = "connection closed";
+        break;
       }
       if (n < 0) {
         if (errno == EAGAIN || errno == EWOULDBLOCK) break;
         if (errno == EINTR) continue;
-        if (c.dead.empty()) c.dead = fmt::format("connection error: {}", std::strerror(errno));
-        return;
+        closed = fmt::format("connection error: {}", std::strerror(errno));
+        break;
       }
       c.last_heard = MonotonicNs();
       c.frames.Append(std::span(buf).first(static_cast<std::size_t>(n)));
     }
-    for (;;) {
+    // Messages sent just before a close (a withdrawal, a goodbye) still count.
+    while (c.dead.empty()) {
       auto next = c.frames.Next();
       if (!next.ok()) {
         c.dead = next.error().message;
-        return;
+        break;
       }
-      if (!next->has_value()) return;
+      if (!next->has_value()) break;
       Handle(c, **next);
-      if (!c.dead.empty()) return;
     }
+    if (c.dead.empty() && !closed.empty()) c.dead = closed;
   }
 
   template <typename T>

@@ -259,16 +259,18 @@ TEST(Matching, LeaverIsReportedByNameAndARestartedProviderIsMatchedAgain) {
     ASSERT_TRUE(Exchange(*pub.value(), *sub.value(), 1, 1).has_value());
   }  // dyn leaves
   ASSERT_TRUE(WaitFor([&] { return HasEvent(*fsw, PeerEvent::Kind::kLost, "dyn"); }));
-  bool saw_left = false;
+  std::vector<std::string> lost, gone;
   for (auto& e : fsw->Events()) {
-    if (e.kind == PeerEvent::Kind::kLost && e.source == "server") {
-      EXPECT_EQ(e.service, "imu@1");
-      // The Publisher is withdrawn first, then the client says goodbye.
-      EXPECT_TRUE(e.message == "withdrawn" || e.message == "left") << e.message;
-      saw_left = true;
-    }
+    if (e.kind == PeerEvent::Kind::kLost)
+      lost.push_back(e.service + " " + e.peer + " " + e.message + " " + e.source);
   }
-  EXPECT_TRUE(saw_left);
+  ASSERT_TRUE(WaitFor([&] { return HasEvent(*fsw, PeerEvent::Kind::kClientGone, "dyn"); }));
+  for (auto& e : fsw->Events()) {
+    if (e.kind == PeerEvent::Kind::kClientGone) gone.push_back(e.peer + " " + e.message);
+  }
+  // The Publisher is withdrawn first (the link goes down), then the client says goodbye.
+  EXPECT_EQ(lost, std::vector<std::string>{"imu@1 dyn withdrawn server"});
+  EXPECT_EQ(gone, std::vector<std::string>{"dyn left"});
   ASSERT_TRUE(WaitFor([&] { return server->Clients() == std::vector<std::string>{"fsw"}; }));
   EXPECT_FALSE(sub.value()->connected());
   EXPECT_TRUE(server->Links().empty());
