@@ -260,6 +260,9 @@ core::Result<Model> ModelBuilder::Compile() const {
     b.nu_joint = JointNu(b.joint);
     b.T_MB = s.joint.T_BM.Inverse();
     b.T_MB_identity = s.joint.T_BM.R.isIdentity(0) && s.joint.T_BM.p.isZero(0);
+    if (b.T_MB_identity && b.joint == JointType::kPin) b.s_axis = 2;
+    if (b.T_MB_identity && b.joint == JointType::kSlider) b.s_axis = 5;
+    b.s_identity = b.T_MB_identity && b.joint == JointType::kFree;
     b.mass = s.mass;
     b.com = s.com;
     b.inertia_com = 0.5 * (s.inertia + s.inertia.transpose());

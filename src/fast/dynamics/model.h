@@ -101,6 +101,8 @@ struct Body {
   Transform T_WF;        // ground parent only: F in the inertial frame
   Transform T_MB;        // the body frame in M
   bool T_MB_identity = true;
+  int s_axis = -1;          // a 1-speed joint whose motion subspace is a unit basis vector: its index
+  bool s_identity = false;  // a free joint with M = B: the motion subspace is the identity
   JointType joint = JointType::kFree;
   bool prescribed = false;
   int nq_joint = 0, nu_joint = 0;

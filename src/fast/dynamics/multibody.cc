@@ -100,6 +100,7 @@ Loads::Loads(const Model& m)
       wrench_W(m.nodes().size(), Vec6::Zero()) {}
 
 void Loads::Clear() {
+  has_node_wrenches = false;
   tau.setZero();
   udot_prescribed.setZero();
   for (auto* v : {&wrench_N, &wrench_B, &wrench_W}) {
@@ -108,6 +109,7 @@ void Loads::Clear() {
 }
 
 void Loads::AddNodeWrench(int node, Frame frame, const Vec3& force, const Vec3& torque) {
+  has_node_wrenches = true;
   Vec6& w = frame == Frame::kNode ? wrench_N[node] : frame == Frame::kBody ? wrench_B[node] : wrench_W[node];
   w.head<3>() += torque;
   w.tail<3>() += force;
@@ -185,18 +187,23 @@ void ForwardKinematics(const Model& m, const State& s, Workspace& ws) {
     const Body& b = m.body(i);
     BodyScratch& w = ws.body[i];
     const double* uj = s.u.data() + b.u_index;
-    JointKinematics(b.joint, s.q.data() + b.q_index, uj, T_FM, S_M, cJ);
     const int nu = b.nu_joint;
     if (b.T_MB_identity) {
-      w.T_NB = T_FM;
-      w.S.leftCols(nu) = S_M.leftCols(nu);
+      JointKinematics(b.joint, s.q.data() + b.q_index, uj, w.T_NB, w.S, cJ);
     } else {
+      JointKinematics(b.joint, s.q.data() + b.q_index, uj, T_FM, S_M, cJ);
       w.T_NB = T_FM * b.T_MB;
       for (int j = 0; j < nu; ++j) w.S.col(j) = b.T_MB.MotionToChild(S_M.col(j));
       cJ = b.T_MB.MotionToChild(cJ);
     }
-    Vec6 vJ = w.S.col(0) * uj[0];
-    for (int j = 1; j < nu; ++j) vJ += w.S.col(j) * uj[j];
+    Vec6 vJ;
+    if (b.s_axis >= 0) {
+      vJ.setZero();
+      vJ[b.s_axis] = uj[0];
+    } else {
+      vJ = w.S.col(0) * uj[0];
+      for (int j = 1; j < nu; ++j) vJ += w.S.col(j) * uj[j];
+    }
     if (b.parent < 0) {
       w.T_PN = b.T_WF;
       w.T_PB = b.T_WF * w.T_NB;
@@ -265,6 +272,10 @@ void ApplyLoads(const Model& m, const State& s, const Loads& loads, Workspace& w
         break;
       }
     }
+  }
+  if (!loads.has_node_wrenches) {
+    for (Vec6& w : ws.node_wrench_N) w.setZero();
+    return;
   }
   for (size_t k = 0; k < m.nodes().size(); ++k) {
     const Vec6& wn = loads.wrench_N[k];

@@ -28,7 +28,8 @@ enum class Frame { kNode, kBody, kInertial };
 struct Loads {
   Eigen::VectorXd tau;              // nu: generalised forces on free joint and modal coordinates
   Eigen::VectorXd udot_prescribed;  // nu: accelerations of prescribed joints (others ignored)
-  std::vector<Vec6> wrench_N, wrench_B, wrench_W;
+  std::vector<Vec6> wrench_N, wrench_B, wrench_W;  // write through AddNodeWrench
+  bool has_node_wrenches = false;                  // set by AddNodeWrench, reset by Clear
 
   explicit Loads(const Model& m);
   Loads() = default;
@@ -49,7 +50,8 @@ struct BodyScratch {
   // Articulated-body quantities.
   Mat6 P;
   Vec6 pb;
-  Eigen::Matrix<double, 6, 6> U, Dinv;
+  Eigen::Matrix<double, 6, 6> U, Dinv;           // Dinv: joints of up to 3 speeds
+  Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt6;  // 6-speed joints
   Vec6 uu;
   // Flexible parent node: node-frame modal subspace (6 x nm_parent); flexible body: modal blocks.
   Eigen::MatrixXd J_N;

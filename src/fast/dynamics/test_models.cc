@@ -56,6 +56,7 @@ ModelBuilder RandomTree(std::uint32_t seed, const RandomTreeOptions& o) {
     b.joint.prescribed = i == o.prescribed_body;
     b.joint.T_PF = RandomPose(rng);
     b.joint.T_BM = RandomPose(rng, 0.3);
+    if (i % 3 == 1) b.joint.T_BM = Transform::Identity();  // the fast paths for M = B
     if (i > 0) {
       const int parent = std::uniform_int_distribution<int>(0, i - 1)(rng);
       b.parent = "b" + std::to_string(parent);

@@ -50,6 +50,7 @@ void MultibodySystem::SetInputs(const Loads& loads) {
   if (loads == inputs_) return;
   inputs_ = loads;
   ++epoch_;
+  Refresh();  // accelerations at the current state under the new inputs
 }
 
 core::Status MultibodySystem::Advance(Integrator& integrator, core::SimTime dt) {
@@ -61,7 +62,9 @@ core::Status MultibodySystem::Advance(Integrator& integrator, core::SimTime dt) 
 }
 
 void MultibodySystem::Refresh() {
-  Evaluate(time_.seconds(), x_.data(), xdot_scratch_.data());
+  cached_t_ = time_.seconds();
+  cached_epoch_ = epoch_;
+  Evaluate(cached_t_, x_.data(), xdot_scratch_.data());
   state_.q = eval_.q;
   state_.u = eval_.u;
 }
@@ -93,6 +96,12 @@ void MultibodySystem::Evaluate(double t, const double* x, double* xdot) {
 }
 
 void MultibodySystem::Derivative(double t, const double* x, double* xdot) {
+  // An integrator's first evaluation of a step is at the state Refresh just evaluated.
+  const size_t n = static_cast<size_t>(x_.size());
+  if (t == cached_t_ && epoch_ == cached_epoch_ && std::equal(x, x + n, x_.data())) {
+    std::copy(xdot_scratch_.data(), xdot_scratch_.data() + n, xdot);
+    return;
+  }
   Evaluate(t, x, xdot);
 }
 

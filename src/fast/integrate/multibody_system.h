@@ -88,6 +88,9 @@ class MultibodySystem final : public OdeSystem {
   Eigen::VectorXd x_, xdot_scratch_;
   core::SimTime time_{};
   std::uint64_t epoch_ = 0;
+  // The derivative at the current state (from Refresh), reused by the next step's first evaluation.
+  double cached_t_ = 0;
+  std::uint64_t cached_epoch_ = ~std::uint64_t{0};
 };
 
 }  // namespace fast::integrate

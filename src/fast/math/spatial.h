@@ -63,18 +63,49 @@ struct Transform {
     return out;
   }
   // A symmetric 6x6 inertia (rigid or articulated) given in C, expressed in P: X_CP^T * I * X_CP.
+  // With I = [A B; B^T C] (A, C symmetric) rotated to A', B', C' in P's axes and px = [p]x:
+  // top right B' + px C', top left A' + px B'^T - (B' + px C') px.
   Mat6 InertiaToParent(const Mat6& I_C) const {
-    const Mat3 A = R * I_C.topLeftCorner<3, 3>() * R.transpose();
-    const Mat3 B = R * I_C.topRightCorner<3, 3>() * R.transpose();
-    const Mat3 C = R * I_C.bottomRightCorner<3, 3>() * R.transpose();
-    const Mat3 px = Skew(p);
-    const Mat3 Bp = B + px * C;  // new top-right block
     Mat6 out;
-    out.topRightCorner<3, 3>() = Bp;
-    out.bottomLeftCorner<3, 3>() = Bp.transpose();
-    out.bottomRightCorner<3, 3>() = C;
-    out.topLeftCorner<3, 3>() = A - B * px + px * B.transpose() - px * C * px;
+    SetInertiaToParent<false>(I_C, out);
     return out;
+  }
+  // out (+)= X_CP^T * I_C * X_CP, without temporaries.
+  void AddInertiaToParent(const Mat6& I_C, Mat6& out) const { SetInertiaToParent<true>(I_C, out); }
+
+  template <bool kAdd>
+  void SetInertiaToParent(const Mat6& I_C, Mat6& out) const {
+    const Mat3 RA = R * I_C.topLeftCorner<3, 3>();
+    const Mat3 RB = R * I_C.topRightCorner<3, 3>();
+    const Mat3 RC = R * I_C.bottomRightCorner<3, 3>();
+    Mat3 A, C;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = i; j < 3; ++j) {
+        A(i, j) = A(j, i) = RA.row(i).dot(R.row(j));
+        C(i, j) = C(j, i) = RC.row(i).dot(R.row(j));
+      }
+    }
+    const Mat3 B = RB * R.transpose();
+    // px X = p x (columns of X); X px = -(px X^T)^T.
+    Mat3 pxC, pxBt;
+    for (int j = 0; j < 3; ++j) {
+      pxC.col(j) = p.cross(C.col(j));
+      pxBt.col(j) = p.cross(B.row(j).transpose());
+    }
+    const Mat3 TR = B + pxC;
+    Mat3 TRpx;  // TR px, row by row: r px = -(p x r)^T
+    for (int i = 0; i < 3; ++i) TRpx.row(i) = -p.cross(TR.row(i).transpose()).transpose();
+    if constexpr (kAdd) {
+      out.topRightCorner<3, 3>() += TR;
+      out.bottomLeftCorner<3, 3>() += TR.transpose();
+      out.bottomRightCorner<3, 3>() += C;
+      out.topLeftCorner<3, 3>() += A + pxBt - TRpx;
+    } else {
+      out.topRightCorner<3, 3>() = TR;
+      out.bottomLeftCorner<3, 3>() = TR.transpose();
+      out.bottomRightCorner<3, 3>() = C;
+      out.topLeftCorner<3, 3>() = A + pxBt - TRpx;
+    }
   }
   // Columns of a motion subspace given in C, expressed in P.
   template <int N>
