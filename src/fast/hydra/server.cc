@@ -396,7 +396,12 @@ class Server::Impl {
     LinkRec& l = it->second;
     ClientRec* pc = ClientOf(l.provider_sid);
     ClientRec* cc = ClientOf(l.consumer_sid);
-    if (!r.error.empty() || !cc) {
+    if (!cc) {  // the consumer went away meanwhile: close the writer the provider just opened
+      if (pc) SendTo(*pc, msg::LinkDown{l.id, "", "consumer gone"});
+      links_.erase(it);
+      return;
+    }
+    if (!r.error.empty()) {
       const std::uint32_t p = l.provider_sid, c = l.consumer_sid;
       links_.erase(it);
       Refuse(p, c, fmt::format("provider '{}' could not open the writer: {}", pc ? pc->name : "?", r.error));
