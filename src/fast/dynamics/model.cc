@@ -263,6 +263,31 @@ core::Result<Model> ModelBuilder::Compile() const {
     if (b.T_MB_identity && b.joint == JointType::kPin) b.s_axis = 2;
     if (b.T_MB_identity && b.joint == JointType::kSlider) b.s_axis = 5;
     b.s_identity = b.T_MB_identity && b.joint == JointType::kFree;
+    b.s_const = b.joint == JointType::kPin || b.joint == JointType::kSlider ||
+                b.joint == JointType::kTranslation || b.joint == JointType::kBall ||
+                b.joint == JointType::kFree;
+    if (b.s_const) {
+      // The joint's subspace in M axes is constant for these types; carry it to body axes once.
+      Mat6 S_M = Mat6::Zero();
+      switch (b.joint) {
+        case JointType::kPin:
+          S_M(2, 0) = 1;
+          break;
+        case JointType::kSlider:
+          S_M(5, 0) = 1;
+          break;
+        case JointType::kTranslation:
+          S_M.block<3, 3>(3, 0).setIdentity();
+          break;
+        case JointType::kBall:
+          S_M.topLeftCorner<3, 3>().setIdentity();
+          break;
+        default:
+          S_M.setIdentity();
+          break;
+      }
+      for (int j = 0; j < b.nu_joint; ++j) b.S_B.col(j) = b.T_MB.MotionToChild(S_M.col(j));
+    }
     b.mass = s.mass;
     b.com = s.com;
     b.inertia_com = 0.5 * (s.inertia + s.inertia.transpose());

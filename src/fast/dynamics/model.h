@@ -103,6 +103,8 @@ struct Body {
   bool T_MB_identity = true;
   int s_axis = -1;          // a 1-speed joint whose motion subspace is a unit basis vector: its index
   bool s_identity = false;  // a free joint with M = B: the motion subspace is the identity
+  bool s_const = false;     // pin, slider, translation, ball, free: S in body axes is constant
+  Mat6 S_B = Mat6::Zero();  // that constant subspace (first nu_joint columns)
   JointType joint = JointType::kFree;
   bool prescribed = false;
   int nq_joint = 0, nu_joint = 0;

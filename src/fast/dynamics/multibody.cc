@@ -193,8 +193,12 @@ void ForwardKinematics(const Model& m, const State& s, Workspace& ws) {
     } else {
       JointKinematics(b.joint, s.q.data() + b.q_index, uj, T_FM, S_M, cJ);
       w.T_NB = T_FM * b.T_MB;
-      for (int j = 0; j < nu; ++j) w.S.col(j) = b.T_MB.MotionToChild(S_M.col(j));
-      cJ = b.T_MB.MotionToChild(cJ);
+      if (b.s_const) {
+        w.S.leftCols(nu) = b.S_B.leftCols(nu);  // and cJ is zero
+      } else {
+        for (int j = 0; j < nu; ++j) w.S.col(j) = b.T_MB.MotionToChild(S_M.col(j));
+        cJ = b.T_MB.MotionToChild(cJ);
+      }
     }
     Vec6 vJ;
     if (b.s_axis >= 0) {
