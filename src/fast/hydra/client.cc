@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -579,6 +580,41 @@ core::Result<std::optional<Message>> Subscription::Poll() {
       return std::optional<Message>{};
     }
     if (auto m = DecodeInto(st, *n)) return m;
+  }
+}
+
+core::Result<std::optional<std::size_t>> Subscription::PollInto(PacketHeader& header,
+                                                                std::span<std::byte> payload) {
+  State& st = *state_;
+  std::shared_ptr<LinkReader> r;
+  std::uint64_t link = 0;
+  {
+    std::lock_guard lock(st.mu);
+    r = st.reader;
+    link = st.link_id;
+  }
+  if (!r) return std::optional<std::size_t>{};
+  for (;;) {
+    auto n = r->TryReceive(st.buf);
+    if (!n.ok()) return n.error();
+    if (*n == 0) {
+      CheckAlive(st, r, link);
+      return std::optional<std::size_t>{};
+    }
+    Decoded d = st.decoder.Decode(std::span(st.buf).first(*n));
+    {
+      std::lock_guard lock(st.stats_mu);
+      st.stats = st.decoder.counters();
+    }
+    if (!d.ok()) continue;
+    if (d.packet.payload.size() > payload.size()) {
+      return core::Error{fmt::format("{}: payload of {} bytes does not fit the {} byte buffer",
+                                     st.service.key(), d.packet.payload.size(), payload.size())};
+    }
+    header = d.packet.header;
+    if (!d.packet.payload.empty())
+      std::memcpy(payload.data(), d.packet.payload.data(), d.packet.payload.size());
+    return std::optional<std::size_t>{d.packet.payload.size()};
   }
 }
 

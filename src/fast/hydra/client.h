@@ -62,9 +62,12 @@ class Publisher {
   // Sends one packet (next sequence number) to every connected consumer. An error names the
   // consumer it failed for; the others still get it.
   core::Status Publish(std::span<const std::byte> payload, PublishTags tags = {});
+  // Marshals `value` (see marshal.h) and publishes it; reuses a per-thread buffer, so no allocation
+  // once warm.
   template <typename T>
   core::Status PublishValue(const T& value, PublishTags tags = {}) {
-    std::vector<std::byte> payload;
+    thread_local std::vector<std::byte> payload;
+    payload.clear();
     Encoder enc(payload);
     enc.Put(value);
     return Publish(payload, tags);
@@ -89,6 +92,10 @@ class Subscription {
   // The next valid packet, or nullopt. Corrupt packets are counted (counters()) and skipped.
   core::Result<std::optional<Message>> Poll();
   core::Result<std::optional<Message>> Wait(std::int64_t timeout_ns);
+  // Allocation-free polling for step loops: copies the next valid packet's payload into `payload`
+  // and its header into `header`; returns the payload size, or nullopt when there is none. A payload
+  // larger than `payload` is an error (size the buffer to the Service's max_payload).
+  core::Result<std::optional<std::size_t>> PollInto(PacketHeader& header, std::span<std::byte> payload);
   bool connected() const;
   std::string provider() const;
   Transport transport() const;

@@ -284,6 +284,44 @@ TEST(Matching, LeaverIsReportedByNameAndARestartedProviderIsMatchedAgain) {
   EXPECT_EQ(got->k, 42u);
 }
 
+TEST(Matching, PollIntoDeliversHeaderAndPayloadWithoutAllocating) {
+  auto server = StartServer();
+  auto dyn = Join(*server, "dyn");
+  auto fsw = Join(*server, "fsw");
+  auto pub = dyn->Provide(Imu(1));
+  auto sub = fsw->Consume(Imu(1));
+  ASSERT_TRUE(pub.ok() && sub.ok());
+  ASSERT_TRUE(WaitFor([&] { return pub.value()->consumer_count() == 1; }));
+  for (std::uint32_t k = 0; k < 3; ++k) {
+    ASSERT_TRUE(
+        pub.value()->PublishValue(ImuSample{1, k, {1.0, 2.0, 3.0}}, PublishTags{100 + k, 200 + k}).ok());
+  }
+  std::array<std::byte, 256> payload{};
+  PacketHeader h;
+  for (std::uint32_t k = 0; k < 3; ++k) {
+    auto n = sub.value()->PollInto(h, payload);
+    ASSERT_TRUE(n.ok() && n->has_value()) << k;
+    EXPECT_EQ(**n, 32u);  // i32 + u32 + 3 doubles
+    EXPECT_EQ(h.sequence, k);
+    EXPECT_EQ(h.sclk_ns, 100 + k);
+    EXPECT_EQ(h.true_time_ns, 200 + k);
+    EXPECT_EQ(h.type_id, ImuSample::kTypeId);
+    ImuSample got;
+    ASSERT_TRUE(DecodeTyped(PacketView{h, std::span(payload).first(**n)}, got).ok());
+    EXPECT_EQ(got, (ImuSample{1, k, {1.0, 2.0, 3.0}}));
+  }
+  auto none = sub.value()->PollInto(h, payload);
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+  ASSERT_TRUE(pub.value()->PublishValue(ImuSample{1, 9, {}}).ok());
+  std::array<std::byte, 8> small{};
+  auto too_small = sub.value()->PollInto(h, small);
+  ASSERT_FALSE(too_small.ok());
+  EXPECT_EQ(too_small.error().message, "imu@1: payload of 32 bytes does not fit the 8 byte buffer");
+  EXPECT_EQ(sub.value()->counters().accepted, 4u);
+  EXPECT_EQ(sub.value()->counters().rejected_total(), 0u);
+}
+
 TEST(Server, RefusesADuplicateNameAndInvalidServices) {
   auto server = StartServer();
   auto a = Join(*server, "same");
