@@ -322,6 +322,107 @@ TEST(Matching, PollIntoDeliversHeaderAndPayloadWithoutAllocating) {
   EXPECT_EQ(sub.value()->counters().rejected_total(), 0u);
 }
 
+// A hand-written provider that speaks the control protocol itself and then sends corrupt packets
+// down its link: the consumer rejects and counts each by reason and still gets the valid ones.
+TEST(Matching, CorruptPacketsOnALinkAreRejectedAndCountedByTheSubscription) {
+  auto server = StartServer();
+  auto fsw = Join(*server, "fsw");
+  auto sub = fsw->Consume(Imu(1));
+  ASSERT_TRUE(sub.ok());
+
+  auto where = ParseHostPort(server->address(), 0);
+  auto fd = ConnectTcp(*where, 1'000'000'000);
+  ASSERT_TRUE(fd.ok());
+  FrameAssembler frames;
+  std::uint64_t seq = 0;
+  auto send = [&](const auto& m) { ASSERT_TRUE(WriteAll(fd->get(), EncodeControl(m, ++seq)).ok()); };
+  auto receive = [&](std::uint32_t type) -> std::optional<std::vector<std::byte>> {
+    std::vector<std::byte> buf(4096);
+    const std::int64_t deadline = MonotonicNs() + 5'000'000'000;
+    while (MonotonicNs() < deadline) {
+      auto next = frames.Next();
+      if (!next.ok()) return std::nullopt;
+      if (next->has_value()) {
+        if ((*next)->header.type_id == type) {
+          return std::vector<std::byte>((*next)->payload.begin(), (*next)->payload.end());
+        }
+        continue;
+      }
+      const ssize_t n = recv(fd->get(), buf.data(), buf.size(), MSG_DONTWAIT);
+      if (n > 0) {
+        frames.Append(std::span(buf).first(static_cast<std::size_t>(n)));
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+    return std::nullopt;
+  };
+  msg::Hello h;
+  h.name = "rogue";
+  h.pid = static_cast<std::uint32_t>(getpid());
+  h.host_id = HostIdentity();
+  h.lease_ns = 2'000'000'000;
+  send(h);
+  ASSERT_TRUE(receive(msg::kWelcome));
+  Service svc = Imu(1);
+  send(msg::Declare{1, svc});
+  ASSERT_TRUE(receive(msg::kDeclared));
+  auto ow_bytes = receive(msg::kOpenWriter);
+  ASSERT_TRUE(ow_bytes);
+  msg::OpenWriter ow;
+  PacketHeader oh;
+  oh.type_id = msg::kOpenWriter;
+  ASSERT_TRUE(DecodeTyped(PacketView{oh, *ow_bytes}, ow).ok());
+  EXPECT_EQ(ow.transport, Transport::kInproc);
+  EXPECT_EQ(ow.peer, "fsw");
+  auto writer = GetConnector(ow.transport).value()->OpenWriter(ow.spec);
+  ASSERT_TRUE(writer.ok());
+  msg::WriterReady wr;
+  wr.link_id = ow.link_id;
+  send(wr);
+  ASSERT_TRUE(receive(msg::kLinkUp));
+  ASSERT_TRUE(WaitFor([&] { return sub.value()->connected(); }));
+
+  std::vector<std::byte> good;
+  PacketHeader ph;
+  ph.type_id = ImuSample::kTypeId;
+  ASSERT_TRUE(EncodeTyped(ImuSample{1, 5, {}}, ph, good).ok());
+  auto flip = [&](std::size_t byte) {
+    auto b = good;
+    b[byte] ^= std::byte{0x10};
+    return b;
+  };
+  std::vector<std::byte> other_type;
+  PacketHeader oth;
+  oth.type_id = 4242;
+  ASSERT_TRUE(
+      EncodePacket(oth, std::span(good).subspan(kHeaderBytes, good.size() - kPacketOverhead), other_type)
+          .ok());
+  const std::vector<std::vector<std::byte>> sent = {
+      std::vector<std::byte>(good.begin(), good.begin() + 20),  // truncated
+      flip(0),                                                  // bad magic
+      flip(4),                                                  // wrong version
+      flip(30),                                                 // bad CRC (header)
+      flip(45),                                                 // bad CRC (payload)
+      other_type,                                               // wrong type
+      good,
+  };
+  for (auto& m : sent) ASSERT_TRUE(writer.value()->Send(m).ok());
+  auto m = sub.value()->Wait(2'000'000'000);
+  ASSERT_TRUE(m.ok() && m->has_value());
+  ImuSample got;
+  ASSERT_TRUE(DecodeTyped(PacketView{(*m)->header, (*m)->payload}, got).ok());
+  EXPECT_EQ(got.k, 5u);
+  const PacketCounters c = sub.value()->counters();
+  EXPECT_EQ(c.accepted, 1u);
+  EXPECT_EQ(c.count(RejectReason::kTruncated), 1u);
+  EXPECT_EQ(c.count(RejectReason::kBadMagic), 1u);
+  EXPECT_EQ(c.count(RejectReason::kWrongVersion), 1u);
+  EXPECT_EQ(c.count(RejectReason::kBadCrc), 2u);
+  EXPECT_EQ(c.count(RejectReason::kWrongType), 1u);
+  EXPECT_EQ(c.rejected_total(), 6u);
+}
+
 TEST(Server, RefusesADuplicateNameAndInvalidServices) {
   auto server = StartServer();
   auto a = Join(*server, "same");
