@@ -2,11 +2,13 @@
 #include <CLI/CLI.hpp>
 
 #include "demo_dynamics.h"
+#include "server_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"FAST: Formation Algorithms and Simulation Testbed"};
   app.require_subcommand(1);
   fast::apps::AddDemoCommand(app);
+  fast::apps::AddServerCommands(app);
   CLI11_PARSE(app, argc, argv);
   return 0;
 }
