@@ -116,5 +116,46 @@ TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector)
   }
 }
 
+// Reliable back-pressure means the same on every connector: with `depth` messages unread the next
+// send waits for the send timeout and fails; nothing is dropped, the reader then gets all in order.
+TEST(ConnectorEquivalence, ReliableSendFailsAfterTheTimeoutWhenDepthMessagesAreUnread) {
+  const std::string why = testing::EnterPrivateNetworkNamespace();
+  if (!why.empty()) GTEST_SKIP() << why;
+  const auto stream = Stream();
+  std::vector<std::pair<Transport, std::string>> cases = {
+      {Transport::kInproc, "ring full for 50 ms: the reader is not draining"},
+      {Transport::kShm, "ring full for 50 ms: the reader is not draining"}};
+#if !defined(__SANITIZE_THREAD__)
+  cases.emplace_back(Transport::kDds, "DDS link full for 50 ms: the reader is not draining");
+#endif
+  for (const auto& [t, message] : cases) {
+    LinkSpec spec;
+    spec.name = std::string("depth-") + std::string(ToString(t)) + "-" + std::to_string(getpid());
+    spec.depth = 4;
+    spec.max_message_bytes = 2048;
+    spec.send_timeout_ns = 50'000'000;
+    auto c = GetConnector(t);
+    ASSERT_TRUE(c.ok());
+    auto w = c.value()->OpenWriter(spec);
+    ASSERT_TRUE(w.ok()) << w.error().message;
+    auto r = c.value()->OpenReader(spec, WaitMode::kBlocking);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    ASSERT_TRUE(w.value()->WaitForReader(10'000'000'000).ok());
+    for (std::size_t i = 0; i < 4; ++i)
+      ASSERT_TRUE(w.value()->Send(stream[i]).ok()) << ToString(t) << " " << i;
+    auto full = w.value()->Send(stream[4]);
+    ASSERT_FALSE(full.ok()) << ToString(t);
+    EXPECT_EQ(full.message(), message);
+    std::vector<std::byte> buf(2048);
+    for (std::size_t i = 0; i < 4; ++i) {
+      auto n = r.value()->Receive(buf, 5'000'000'000);
+      ASSERT_TRUE(n.ok() && *n > 0) << ToString(t) << " " << i;
+      EXPECT_EQ(std::vector<std::byte>(buf.begin(), buf.begin() + static_cast<long>(*n)), stream[i])
+          << ToString(t);
+    }
+    EXPECT_EQ(r.value()->Receive(buf, 20'000'000).value(), 0u) << ToString(t);
+  }
+}
+
 }  // namespace
 }  // namespace fast::hydra

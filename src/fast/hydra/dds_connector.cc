@@ -36,8 +36,8 @@ core::Result<TopicEnds> MakeTopic(const LinkSpec& spec) {
 
 class DdsWriter final : public LinkWriter {
  public:
-  DdsWriter(TopicEnds ends, Entity writer, std::uint32_t max_bytes)
-      : ends_(std::move(ends)), writer_(std::move(writer)), max_bytes_(max_bytes) {}
+  DdsWriter(TopicEnds ends, Entity writer, std::uint32_t max_bytes, std::int64_t timeout_ns)
+      : ends_(std::move(ends)), writer_(std::move(writer)), max_bytes_(max_bytes), timeout_ns_(timeout_ns) {}
   ~DdsWriter() override {
     writer_.Reset();
     ends_.topic.Reset();
@@ -55,6 +55,10 @@ class DdsWriter final : public LinkWriter {
     f.data._maximum = f.data._length;
     f.data._release = false;
     const dds_return_t rc = dds_write(writer_.get(), &f);
+    if (rc == DDS_RETCODE_TIMEOUT) {
+      return core::Error{
+          fmt::format("DDS link full for {} ms: the reader is not draining", timeout_ns_ / 1000000)};
+    }
     if (rc != DDS_RETCODE_OK) return core::Error{fmt::format("dds_write: {}", RetcodeName(rc))};
     return {};
   }
@@ -77,6 +81,7 @@ class DdsWriter final : public LinkWriter {
   TopicEnds ends_;
   Entity writer_;
   std::uint32_t max_bytes_;
+  std::int64_t timeout_ns_;
 };
 
 class DdsReader final : public LinkReader {
@@ -167,7 +172,7 @@ class DdsConnectorImpl final : public Connector {
     const dds_entity_t w = dds_create_writer(ends->participant->get(), ends->topic.get(), qos.get(), nullptr);
     if (w < 0) return core::Error{fmt::format("dds_create_writer {}: {}", spec.name, RetcodeName(w))};
     return std::unique_ptr<LinkWriter>(
-        new DdsWriter(std::move(ends).value(), Entity(w), spec.max_message_bytes));
+        new DdsWriter(std::move(ends).value(), Entity(w), spec.max_message_bytes, spec.send_timeout_ns));
   }
 
   core::Result<std::unique_ptr<LinkReader>> OpenReader(const LinkSpec& spec, WaitMode /*wait*/) override {

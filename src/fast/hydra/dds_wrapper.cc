@@ -21,6 +21,10 @@ void ApplyLinkQos(const LinkSpec& spec, Qos& qos) {
   if (spec.delivery == Delivery::kReliable) {
     dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, spec.send_timeout_ns);
     dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
+    // At most `depth` samples in flight: a writer whose reader stops taking waits up to the send
+    // timeout and then fails, as the shm and inproc rings do.
+    dds_qset_resource_limits(qos.get(), static_cast<std::int32_t>(spec.depth), DDS_LENGTH_UNLIMITED,
+                             DDS_LENGTH_UNLIMITED);
   } else {
     dds_qset_reliability(qos.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
     dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 1);

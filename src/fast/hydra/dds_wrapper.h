@@ -53,8 +53,9 @@ class Qos {
   dds_qos_t* q_;
 };
 
-// QoS from the link: reliable -> RELIABLE + KEEP_ALL (never drops, the writer waits up to the send
-// timeout), latest-value -> BEST_EFFORT + KEEP_LAST(1); AUTOMATIC liveliness with the link's lease.
+// QoS from the link: reliable -> RELIABLE + KEEP_ALL with at most `depth` samples outstanding
+// (never drops; a writer whose reader stalls waits up to the send timeout, then fails),
+// latest-value -> BEST_EFFORT + KEEP_LAST(1); AUTOMATIC liveliness with the link's lease.
 void ApplyLinkQos(const LinkSpec& spec, Qos& qos);
 
 // The participant for a domain, created with a participant lease equal to `lease_ns`, shared by
