@@ -423,6 +423,49 @@ TEST(Matching, CorruptPacketsOnALinkAreRejectedAndCountedByTheSubscription) {
   EXPECT_EQ(c.rejected_total(), 6u);
 }
 
+// The snippet in docs/hydra.md, as written there (plus a server on a free port).
+struct DocImuSample {  // plain data: fields in wire order
+  static constexpr std::uint32_t kTypeId = 1001;
+  static constexpr const char* kTypeName = "ImuSample";
+  static constexpr std::uint32_t kTypeVersion = 1;
+  std::uint32_t k = 0;
+  std::array<double, 3> w_B{};  // rad/s
+  template <typename V>
+  void Fields(V& v) {
+    v(k, w_B);
+  }
+};
+
+TEST(Docs, TheReadmeSnippetRuns) {
+  auto server = StartServer();
+  const std::int64_t sclk = 5, t = 6;
+  fast::hydra::Service imu;
+  imu.name = "imu";
+  imu.spacecraft = 1;
+  imu.type = fast::hydra::TypeOf<DocImuSample>();
+  fast::hydra::ClientOptions options;
+  options.name = "dyn1";
+  options.server = server->address();  // default "127.0.0.1:7400"
+  auto dyn = fast::hydra::Client::Connect(options).value();
+  auto pub = dyn->Provide(imu).value();
+  options.name = "fsw1";
+  auto fsw = fast::hydra::Client::Connect(options).value();
+  std::atomic<int> got{0};
+  auto sub =
+      fsw->Consume(
+             imu, fast::hydra::WaitMode::kBlocking,
+             [&](const fast::hydra::Message& m) {
+               DocImuSample s;
+               if (DecodeTyped(PacketView{m.header, m.payload}, s).ok() && s.k == 7 && m.header.sclk_ns == 5)
+                 ++got;
+             })
+          .value();
+  fsw->OnPeer([](const fast::hydra::PeerEvent& e) { std::puts(Describe(e).c_str()); });
+  ASSERT_TRUE(WaitFor([&] { return pub->consumer_count() == 1; }));
+  ASSERT_TRUE(pub->PublishValue(DocImuSample{7, {0.1, 0.0, 0.0}}, {sclk, t}).ok());
+  ASSERT_TRUE(WaitFor([&] { return got.load() == 1; }));
+}
+
 TEST(Server, RefusesADuplicateNameAndInvalidServices) {
   auto server = StartServer();
   auto a = Join(*server, "same");
