@@ -73,6 +73,13 @@ class Proc {
     reaped_ = true;
     return t;
   }
+  // Waits for the process to exit and returns its exit code (-1 if killed by a signal).
+  int Wait() {
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    reaped_ = true;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
   // Waits for the first line (from index `from`) starting with `prefix`.
   std::optional<std::string> WaitLine(const std::string& prefix, int timeout_ms, std::size_t from = 0,
                                       const std::string& contains = "") {
@@ -262,6 +269,48 @@ TEST(MultiProcess, KillMinus9OverShmIsNoticedWithin50msAndTheRestartedClientIsRe
   ExpectValidStream(*sub1.value(), 1, 20, &first_k);
   EXPECT_EQ(first_k, 0u);
   EXPECT_EQ(sub1.value()->counters().rejected_total(), 0u);
+}
+
+TEST(Commands, HydraCtlBroadcastsRunControlAndBadArgumentsAreRefused) {
+  ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.pps_period_ns = 0;
+  auto server = Server::Start(so);
+  ASSERT_TRUE(server.ok());
+  const std::string addr = server.value()->address();
+  ClientOptions co;
+  co.name = "watcher";
+  co.server = addr;
+  auto watcher = Client::Connect(co);
+  ASSERT_TRUE(watcher.ok());
+  std::mutex mu;
+  std::vector<std::string> seen;
+  watcher.value()->OnRunControl([&](RunState st, const std::string& by) {
+    std::lock_guard lock(mu);
+    seen.push_back(std::string(ToString(st)) + " " + by.substr(0, 10));
+  });
+  for (const char* cmd : {"start", "pause", "stop"}) {
+    Proc ctl({HYDRA_PEER, "hydra-ctl", cmd, "--server", addr});
+    auto line = ctl.WaitLine("run state", 10000);
+    ASSERT_TRUE(line) << cmd;
+    EXPECT_EQ(*line, std::string("run state ") + std::string(ToString(ParseRunCommand(cmd).value())));
+  }
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        std::lock_guard lock(mu);
+        return seen.size() == 3;
+      },
+      5000));
+  {
+    std::lock_guard lock(mu);
+    EXPECT_EQ(seen,
+              (std::vector<std::string>{"running hydra-ctl-", "paused hydra-ctl-", "stopped hydra-ctl-"}));
+  }
+  // A bad transport is refused with exit code 2 before anything connects.
+  Proc bad({HYDRA_PEER, "hydra-demo", "consume", "--name", "x", "--server", addr, "--transport",
+            "carrier-pigeon"});
+  EXPECT_EQ(bad.Wait(), 2);
+  EXPECT_EQ(server.value()->Clients(), std::vector<std::string>{"watcher"});
 }
 
 // Three network namespaces: S (server, bridge br0), A (provider) and B (consumer), joined by veth
