@@ -3,6 +3,7 @@ add_subdirectory(core)
 add_subdirectory(math)
 add_subdirectory(dynamics)
 add_subdirectory(integrate)
+add_subdirectory(devices)
 # HYDRA depends on core only (no physics).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hydra/CMakeLists.txt)
   add_subdirectory(hydra)

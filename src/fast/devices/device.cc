@@ -1,0 +1,90 @@
+#include "fast/devices/device.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+namespace fast::devices {
+
+void ParamChecker::AtLeast(const char* key, double v, double lo) {
+  Require(v >= lo, key, fmt::format("must be >= {} (got {})", lo, v));
+}
+void ParamChecker::Above(const char* key, double v, double lo) {
+  Require(v > lo, key, fmt::format("must be > {} (got {})", lo, v));
+}
+void ParamChecker::AtMost(const char* key, double v, double hi) {
+  Require(v <= hi, key, fmt::format("must be <= {} (got {})", hi, v));
+}
+void ParamChecker::Finite(const char* key, double v) {
+  Require(std::isfinite(v), key, fmt::format("must be finite (got {})", v));
+}
+void ParamChecker::Require(bool cond, const std::string& key, const std::string& why) {
+  if (cond || !ok_) return;
+  ok_ = false;
+  error_ = Fail(key, why);
+}
+core::Error ParamChecker::Fail(const std::string& key, const std::string& why) const {
+  return core::Error{fmt::format("{} '{}': {} {}", kind_, name_, key, why)};
+}
+
+core::Result<int> ResolveConfig(const char* kind, const DeviceConfig& c, const dynamics::Model& m) {
+  ParamChecker pc(kind, c.name);
+  pc.Require(!c.name.empty(), "name", "must not be empty");
+  pc.Require(c.device_id < 65536, "device_id", fmt::format("must be < 65536 (got {})", c.device_id));
+  pc.Require(c.spacecraft_id < 65536, "spacecraft_id",
+             fmt::format("must be < 65536 (got {})", c.spacecraft_id));
+  pc.Require(c.rate.divider >= 1, "rate.divider", fmt::format("must be >= 1 (got {})", c.rate.divider));
+  pc.Require(c.rate.phase >= 0 && c.rate.phase < c.rate.divider, "rate.phase",
+             fmt::format("must be in [0, divider = {}) (got {})", c.rate.divider, c.rate.phase));
+  if (!pc.ok()) return pc.error();
+  const int node = m.FindNode(c.node);
+  if (node < 0) return pc.Fail("node", fmt::format("'{}' is not a node of the model", c.node));
+  return node;
+}
+
+Vec3 GravityAt(const dynamics::Environment& env, const Vec3& r) {
+  switch (env.kind) {
+    case dynamics::Environment::Kind::kNone:
+      return Vec3::Zero();
+    case dynamics::Environment::Kind::kUniform:
+      return env.g_W;
+    case dynamics::Environment::Kind::kCentralBody: {
+      const double rn = r.norm(), r2 = rn * rn;
+      Vec3 g = -env.mu / (r2 * rn) * r;
+      if (env.j2 != 0.0) {
+        const double z2 = r.z() * r.z() / r2;
+        const double k = -1.5 * env.j2 * env.mu * env.r_eq * env.r_eq / (r2 * r2 * rn);
+        g += k * Vec3(r.x() * (1 - 5 * z2), r.y() * (1 - 5 * z2), r.z() * (3 - 5 * z2));
+      }
+      return g;
+    }
+  }
+  return Vec3::Zero();
+}
+
+void RefreshDerivative(integrate::MultibodySystem& sys) {
+  // SetModelStates re-evaluates the derivative at the current state; rewrite the first model state
+  // with its own value (through a copy: the source would alias the destination).
+  const int nqu = sys.model().nq() + sys.model().nu();
+  if (sys.size() == nqu) return;
+  const double v = sys.x()[nqu];
+  sys.SetModelStates(nqu, {&v, 1});
+}
+
+int DeviceSet::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+  int n = 0;
+  for (const auto& d : devices_) {
+    if (!d->rate().Due(tick)) continue;
+    d->Sample(sys, tick);
+    ++n;
+  }
+  return n;
+}
+
+void DeviceSet::PrepareStep(integrate::MultibodySystem& sys, std::int64_t tick) {
+  bool changed = false;
+  for (const auto& d : devices_) changed |= d->PrepareStep(sys, tick);
+  if (changed) RefreshDerivative(sys);
+}
+
+}  // namespace fast::devices

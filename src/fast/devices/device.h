@@ -1,0 +1,125 @@
+// The device framework (DESIGN.md section 4, paper Section III.B). A device sits on a node of the
+// multibody model, validates its parameters once in a static Create (an Error names the key and
+// why), and is const afterwards except for its state (a copyable struct) and its commands.
+//
+// Scheduling: a device samples on the ticks (1 ms, core::kTick) where tick % divider == phase.
+// One tick of the executive (a later issue drives it) is, in this order:
+//   1. DeviceSet::Sample(sys, tick): every due device, in the order they were added, reads the
+//      state at the start of the tick and writes its output sample;
+//   2. flight software reads samples and writes commands;
+//   3. DeviceSet::PrepareStep(sys, tick): actuators turn commands into what they apply over the
+//      tick (continuous states integrate with the dynamics through integrate::ContinuousModel);
+//   4. sys.Advance(integrator, kTick).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/core/time.h"
+#include "fast/devices/random.h"
+#include "fast/integrate/multibody_system.h"
+
+namespace fast::devices {
+
+using dynamics::Mat3;
+using dynamics::Vec3;
+
+// Sample on ticks where tick % divider == phase; divider >= 1, 0 <= phase < divider.
+struct Rate {
+  int divider = 1;
+  int phase = 0;
+  bool Due(std::int64_t tick) const { return tick % divider == phase; }
+  // The sample period, exact.
+  core::SimTime period() const { return core::kTick * divider; }
+};
+
+// Where a device sits and who it is (for its random stream and its messages).
+struct DeviceConfig {
+  std::string name;             // unique within its spacecraft
+  std::string node;             // node of the multibody model it sits on
+  std::uint32_t device_id = 0;  // < 65536; keys the random stream
+  std::uint32_t spacecraft_id = 0;
+  std::uint64_t run_seed = 0;
+  Rate rate;
+};
+
+// Builds validation errors of the form "gyro 'g1': noise.arw_deg_per_rth must be >= 0 (got -1)".
+class ParamChecker {
+ public:
+  ParamChecker(const char* kind, const std::string& name) : kind_(kind), name_(name) {}
+  bool ok() const { return ok_; }
+  const core::Error& error() const { return error_; }
+  // Each records the first failure only.
+  void AtLeast(const char* key, double v, double lo);
+  void Above(const char* key, double v, double lo);
+  void AtMost(const char* key, double v, double hi);
+  void Finite(const char* key, double v);
+  void Require(bool cond, const std::string& key, const std::string& why);
+  core::Error Fail(const std::string& key, const std::string& why) const;
+
+ private:
+  const char* kind_;
+  std::string name_;
+  core::Error error_;
+  bool ok_ = true;
+};
+
+// Validates the common configuration against the model; returns the node index or an Error.
+core::Result<int> ResolveConfig(const char* kind, const DeviceConfig& c, const dynamics::Model& m);
+
+// Gravitational acceleration of the model's environment at an inertial point, m/s^2 (the field the
+// dynamics applies at centres of mass, evaluated at p_W).
+Vec3 GravityAt(const dynamics::Environment& env, const Vec3& p_W);
+
+// What every device shares.
+class Device {
+ public:
+  virtual ~Device() = default;
+  const std::string& name() const { return config_.name; }
+  const DeviceConfig& config() const { return config_; }
+  int node() const { return node_; }
+  const Rate& rate() const { return config_.rate; }
+  // Called only on ticks where rate().Due(tick); reads sys at the start of the tick (kinematics and
+  // accelerations valid). Must not allocate or throw.
+  virtual void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) = 0;
+  // Actuators: fix what is applied over tick [tick, tick + 1). Returns true if that changed, so the
+  // system's derivative must be refreshed. Must not allocate or throw.
+  virtual bool PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) {
+    (void)sys;
+    (void)tick;
+    return false;
+  }
+
+ protected:
+  Device(DeviceConfig config, int node) : config_(std::move(config)), node_(node) {}
+  DeviceConfig config_;
+  int node_;
+};
+
+// Refreshes the system's cached derivative after a model's inputs changed outside sys.SetInputs.
+void RefreshDerivative(integrate::MultibodySystem& sys);
+
+// The devices of one spacecraft, sampled in the order they were added (fixed, documented).
+class DeviceSet {
+ public:
+  // Adds a device (before the run); returns it for commands and outputs.
+  template <typename D>
+  std::shared_ptr<D> Add(std::shared_ptr<D> d) {
+    devices_.push_back(d);
+    return d;
+  }
+  // Samples every device due at this tick, in insertion order. Returns how many sampled.
+  int Sample(const integrate::MultibodySystem& sys, std::int64_t tick);
+  // Lets every actuator fix its loads for this tick; refreshes sys's derivative if any changed.
+  void PrepareStep(integrate::MultibodySystem& sys, std::int64_t tick);
+  int size() const { return static_cast<int>(devices_.size()); }
+  Device& at(int i) { return *devices_[i]; }
+
+ private:
+  std::vector<std::shared_ptr<Device>> devices_;
+};
+
+}  // namespace fast::devices

@@ -1,0 +1,161 @@
+// Inertial sensors: gyro triad, accelerometer triad and the IMU that carries both (issue 3).
+//
+// Per axis, at sample k with period T (the device's rate), the reading is
+//   y = Q(sat((I + diag(scale_factor) + M) x + b + b_gm + b_rw + n_white))
+// x: the truth in node axes (angular velocity for a gyro; specific force, the node's inertial
+// acceleration minus gravity at the node, for an accelerometer);
+// b: constant bias; b_gm: first-order Gauss-Markov bias (bias instability), stationary standard
+// deviation sigma and correlation time tau, propagated exactly: b' = e^(-T/tau) b + sigma
+// sqrt(1 - e^(-2T/tau)) w, started from its stationary distribution; b_rw: random walk
+// b' = b + K sqrt(T) w (rate/acceleration random walk K); n_white = N / sqrt(T) w (angle/velocity
+// random walk N: the Allan deviation at averaging time t is N / sqrt(t)); M: small misalignment
+// (zero diagonal); sat: clamp to +-range (0: none); Q: rounded to a multiple of resolution (0: none).
+// Random w from the device's counter-based stream at sample index = tick.
+#pragma once
+
+#include <array>
+
+#include "fast/devices/device.h"
+
+namespace fast::devices {
+
+// The error model of one triad in SI units of the measured quantity (u: rad/s or m/s^2).
+struct TriadErrors {
+  Vec3 bias = Vec3::Zero();              // u
+  double white_density = 0;              // N: u sqrt(s)
+  double gm_sigma = 0;                   // u
+  double gm_tau_s = 100;                 // s
+  double random_walk_density = 0;        // K: u / sqrt(s)
+  Vec3 scale_factor_ppm = Vec3::Zero();  // per axis, 1e-6
+  Mat3 misalignment_rad = Mat3::Zero();  // small-angle coupling; diagonal must be zero
+  double resolution = 0;                 // u per count; 0: not quantised
+  double range = 0;                      // |y| <= range; 0: unlimited
+};
+
+// Discrete state of a triad (copyable; checkpoints with the run).
+struct TriadState {
+  Vec3 gm_bias = Vec3::Zero();
+  Vec3 rw_bias = Vec3::Zero();
+  bool started = false;  // gm_bias drawn from its stationary distribution
+};
+
+// One reading; draws normals from blocks [block0, block0 + 7) of sample `tick`.
+Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, std::int64_t tick, double T,
+                  std::uint32_t block0, const Vec3& truth);
+
+// ---- Gyro ----
+struct GyroNoise {
+  double arw_deg_per_rth = 0;             // angle random walk, deg/sqrt(h)
+  double bias_instability_deg_per_h = 0;  // Gauss-Markov bias standard deviation, deg/h
+  double bias_correlation_time_s = 100;   // Gauss-Markov correlation time, s
+  double rrw_deg_per_h_rth = 0;           // rate random walk, deg/h/sqrt(h)
+};
+struct GyroParams {
+  DeviceConfig config;
+  Vec3 bias_deg_per_h = Vec3::Zero();
+  GyroNoise noise;
+  Vec3 scale_factor_ppm = Vec3::Zero();
+  Mat3 misalignment_rad = Mat3::Zero();
+  double resolution_rad_s = 0;  // 0: not quantised
+  double range_rad_s = 0;       // 0: unlimited
+};
+struct GyroSample {
+  std::int64_t tick = -1;              // tick of the sample (-1: none yet)
+  core::SimTime time;                  // tick * kTick
+  std::array<double, 3> rate_rad_s{};  // node axes
+};
+
+// Converts user units to the triad model (rad/s).
+TriadErrors GyroErrors(const GyroParams& p);
+
+class Gyro final : public Device {
+ public:
+  static core::Result<std::shared_ptr<Gyro>> Create(const dynamics::Model& m, const GyroParams& p);
+  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  const GyroSample& sample() const { return sample_; }
+  const TriadState& state() const { return state_; }
+  void set_state(const TriadState& s) { state_ = s; }
+
+ private:
+  Gyro(const GyroParams& p, int node);
+  TriadErrors errors_;
+  RandomStream rng_;
+  TriadState state_;
+  GyroSample sample_;
+};
+
+// ---- Accelerometer ----
+struct AccelerometerNoise {
+  double vrw_m_s2_per_rhz = 0;           // velocity random walk, m/s^2/sqrt(Hz) = m/s/sqrt(s)
+  double bias_instability_m_s2 = 0;      // Gauss-Markov bias standard deviation, m/s^2
+  double bias_correlation_time_s = 100;  // s
+  double arw_m_s3_per_rhz = 0;           // acceleration (bias) random walk, m/s^3/sqrt(Hz)
+};
+struct AccelerometerParams {
+  DeviceConfig config;
+  Vec3 bias_m_s2 = Vec3::Zero();
+  AccelerometerNoise noise;
+  Vec3 scale_factor_ppm = Vec3::Zero();
+  Mat3 misalignment_rad = Mat3::Zero();
+  double resolution_m_s2 = 0;
+  double range_m_s2 = 0;
+};
+struct AccelerometerSample {
+  std::int64_t tick = -1;
+  core::SimTime time;
+  std::array<double, 3> specific_force_m_s2{};  // node axes
+};
+
+TriadErrors AccelerometerErrors(const AccelerometerParams& p);
+// Specific force at a node, node axes: inertial acceleration of its origin minus gravity there.
+Vec3 SpecificForceAtNode(const integrate::MultibodySystem& sys, int node);
+
+class Accelerometer final : public Device {
+ public:
+  static core::Result<std::shared_ptr<Accelerometer>> Create(const dynamics::Model& m,
+                                                             const AccelerometerParams& p);
+  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  const AccelerometerSample& sample() const { return sample_; }
+  const TriadState& state() const { return state_; }
+
+ private:
+  Accelerometer(const AccelerometerParams& p, int node);
+  TriadErrors errors_;
+  RandomStream rng_;
+  TriadState state_;
+  AccelerometerSample sample_;
+};
+
+// ---- IMU: both triads on one node, one rate, one sample ----
+struct ImuParams {
+  DeviceConfig config;  // the gyro's and accelerometer's own configs are ignored
+  GyroParams gyro;
+  AccelerometerParams accelerometer;
+};
+struct ImuSample {
+  std::int64_t tick = -1;
+  core::SimTime time;
+  std::array<double, 3> rate_rad_s{};
+  std::array<double, 3> specific_force_m_s2{};
+};
+struct ImuState {
+  TriadState gyro, accelerometer;
+};
+
+class Imu final : public Device {
+ public:
+  static core::Result<std::shared_ptr<Imu>> Create(const dynamics::Model& m, const ImuParams& p);
+  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  const ImuSample& sample() const { return sample_; }
+  const ImuState& state() const { return state_; }
+  void set_state(const ImuState& s) { state_ = s; }
+
+ private:
+  Imu(const ImuParams& p, int node);
+  TriadErrors gyro_, accel_;
+  RandomStream rng_;
+  ImuState state_;
+  ImuSample sample_;
+};
+
+}  // namespace fast::devices
