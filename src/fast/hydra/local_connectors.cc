@@ -62,7 +62,10 @@ InprocRegistry& Registry() {
 class InprocWriter final : public LinkWriter {
  public:
   InprocWriter(std::shared_ptr<InprocBlock> b, std::string name, std::int64_t timeout)
-      : block_(std::move(b)), ring_(block_->mem, block_->bytes), name_(std::move(name)), timeout_(timeout) {}
+      : block_(std::move(b)),
+        ring_(block_->mem, RingSnapshot(block_->mem, block_->bytes).value()),
+        name_(std::move(name)),
+        timeout_(timeout) {}
   ~InprocWriter() override {
     ring_.CloseWriter();
     std::lock_guard lock(Registry().mu);
@@ -81,8 +84,8 @@ class InprocWriter final : public LinkWriter {
 
 class RingReader final : public LinkReader {
  public:
-  RingReader(Transport t, void* mem, std::size_t bytes, WaitMode wait)
-      : t_(t), ring_(mem, bytes), wait_(wait) {}
+  RingReader(Transport t, void* mem, const RingGeometry& validated, WaitMode wait)
+      : t_(t), ring_(mem, validated), wait_(wait) {}
   Transport transport() const override { return t_; }
   core::Result<std::size_t> TryReceive(std::span<std::byte> buf) override { return ring_.TryPop(buf); }
   core::Result<std::size_t> Receive(std::span<std::byte> buf, std::int64_t timeout_ns) override {
@@ -99,7 +102,8 @@ class RingReader final : public LinkReader {
 class InprocReader final : public LinkReader {
  public:
   InprocReader(std::shared_ptr<InprocBlock> b, WaitMode wait)
-      : block_(std::move(b)), reader_(Transport::kInproc, block_->mem, block_->bytes, wait) {}
+      : block_(std::move(b)),
+        reader_(Transport::kInproc, block_->mem, RingSnapshot(block_->mem, block_->bytes).value(), wait) {}
   ~InprocReader() override { block_->reader_attached = false; }
   Transport transport() const override { return Transport::kInproc; }
   core::Result<std::size_t> TryReceive(std::span<std::byte> buf) override { return reader_.TryReceive(buf); }
@@ -164,7 +168,10 @@ class Mapping {
 class ShmWriter final : public LinkWriter {
  public:
   ShmWriter(std::unique_ptr<Mapping> m, std::string object, std::int64_t timeout)
-      : map_(std::move(m)), ring_(map_->get(), map_->size()), object_(std::move(object)), timeout_(timeout) {}
+      : map_(std::move(m)),
+        ring_(map_->get(), RingSnapshot(map_->get(), map_->size()).value()),
+        object_(std::move(object)),
+        timeout_(timeout) {}
   ~ShmWriter() override {
     ring_.CloseWriter();
     shm_unlink(object_.c_str());  // the reader may already have unlinked it; ENOENT is fine
@@ -181,8 +188,8 @@ class ShmWriter final : public LinkWriter {
 
 class ShmReader final : public LinkReader {
  public:
-  ShmReader(std::unique_ptr<Mapping> m, WaitMode wait)
-      : map_(std::move(m)), reader_(Transport::kShm, map_->get(), map_->size(), wait) {}
+  ShmReader(std::unique_ptr<Mapping> m, const RingGeometry& validated, WaitMode wait)
+      : map_(std::move(m)), reader_(Transport::kShm, map_->get(), validated, wait) {}
   Transport transport() const override { return Transport::kShm; }
   core::Result<std::size_t> TryReceive(std::span<std::byte> buf) override { return reader_.TryReceive(buf); }
   core::Result<std::size_t> Receive(std::span<std::byte> buf, std::int64_t timeout_ns) override {
@@ -271,12 +278,13 @@ class ShmConnectorImpl final : public Connector {
     void* p = mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd.get(), 0);
     if (p == MAP_FAILED) return core::Error{fmt::format("mmap {}: {}", object, std::strerror(errno))};
     auto map = std::make_unique<Mapping>(p, size);
-    // Re-check the mapped header: the file could have changed between pread and mmap.
-    if (auto v = RingValidate(*static_cast<const RingGeometry*>(p), size); !v.ok()) {
-      return core::Error{fmt::format("{}: {}", object, v.message())};
-    }
+    // Re-check the mapped header (it could have changed since pread) and keep that one copy.
+    auto mapped = RingSnapshot(p, size);
+    if (!mapped.ok()) return core::Error{fmt::format("{}: {}", object, mapped.error().message)};
+    if (!(mapped.value() == g))
+      return core::Error{fmt::format("{}: header changed while it was being opened", object)};
     shm_unlink(object.c_str());  // both ends hold it mapped; no name is left behind if either dies
-    return std::unique_ptr<LinkReader>(new ShmReader(std::move(map), wait));
+    return std::unique_ptr<LinkReader>(new ShmReader(std::move(map), mapped.value(), wait));
   }
 };
 

@@ -127,26 +127,35 @@ core::Status RingValidate(const RingGeometry& g, std::size_t actual_bytes) {
   return {};
 }
 
-Ring::Ring(void* block, std::size_t bytes)
-    : geometry_(static_cast<RingGeometry*>(block)),
+core::Result<RingGeometry> RingSnapshot(const void* block, std::size_t bytes) {
+  if (bytes < kRingHeaderBytes)
+    return core::Error{fmt::format("block of {} bytes has no room for a header", bytes)};
+  RingGeometry g{};
+  std::memcpy(&g, block, sizeof g);
+  if (auto st = RingValidate(g, bytes); !st.ok()) return st.error();
+  return g;
+}
+
+Ring::Ring(void* block, const RingGeometry& validated)
+    : geometry_(validated),
       control_(reinterpret_cast<Control*>(static_cast<std::byte*>(block) + 64)),
       slots_(static_cast<std::byte*>(block) + kRingHeaderBytes),
-      stride_(Stride(geometry_->slot_bytes)),
-      mask_(geometry_->slot_count - 1) {
-  FAST_CHECK(RingValidate(*geometry_, bytes).ok(), "ring attached without validation");
-}
+      stride_(Stride(validated.slot_bytes)),
+      mask_(validated.slot_count - 1),
+      slot_bytes_(validated.slot_bytes),
+      latest_(validated.delivery == static_cast<std::uint32_t>(Delivery::kLatestValue)) {}
 
 std::byte* Ring::SlotAt(std::uint64_t index) const {
   return slots_ + (index & mask_) * stride_;
 }
 
 core::Status Ring::Push(std::span<const std::byte> message, std::int64_t timeout_ns) {
-  const std::uint32_t cap = geometry_->slot_bytes;
+  const std::uint32_t cap = slot_bytes_;
   if (message.empty() || message.size() > cap) {
     return core::Error{fmt::format("message of {} bytes does not fit a {} byte slot", message.size(), cap)};
   }
   const auto len = static_cast<std::uint32_t>(message.size());
-  if (geometry_->delivery == static_cast<std::uint32_t>(Delivery::kLatestValue)) {
+  if (latest_) {
     // Odd while writing; the acquire half of the RMW keeps the copy from moving above it.
     const std::uint64_t s = control_->seq.fetch_add(1, std::memory_order_acq_rel);
     std::byte* slot = SlotAt(0);
@@ -206,12 +215,12 @@ bool Ring::WriterClosed() const {
 }
 
 core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
-  const std::uint32_t cap = geometry_->slot_bytes;
+  const std::uint32_t cap = slot_bytes_;
   if (buf.size() < cap) {
     return core::Error{
         fmt::format("receive buffer of {} bytes is smaller than the {} byte slot", buf.size(), cap)};
   }
-  if (geometry_->delivery == static_cast<std::uint32_t>(Delivery::kLatestValue)) {
+  if (latest_) {
     for (;;) {
       const std::uint64_t s1 = control_->seq.load(std::memory_order_acquire);
       if (s1 == last_seen_seq_) return std::size_t{0};

@@ -26,6 +26,7 @@ struct RingGeometry {
   std::uint32_t slot_bytes = 0;  // payload capacity of a slot
   std::uint32_t creator_pid = 0;
   std::uint32_t reserved = 0;
+  friend bool operator==(const RingGeometry&, const RingGeometry&) = default;
 };
 static_assert(sizeof(RingGeometry) == 40);
 
@@ -40,14 +41,18 @@ void RingInit(void* block, std::size_t bytes, Delivery delivery, std::uint32_t d
 
 // Checks a geometry read from an untrusted block against the block's real size.
 core::Status RingValidate(const RingGeometry& g, std::size_t actual_bytes);
+// Copies the header of a mapped block once and validates the copy; the Ring then uses only the copy.
+core::Result<RingGeometry> RingSnapshot(const void* block, std::size_t bytes);
 
 // One end of a ring over an attached block. The writer end is used by one thread, the reader end
 // by one thread; the two may live in different processes.
 class Ring {
  public:
-  Ring(void* block, std::size_t bytes);  // block must have passed RingValidate
-  const RingGeometry& geometry() const { return *geometry_; }
-  std::uint32_t slot_bytes() const { return geometry_->slot_bytes; }
+  // `validated` is the block's geometry as returned by RingSnapshot; it is never re-read from the
+  // block, which the other process could rewrite.
+  Ring(void* block, const RingGeometry& validated);
+  const RingGeometry& geometry() const { return geometry_; }
+  std::uint32_t slot_bytes() const { return slot_bytes_; }
 
   // Writer side.
   core::Status Push(std::span<const std::byte> message, std::int64_t timeout_ns);
@@ -63,11 +68,14 @@ class Ring {
  private:
   std::byte* SlotAt(std::uint64_t index) const;
 
-  RingGeometry* geometry_;
+  RingGeometry geometry_;
   Control* control_;
   std::byte* slots_;
   std::size_t stride_;
   std::uint64_t mask_;
+  // Geometry is read once, after validation: the other process could rewrite the shared header.
+  std::uint32_t slot_bytes_;
+  bool latest_;
   std::uint64_t last_seen_seq_ = 0;  // latest-value reader
 };
 
