@@ -27,7 +27,9 @@ void InstallStopHandler() {
 }
 
 void Check(int code) {
-  if (code != 0) throw CLI::RuntimeError(code);
+  if (code != 0) {
+    throw CLI::RuntimeError(code);
+  }
 }
 
 struct DemoArgs {

@@ -76,7 +76,9 @@ fast::core::Result<std::unique_ptr<hy::LinkReader>> OpenReaderRetry(hy::Connecto
   const std::int64_t deadline = hy::MonotonicNs() + 10'000'000'000;
   for (;;) {
     auto r = c.OpenReader(s, w);
-    if (r.ok() || hy::MonotonicNs() > deadline) return r;
+    if (r.ok() || hy::MonotonicNs() > deadline) {
+      return r;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
 }
@@ -97,12 +99,18 @@ std::uint32_t ReceiveOne(hy::LinkReader& r, std::vector<std::byte>& buf, hy::Pac
   const std::int64_t deadline = hy::MonotonicNs() + timeout_ns;
   for (;;) {
     auto n = r.Receive(buf, 100'000'000);
-    if (!n.ok()) return 0;
+    if (!n.ok()) {
+      return 0;
+    }
     if (*n > 0) {
       hy::Decoded d = dec.Decode(std::span(buf).first(*n));
-      if (d.ok()) return d.packet.header.type_id;
+      if (d.ok()) {
+        return d.packet.header.type_id;
+      }
     }
-    if (hy::MonotonicNs() > deadline) return 0;
+    if (hy::MonotonicNs() > deadline) {
+      return 0;
+    }
   }
 }
 
@@ -113,27 +121,43 @@ std::string Fail(const std::string& what) {
 int EchoMain(const Case& c, const std::string& base) {
   auto conn = hy::GetConnector(c.transport);
   auto pong = conn.value()->OpenWriter(Spec(base + "-pong"));
-  if (!pong.ok()) return 2;
+  if (!pong.ok()) {
+    return 2;
+  }
   auto ping = OpenReaderRetry(*conn.value(), Spec(base + "-ping"), c.wait);
-  if (!ping.ok()) return 3;
-  if (!pong.value()->WaitForReader(10'000'000'000).ok()) return 4;
+  if (!ping.ok()) {
+    return 3;
+  }
+  if (!pong.value()->WaitForReader(10'000'000'000).ok()) {
+    return 4;
+  }
   std::vector<std::byte> buf(2048);
   hy::PacketDecoder dec;
   int blasted = 0;
   const auto done = Encode(kDone, 0, c.bytes);
   for (;;) {
     auto n = ping.value()->Receive(buf, 1'000'000'000);
-    if (!n.ok()) return 5;
-    if (*n == 0) continue;
+    if (!n.ok()) {
+      return 5;
+    }
+    if (*n == 0) {
+      continue;
+    }
     hy::Decoded d = dec.Decode(std::span(buf).first(*n));
-    if (!d.ok()) return 6;
+    if (!d.ok()) {
+      return 6;
+    }
     switch (d.packet.header.type_id) {
       case kPing:
-        if (!pong.value()->Send(std::span(buf).first(*n)).ok()) return 7;
+        if (!pong.value()->Send(std::span(buf).first(*n)).ok()) {
+          return 7;
+        }
         break;
       case kBlast:
         if (++blasted == c.blast) {
-          if (!pong.value()->Send(done).ok()) return 8;
+          if (!pong.value()->Send(done).ok()) {
+            return 8;
+          }
         }
         break;
       case kStop:
@@ -147,10 +171,16 @@ int EchoMain(const Case& c, const std::string& base) {
 std::string PingMain(const Case& c, const std::string& base) {
   auto conn = hy::GetConnector(c.transport);
   auto ping = conn.value()->OpenWriter(Spec(base + "-ping"));
-  if (!ping.ok()) return Fail(ping.error().message);
+  if (!ping.ok()) {
+    return Fail(ping.error().message);
+  }
   auto pong = OpenReaderRetry(*conn.value(), Spec(base + "-pong"), c.wait);
-  if (!pong.ok()) return Fail(pong.error().message);
-  if (auto st = ping.value()->WaitForReader(10'000'000'000); !st.ok()) return Fail(st.message());
+  if (!pong.ok()) {
+    return Fail(pong.error().message);
+  }
+  if (auto st = ping.value()->WaitForReader(10'000'000'000); !st.ok()) {
+    return Fail(st.message());
+  }
   std::vector<std::byte> buf(2048);
   hy::PacketDecoder dec;
   const int warmup = std::max(200, c.roundtrips / 10);
@@ -159,17 +189,27 @@ std::string PingMain(const Case& c, const std::string& base) {
   for (int i = 0; i < warmup + c.roundtrips; ++i) {
     const std::int64_t t0 = hy::MonotonicNs();
     const auto pkt = Encode(kPing, static_cast<std::uint64_t>(i), c.bytes);
-    if (auto st = ping.value()->Send(pkt); !st.ok()) return Fail(st.message());
-    if (ReceiveOne(*pong.value(), buf, dec, 10'000'000'000) != kPing) return Fail("no pong");
+    if (auto st = ping.value()->Send(pkt); !st.ok()) {
+      return Fail(st.message());
+    }
+    if (ReceiveOne(*pong.value(), buf, dec, 10'000'000'000) != kPing) {
+      return Fail("no pong");
+    }
     const std::int64_t t1 = hy::MonotonicNs();
-    if (i >= warmup) rtt.push_back(t1 - t0);
+    if (i >= warmup) {
+      rtt.push_back(t1 - t0);
+    }
   }
   const std::int64_t b0 = hy::MonotonicNs();
   for (int i = 0; i < c.blast; ++i) {
     const auto pkt = Encode(kBlast, static_cast<std::uint64_t>(i), c.bytes);
-    if (auto st = ping.value()->Send(pkt); !st.ok()) return Fail(st.message());
+    if (auto st = ping.value()->Send(pkt); !st.ok()) {
+      return Fail(st.message());
+    }
   }
-  if (ReceiveOne(*pong.value(), buf, dec, 30'000'000'000) != kDone) return Fail("no blast acknowledgement");
+  if (ReceiveOne(*pong.value(), buf, dec, 30'000'000'000) != kDone) {
+    return Fail("no blast acknowledgement");
+  }
   const std::int64_t b1 = hy::MonotonicNs();
   (void)ping.value()->Send(Encode(kStop, 0, c.bytes));
   std::sort(rtt.begin(), rtt.end());
@@ -206,17 +246,23 @@ std::string ReadAll(int fd) {
   char buf[512];
   for (;;) {
     const ssize_t n = read(fd, buf, sizeof buf);
-    if (n <= 0) break;
+    if (n <= 0) {
+      break;
+    }
     s.append(buf, static_cast<std::size_t>(n));
   }
-  while (!s.empty() && (s.back() == '\n')) s.pop_back();
+  while (!s.empty() && (s.back() == '\n')) {
+    s.pop_back();
+  }
   return s;
 }
 
 Result RunCase(const Case& c, int index) {
   const std::string base = "bench-" + std::to_string(getpid()) + "-" + std::to_string(index);
   int fds[2];
-  if (pipe(fds) != 0) return Result{c.label, c.bytes, 0, 0, -1, 0, false, "pipe"};
+  if (pipe(fds) != 0) {
+    return Result{c.label, c.bytes, 0, 0, -1, 0, false, "pipe"};
+  }
   if (c.transport == hy::Transport::kInproc) {
     const pid_t p = fork();
     if (p == 0) {
@@ -261,7 +307,9 @@ Result RunCase(const Case& c, int index) {
   waitpid(pinger, nullptr, 0);
   int status = 0;
   // The echo side exits on the stop message; do not wait forever if it was lost.
-  for (int i = 0; i < 200 && waitpid(echo, &status, WNOHANG) == 0; ++i) usleep(10000);
+  for (int i = 0; i < 200 && waitpid(echo, &status, WNOHANG) == 0; ++i) {
+    usleep(10000);
+  }
   kill(echo, SIGKILL);
   waitpid(echo, nullptr, 0);
   return Parse(c, line);
@@ -277,9 +325,13 @@ Result RunDdsperf(std::size_t bytes) {
     const std::string cmd = "(" + server_cmd + " >/dev/null 2>&1 &); sleep 0.3; " + client_cmd + " 2>&1";
     std::string out;
     FILE* f = popen(cmd.c_str(), "r");
-    if (!f) return out;
+    if (!f) {
+      return out;
+    }
     char buf[1024];
-    while (fgets(buf, sizeof buf, f)) out += buf;
+    while (fgets(buf, sizeof buf, f)) {
+      out += buf;
+    }
     pclose(f);
     return out;
   };
@@ -291,7 +343,9 @@ Result RunDdsperf(std::size_t bytes) {
   for (std::string line; std::getline(in, line);) {
     auto at50 = line.find(" 50% ");
     auto at99 = line.find(" 99% ");
-    if (at50 == std::string::npos || at99 == std::string::npos) continue;
+    if (at50 == std::string::npos || at99 == std::string::npos) {
+      continue;
+    }
     // ddsperf already reports half the round trip.
     p50.push_back(std::stod(line.substr(at50 + 5)));
     p99.push_back(std::stod(line.substr(at99 + 5)));
@@ -314,19 +368,27 @@ double DdsperfThroughput(std::size_t bytes) {
   const std::string cmd = "(taskset -c 0 ddsperf -D 3 pub size " + size +
                           " >/dev/null 2>&1 &); taskset -c 1 ddsperf -D 4 sub waitset 2>&1";
   FILE* f = popen(cmd.c_str(), "r");
-  if (!f) return 0;
+  if (!f) {
+    return 0;
+  }
   std::vector<double> rates;
   char buf[1024];
   while (fgets(buf, sizeof buf, f)) {
     std::string line(buf);
     auto at = line.find(" rate ");
-    if (at == std::string::npos) continue;
+    if (at == std::string::npos) {
+      continue;
+    }
     const double v = std::stod(line.substr(at + 6));
     const bool kilo = line.find("kS/s", at) != std::string::npos && line.find("kS/s", at) < line.find('(');
-    if (v > 0) rates.push_back(kilo ? v * 1000 : v);
+    if (v > 0) {
+      rates.push_back(kilo ? v * 1000 : v);
+    }
   }
   pclose(f);
-  if (rates.empty()) return 0;
+  if (rates.empty()) {
+    return 0;
+  }
   std::sort(rates.begin(), rates.end());
   return rates[rates.size() / 2];
 }
@@ -412,7 +474,9 @@ int main(int argc, char** argv) {
   }
   std::vector<Result> results;
   int index = 0;
-  for (const auto& c : cases) results.push_back(RunCase(c, index++));
+  for (const auto& c : cases) {
+    results.push_back(RunCase(c, index++));
+  }
   results.push_back(RawFutexFloor(roundtrips / 4));
 
   // DDS binds every address: measure it, and ddsperf, in a private network namespace.
@@ -456,8 +520,12 @@ int main(int argc, char** argv) {
     const Result* d = nullptr;
     const Result* p = nullptr;
     for (const auto& r : results) {
-      if (r.ok && r.bytes == bytes && r.label == "dds") d = &r;
-      if (r.ok && r.bytes == bytes && r.label == "ddsperf") p = &r;
+      if (r.ok && r.bytes == bytes && r.label == "dds") {
+        d = &r;
+      }
+      if (r.ok && r.bytes == bytes && r.label == "ddsperf") {
+        p = &r;
+      }
     }
     if (d && p && p->p50_us > 0) {
       std::printf("dds/ddsperf p50 ratio at %zu B: %.2f\n", bytes, d->p50_us / p->p50_us);
@@ -472,6 +540,8 @@ int main(int argc, char** argv) {
     }
   }
   bool all = true;
-  for (const auto& r : results) all = all && r.ok;
+  for (const auto& r : results) {
+    all = all && r.ok;
+  }
   return all ? 0 : 1;
 }

@@ -121,27 +121,35 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       events.push_back(e);
       f = on_peer;
     }
-    if (f) f(e);
+    if (f) {
+      f(e);
+    }
   }
 
   void ControlLoop() {
     const std::int64_t period = std::max<std::int64_t>(opts.lease_ns / 4, 5'000'000);
     std::int64_t next_hb = MonotonicNs() + period;
-    std::vector<std::byte> buf(64 * 1024);
+    std::vector<std::byte> buf(std::size_t{64} * 1024);
     while (!stop.load()) {
       const std::int64_t now = MonotonicNs();
       if (now >= next_hb) {
-        if (!Send(msg::Heartbeat{}).ok()) break;
+        if (!Send(msg::Heartbeat{}).ok()) {
+          break;
+        }
         next_hb = now + period;
       }
       pollfd p[2] = {{fd.get(), POLLIN, 0}, {wake.get(), POLLIN, 0}};
       const int timeout = static_cast<int>(std::max<std::int64_t>((next_hb - MonotonicNs()) / 1'000'000, 0));
-      if (poll(p, 2, timeout) <= 0) continue;
+      if (poll(p, 2, timeout) <= 0) {
+        continue;
+      }
       if (p[1].revents & POLLIN) {
         std::uint64_t v;
         (void)!read(wake.get(), &v, sizeof v);
       }
-      if (!(p[0].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      if (!(p[0].revents & (POLLIN | POLLHUP | POLLERR))) {
+        continue;
+      }
       bool gone = false;
       for (;;) {
         const ssize_t n = recv(fd.get(), buf.data(), buf.size(), MSG_DONTWAIT);
@@ -149,8 +157,12 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
           frames.Append(std::span(buf).first(static_cast<std::size_t>(n)));
           continue;
         }
-        if (n < 0 && errno == EINTR) continue;
-        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+        if (n < 0 && errno == EINTR) {
+          continue;
+        }
+        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+          break;
+        }
         gone = true;
         break;
       }
@@ -160,10 +172,14 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
           gone = true;
           break;
         }
-        if (!next->has_value()) break;
+        if (!next->has_value()) {
+          break;
+        }
         Handle(**next);
       }
-      if (gone) break;
+      if (gone) {
+        break;
+      }
     }
     if (!stop.load()) {
       connected = false;
@@ -186,10 +202,14 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
     switch (p.header.type_id) {
       case msg::kDeclared: {
         msg::Declared d;
-        if (!Parse(p, d)) return;
+        if (!Parse(p, d)) {
+          return;
+        }
         std::lock_guard lock(mu);
         auto it = pending.find(d.request_id);
-        if (it == pending.end()) return;
+        if (it == pending.end()) {
+          return;
+        }
         Pending& pe = it->second;
         if (d.service_id != 0) {
           // Register before the next message: the server may open a link right after this reply.
@@ -218,15 +238,21 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kOpenWriter: {
         msg::OpenWriter o;
-        if (!Parse(p, o)) return;
+        if (!Parse(p, o)) {
+          return;
+        }
         msg::WriterReady r;
         r.link_id = o.link_id;
         std::shared_ptr<Publisher::State> st;
         {
           std::lock_guard lock(mu);
           auto it = pubs.find(o.service_id);
-          if (it != pubs.end()) st = it->second;
-          if (st) link_sid[o.link_id] = o.service_id;
+          if (it != pubs.end()) {
+            st = it->second;
+          }
+          if (st) {
+            link_sid[o.link_id] = o.service_id;
+          }
         }
         if (!st) {
           r.error = "service withdrawn";
@@ -250,14 +276,20 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kLinkUp: {
         msg::LinkUp u;
-        if (!Parse(p, u)) return;
+        if (!Parse(p, u)) {
+          return;
+        }
         auto st = PubOfLink(u.link_id);
-        if (!st) return;
+        if (!st) {
+          return;
+        }
         PeerEvent e;
         {
           std::lock_guard lock(st->mu);
           for (auto& o : st->outs) {
-            if (o.link_id != u.link_id) continue;
+            if (o.link_id != u.link_id) {
+              continue;
+            }
             o.up = true;
             e.peer = o.peer;
             e.transport = o.writer->transport();
@@ -271,15 +303,21 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kOpenReader: {
         msg::OpenReader o;
-        if (!Parse(p, o)) return;
+        if (!Parse(p, o)) {
+          return;
+        }
         msg::ReaderReady r;
         r.link_id = o.link_id;
         std::shared_ptr<Subscription::State> st;
         {
           std::lock_guard lock(mu);
           auto it = subs.find(o.service_id);
-          if (it != subs.end()) st = it->second;
-          if (st) link_sid[o.link_id] = o.service_id;
+          if (it != subs.end()) {
+            st = it->second;
+          }
+          if (st) {
+            link_sid[o.link_id] = o.service_id;
+          }
         }
         if (!st) {
           r.error = "service withdrawn";
@@ -313,13 +351,17 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kLinkDown: {
         msg::LinkDown d;
-        if (!Parse(p, d)) return;
+        if (!Parse(p, d)) {
+          return;
+        }
         std::string service;
         Transport transport = Transport::kAuto;
         if (auto st = PubOfLink(d.link_id)) {
           std::lock_guard lock(st->mu);
           for (auto& o : st->outs) {
-            if (o.link_id == d.link_id) transport = o.writer->transport();
+            if (o.link_id == d.link_id) {
+              transport = o.writer->transport();
+            }
           }
           std::erase_if(st->outs, [&](auto& o) { return o.link_id == d.link_id; });
           service = st->service.key();
@@ -348,13 +390,19 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kMatchRefused: {
         msg::MatchRefused m;
-        if (!Parse(p, m)) return;
+        if (!Parse(p, m)) {
+          return;
+        }
         PeerEvent e;
         e.kind = PeerEvent::Kind::kRefused;
         {
           std::lock_guard lock(mu);
-          if (auto it = pubs.find(m.service_id); it != pubs.end()) e.service = it->second->service.key();
-          if (auto it = subs.find(m.service_id); it != subs.end()) e.service = it->second->service.key();
+          if (auto it = pubs.find(m.service_id); it != pubs.end()) {
+            e.service = it->second->service.key();
+          }
+          if (auto it = subs.find(m.service_id); it != subs.end()) {
+            e.service = it->second->service.key();
+          }
         }
         e.peer = m.peer;
         e.message = m.message;
@@ -364,7 +412,9 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kClientGone: {
         msg::ClientGone g;
-        if (!Parse(p, g)) return;
+        if (!Parse(p, g)) {
+          return;
+        }
         PeerEvent e;
         e.kind = PeerEvent::Kind::kClientGone;
         e.peer = g.name;
@@ -375,26 +425,34 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       }
       case msg::kPps: {
         msg::Pps m;
-        if (!Parse(p, m)) return;
+        if (!Parse(p, m)) {
+          return;
+        }
         std::function<void(std::uint64_t, std::int64_t)> f;
         {
           std::lock_guard lock(mu);
           pps_count = m.count;
           f = on_pps;
         }
-        if (f) f(m.count, m.server_wall_ns);
+        if (f) {
+          f(m.count, m.server_wall_ns);
+        }
         return;
       }
       case msg::kRunControl: {
         msg::RunControl m;
-        if (!Parse(p, m)) return;
+        if (!Parse(p, m)) {
+          return;
+        }
         std::function<void(RunState, const std::string&)> f;
         {
           std::lock_guard lock(mu);
           run_state = m.state;
           f = on_run;
         }
-        if (f) f(m.state, m.requested_by);
+        if (f) {
+          f(m.state, m.requested_by);
+        }
         return;
       }
       default:
@@ -405,20 +463,26 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
   std::shared_ptr<Publisher::State> PubOfLink(std::uint64_t link) {
     std::lock_guard lock(mu);
     auto l = link_sid.find(link);
-    if (l == link_sid.end()) return nullptr;
+    if (l == link_sid.end()) {
+      return nullptr;
+    }
     auto it = pubs.find(l->second);
     return it == pubs.end() ? nullptr : it->second;
   }
   std::shared_ptr<Subscription::State> SubOfLink(std::uint64_t link) {
     std::lock_guard lock(mu);
     auto l = link_sid.find(link);
-    if (l == link_sid.end()) return nullptr;
+    if (l == link_sid.end()) {
+      return nullptr;
+    }
     auto it = subs.find(l->second);
     return it == subs.end() ? nullptr : it->second;
   }
 
-  core::Result<std::uint32_t> Declare(Service s, WaitMode wait, Pending* out) {
-    if (auto st = Validate(s); !st.ok()) return st.error();
+  core::Result<std::uint32_t> Declare(const Service& s, WaitMode wait, Pending* out) {
+    if (auto st = Validate(s); !st.ok()) {
+      return st.error();
+    }
     std::uint32_t req = 0;
     {
       std::lock_guard lock(mu);
@@ -435,8 +499,12 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
                                  [&] { return pending[req].reply.has_value() || !connected.load(); });
     Pending pe = std::move(pending[req]);
     pending.erase(req);
-    if (!got || !pe.reply) return core::Error{"no answer from the server to the declaration of " + s.key()};
-    if (pe.reply->service_id == 0) return core::Error{pe.reply->message};
+    if (!got || !pe.reply) {
+      return core::Error{"no answer from the server to the declaration of " + s.key()};
+    }
+    if (pe.reply->service_id == 0) {
+      return core::Error{pe.reply->message};
+    }
     const std::uint32_t sid = pe.reply->service_id;
     *out = std::move(pe);
     return sid;
@@ -448,7 +516,9 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       pubs.erase(sid);
       subs.erase(sid);
     }
-    if (connected.load()) (void)Send(msg::Withdraw{sid});
+    if (connected.load()) {
+      (void)Send(msg::Withdraw{sid});
+    }
   }
 };
 
@@ -457,8 +527,12 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
 Publisher::Publisher(Service s) : service_(std::move(s)) {}
 
 Publisher::~Publisher() {
-  if (!state_) return;
-  if (auto o = state_->owner.lock()) o->Withdraw(state_->service_id);
+  if (!state_) {
+    return;
+  }
+  if (auto o = state_->owner.lock()) {
+    o->Withdraw(state_->service_id);
+  }
   std::lock_guard lock(state_->mu);
   state_->outs.clear();
 }
@@ -477,12 +551,18 @@ core::Status Publisher::Publish(std::span<const std::byte> payload, PublishTags 
   h.true_time_ns = tags.true_time_ns;
   st.buf.resize(kPacketOverhead + payload.size());
   auto n = EncodePacketInto(h, payload, st.buf);
-  if (!n.ok()) return n.error();
+  if (!n.ok()) {
+    return n.error();
+  }
   core::Status result;
   for (auto& o : st.outs) {
-    if (!o.up) continue;
+    if (!o.up) {
+      continue;
+    }
     if (!o.matched) {
-      if (!o.writer->WaitForReader(0).ok()) continue;
+      if (!o.writer->WaitForReader(0).ok()) {
+        continue;
+      }
       o.matched = true;
     }
     if (auto s = o.writer->Send(std::span(st.buf).first(*n)); !s.ok() && result.ok()) {
@@ -496,7 +576,9 @@ std::size_t Publisher::consumer_count() const {
   std::lock_guard lock(state_->mu);
   std::size_t n = 0;
   for (auto& o : state_->outs) {
-    if (o.up && !o.matched && o.writer->WaitForReader(0).ok()) o.matched = true;
+    if (o.up && !o.matched && o.writer->WaitForReader(0).ok()) {
+      o.matched = true;
+    }
     n += o.up && o.matched ? 1 : 0;
   }
   return n;
@@ -509,15 +591,20 @@ std::uint64_t Publisher::published() const {
 
 // ---- Subscription ----
 
-Subscription::Subscription(Service s, WaitMode /*wait*/, std::weak_ptr<ClientImpl> /*owner*/)
-    : service_(std::move(s)) {}
+Subscription::Subscription(Service s) : service_(std::move(s)) {}
 
 Subscription::~Subscription() {
-  if (!state_) return;
+  if (!state_) {
+    return;
+  }
   state_->stop = true;
   state_->cv.notify_all();
-  if (state_->thread.joinable()) state_->thread.join();
-  if (auto o = state_->owner.lock()) o->Withdraw(state_->service_id);
+  if (state_->thread.joinable()) {
+    state_->thread.join();
+  }
+  if (auto o = state_->owner.lock()) {
+    o->Withdraw(state_->service_id);
+  }
   std::lock_guard lock(state_->mu);
   state_->reader.reset();
 }
@@ -527,13 +614,19 @@ namespace {
 // Reports the writer gone once when the connector notices it before the server does.
 void CheckAlive(Subscription::State& st, const std::shared_ptr<LinkReader>& r, std::uint64_t link) {
   const std::int64_t now = MonotonicNs();
-  if (now < st.next_alive_check) return;
+  if (now < st.next_alive_check) {
+    return;
+  }
   st.next_alive_check = now + 2'000'000;
-  if (r->WriterAlive()) return;
+  if (r->WriterAlive()) {
+    return;
+  }
   PeerEvent e;
   {
     std::lock_guard lock(st.mu);
-    if (st.link_id != link || st.lost_reported) return;
+    if (st.link_id != link || st.lost_reported) {
+      return;
+    }
     st.lost_reported = true;
     st.reader.reset();
     e.peer = st.provider;
@@ -543,7 +636,9 @@ void CheckAlive(Subscription::State& st, const std::shared_ptr<LinkReader>& r, s
   e.service = st.service.key();
   e.message = r->transport() == Transport::kDds ? "liveliness lease expired" : "writer closed";
   e.source = "transport";
-  if (auto o = st.owner.lock()) o->Emit(e);
+  if (auto o = st.owner.lock()) {
+    o->Emit(e);
+  }
 }
 
 std::optional<Message> DecodeInto(Subscription::State& st, std::size_t n) {
@@ -552,7 +647,9 @@ std::optional<Message> DecodeInto(Subscription::State& st, std::size_t n) {
     std::lock_guard lock(st.stats_mu);
     st.stats = st.decoder.counters();
   }
-  if (!d.ok()) return std::nullopt;
+  if (!d.ok()) {
+    return std::nullopt;
+  }
   Message m;
   m.header = d.packet.header;
   m.payload.assign(d.packet.payload.begin(), d.packet.payload.end());
@@ -571,15 +668,21 @@ core::Result<std::optional<Message>> Subscription::Poll() {
     r = st.reader;
     link = st.link_id;
   }
-  if (!r) return std::optional<Message>{};
+  if (!r) {
+    return std::optional<Message>{};
+  }
   for (;;) {
     auto n = r->TryReceive(st.buf);
-    if (!n.ok()) return n.error();
+    if (!n.ok()) {
+      return n.error();
+    }
     if (*n == 0) {
       CheckAlive(st, r, link);
       return std::optional<Message>{};
     }
-    if (auto m = DecodeInto(st, *n)) return m;
+    if (auto m = DecodeInto(st, *n)) {
+      return m;
+    }
   }
 }
 
@@ -593,10 +696,14 @@ core::Result<std::optional<std::size_t>> Subscription::PollInto(PacketHeader& he
     r = st.reader;
     link = st.link_id;
   }
-  if (!r) return std::optional<std::size_t>{};
+  if (!r) {
+    return std::optional<std::size_t>{};
+  }
   for (;;) {
     auto n = r->TryReceive(st.buf);
-    if (!n.ok()) return n.error();
+    if (!n.ok()) {
+      return n.error();
+    }
     if (*n == 0) {
       CheckAlive(st, r, link);
       return std::optional<std::size_t>{};
@@ -606,14 +713,17 @@ core::Result<std::optional<std::size_t>> Subscription::PollInto(PacketHeader& he
       std::lock_guard lock(st.stats_mu);
       st.stats = st.decoder.counters();
     }
-    if (!d.ok()) continue;
+    if (!d.ok()) {
+      continue;
+    }
     if (d.packet.payload.size() > payload.size()) {
       return core::Error{fmt::format("{}: payload of {} bytes does not fit the {} byte buffer",
                                      st.service.key(), d.packet.payload.size(), payload.size())};
     }
     header = d.packet.header;
-    if (!d.packet.payload.empty())
+    if (!d.packet.payload.empty()) {
       std::memcpy(payload.data(), d.packet.payload.data(), d.packet.payload.size());
+    }
     return std::optional<std::size_t>{d.packet.payload.size()};
   }
 }
@@ -634,15 +744,23 @@ core::Result<std::optional<Message>> Subscription::Wait(std::int64_t timeout_ns)
       link = st.link_id;
     }
     const std::int64_t left = deadline - MonotonicNs();
-    if (!r) return std::optional<Message>{};
+    if (!r) {
+      return std::optional<Message>{};
+    }
     auto n = r->Receive(st.buf, std::clamp<std::int64_t>(left, 0, 20'000'000));
-    if (!n.ok()) return n.error();
+    if (!n.ok()) {
+      return n.error();
+    }
     if (*n > 0) {
-      if (auto m = DecodeInto(st, *n)) return m;
+      if (auto m = DecodeInto(st, *n)) {
+        return m;
+      }
       continue;
     }
     CheckAlive(st, r, link);
-    if (MonotonicNs() >= deadline || st.stop.load()) return std::optional<Message>{};
+    if (MonotonicNs() >= deadline || st.stop.load()) {
+      return std::optional<Message>{};
+    }
   }
 }
 
@@ -669,11 +787,17 @@ PacketCounters Subscription::counters() const {
 // ---- Client ----
 
 core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
-  if (options.name.empty()) return core::Error{"client name is empty"};
+  if (options.name.empty()) {
+    return core::Error{"client name is empty"};
+  }
   auto where = ParseHostPort(options.server, kDefaultServerPort);
-  if (!where.ok()) return where.error();
+  if (!where.ok()) {
+    return where.error();
+  }
   auto fd = ConnectTcp(*where, options.connect_timeout_ns);
-  if (!fd.ok()) return fd.error();
+  if (!fd.ok()) {
+    return fd.error();
+  }
   auto impl = std::make_shared<ClientImpl>();
   impl->opts = std::move(options);
   impl->fd = std::move(fd).value();
@@ -683,13 +807,17 @@ core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
   h.pid = static_cast<std::uint32_t>(getpid());
   h.host_id = impl->opts.host_id.empty() ? HostIdentity() : impl->opts.host_id;
   h.lease_ns = impl->opts.lease_ns;
-  if (auto st = impl->Send(h); !st.ok()) return core::Error{"hello: " + st.message()};
+  if (auto st = impl->Send(h); !st.ok()) {
+    return core::Error{"hello: " + st.message()};
+  }
   // The first answer is Welcome or Refused.
   const std::int64_t deadline = MonotonicNs() + impl->opts.connect_timeout_ns;
   std::vector<std::byte> buf(4096);
   for (;;) {
     auto next = impl->frames.Next();
-    if (!next.ok()) return core::Error{"server: " + next.error().message};
+    if (!next.ok()) {
+      return core::Error{"server: " + next.error().message};
+    }
     if (next->has_value()) {
       const PacketView& p = **next;
       if (p.header.type_id == msg::kRefused) {
@@ -698,7 +826,9 @@ core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
         return core::Error{"server refused: " + r.message};
       }
       msg::Welcome w;
-      if (auto st = DecodeTyped(p, w); !st.ok()) return core::Error{"server: " + st.message()};
+      if (auto st = DecodeTyped(p, w); !st.ok()) {
+        return core::Error{"server: " + st.message()};
+      }
       impl->run_state = w.run_state;
       impl->pps_count = w.pps_count;
       break;
@@ -709,7 +839,9 @@ core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
       return core::Error{"no welcome from the server"};
     }
     const ssize_t n = recv(impl->fd.get(), buf.data(), buf.size(), 0);
-    if (n <= 0) return core::Error{"server closed the connection during hello"};
+    if (n <= 0) {
+      return core::Error{"server closed the connection during hello"};
+    }
     impl->frames.Append(std::span(buf).first(static_cast<std::size_t>(n)));
   }
   ClientImpl* raw = impl.get();
@@ -720,8 +852,12 @@ core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
 }
 
 Client::~Client() {
-  if (!impl_) return;
-  if (impl_->connected.load()) (void)impl_->Send(msg::Bye{});
+  if (!impl_) {
+    return;
+  }
+  if (impl_->connected.load()) {
+    (void)impl_->Send(msg::Bye{});
+  }
   impl_->stop = true;
   std::uint64_t one = 1;
   (void)!write(impl_->wake.get(), &one, sizeof one);
@@ -750,7 +886,9 @@ core::Result<std::shared_ptr<Publisher>> Client::Provide(Service s) {
   s.role = Role::kProvider;
   ClientImpl::Pending pe;
   auto sid = impl_->Declare(s, WaitMode::kBlocking, &pe);
-  if (!sid.ok()) return sid.error();
+  if (!sid.ok()) {
+    return sid.error();
+  }
   auto p = std::make_shared<Publisher>(s);
   p->state_ = pe.pub;
   return p;
@@ -761,15 +899,19 @@ core::Result<std::shared_ptr<Subscription>> Client::Consume(Service s, WaitMode 
   s.role = Role::kConsumer;
   ClientImpl::Pending pe;
   auto sid = impl_->Declare(s, wait, &pe);
-  if (!sid.ok()) return sid.error();
-  auto sub = std::make_shared<Subscription>(s, wait, impl_);
+  if (!sid.ok()) {
+    return sid.error();
+  }
+  auto sub = std::make_shared<Subscription>(s);
   sub->state_ = pe.sub;
   if (callback) {
     Subscription* raw = sub.get();
     sub->state_->thread = std::thread([raw, cb = std::move(callback)] {
       while (!raw->state_->stop.load()) {
         auto m = raw->Wait(50'000'000);
-        if (m.ok() && m->has_value()) cb(**m);
+        if (m.ok() && m->has_value()) {
+          cb(**m);
+        }
       }
     });
   }

@@ -103,7 +103,7 @@ class Subscription {
   const Service& service() const { return service_; }
 
   struct State;
-  Subscription(Service s, WaitMode wait, std::weak_ptr<ClientImpl> owner);
+  explicit Subscription(Service s);
   ~Subscription();
   std::shared_ptr<State> state_;
 

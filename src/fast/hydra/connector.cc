@@ -23,7 +23,9 @@ std::string_view ToString(Transport t) {
 
 core::Result<Transport> ParseTransport(std::string_view s) {
   for (Transport t : {Transport::kAuto, Transport::kInproc, Transport::kShm, Transport::kDds}) {
-    if (ToString(t) == s) return t;
+    if (ToString(t) == s) {
+      return t;
+    }
   }
   return core::Error{fmt::format("unknown transport '{}' (auto, inproc, shm or dds)", s)};
 }

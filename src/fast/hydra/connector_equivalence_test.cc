@@ -13,7 +13,9 @@ std::vector<std::vector<std::byte>> Stream() {
   std::vector<std::vector<std::byte>> out;
   for (std::uint32_t i = 0; i < 400; ++i) {
     std::vector<std::byte> payload((i * 37) % 1000 + (i % 5 == 0 ? 0 : 1));
-    for (std::size_t k = 0; k < payload.size(); ++k) payload[k] = static_cast<std::byte>((i + k * 13) & 0xFF);
+    for (std::size_t k = 0; k < payload.size(); ++k) {
+      payload[k] = static_cast<std::byte>((i + k * 13) & 0xFF);
+    }
     PacketHeader h;
     h.type_id = 100 + i % 3;
     h.sequence = i;
@@ -40,7 +42,9 @@ std::vector<std::vector<std::byte>> RunThrough(Transport t,
   auto r = c.value()->OpenReader(spec, WaitMode::kBlocking);
   EXPECT_TRUE(r.ok()) << r.error().message;
   std::vector<std::vector<std::byte>> got;
-  if (!w.ok() || !r.ok()) return got;
+  if (!w.ok() || !r.ok()) {
+    return got;
+  }
   EXPECT_TRUE(w.value()->WaitForReader(10'000'000'000).ok());
   std::vector<std::byte> buf(2048);
   PacketDecoder dec;
@@ -53,7 +57,9 @@ std::vector<std::vector<std::byte>> RunThrough(Transport t,
     }
     auto n = r.value()->Receive(buf, 5'000'000'000);
     EXPECT_TRUE(n.ok());
-    if (!n.ok() || *n == 0) break;  // a 5 s silence is a failure the comparison reports
+    if (!n.ok() || *n == 0) {
+      break;  // a 5 s silence is a failure the comparison reports
+    }
     got.emplace_back(buf.begin(), buf.begin() + static_cast<long>(*n));
     EXPECT_TRUE(dec.Decode(got.back()).ok());
   }
@@ -65,7 +71,9 @@ std::vector<std::vector<std::byte>> RunThrough(Transport t,
 TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
   // DDS binds every address: keep it inside a network namespace of this test's own.
   const std::string why = testing::EnterPrivateNetworkNamespace();
-  if (!why.empty()) GTEST_SKIP() << why;
+  if (!why.empty()) {
+    GTEST_SKIP() << why;
+  }
   const auto stream = Stream();
   const auto inproc = RunThrough(Transport::kInproc, stream);
   const auto shm = RunThrough(Transport::kShm, stream);
@@ -86,7 +94,9 @@ TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
 // newest message, once.
 TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector) {
   const std::string why = testing::EnterPrivateNetworkNamespace();
-  if (!why.empty()) GTEST_SKIP() << why;
+  if (!why.empty()) {
+    GTEST_SKIP() << why;
+  }
   const auto stream = Stream();
   std::vector<Transport> transports = {Transport::kInproc, Transport::kShm};
 #if !defined(__SANITIZE_THREAD__)
@@ -104,7 +114,9 @@ TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector)
     auto r = c.value()->OpenReader(spec, WaitMode::kBlocking);
     ASSERT_TRUE(r.ok()) << r.error().message;
     ASSERT_TRUE(w.value()->WaitForReader(10'000'000'000).ok());
-    for (int i = 0; i < 5; ++i) ASSERT_TRUE(w.value()->Send(stream[static_cast<std::size_t>(i)]).ok());
+    for (int i = 0; i < 5; ++i) {
+      ASSERT_TRUE(w.value()->Send(stream[static_cast<std::size_t>(i)]).ok());
+    }
     std::vector<std::byte> buf(2048);
     auto n = r.value()->Receive(buf, 5'000'000'000);
     ASSERT_TRUE(n.ok());
@@ -120,7 +132,9 @@ TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector)
 // send waits for the send timeout and fails; nothing is dropped, the reader then gets all in order.
 TEST(ConnectorEquivalence, ReliableSendFailsAfterTheTimeoutWhenDepthMessagesAreUnread) {
   const std::string why = testing::EnterPrivateNetworkNamespace();
-  if (!why.empty()) GTEST_SKIP() << why;
+  if (!why.empty()) {
+    GTEST_SKIP() << why;
+  }
   const auto stream = Stream();
   std::vector<std::pair<Transport, std::string>> cases = {
       {Transport::kInproc, "ring full for 50 ms: the reader is not draining"},
@@ -141,8 +155,9 @@ TEST(ConnectorEquivalence, ReliableSendFailsAfterTheTimeoutWhenDepthMessagesAreU
     auto r = c.value()->OpenReader(spec, WaitMode::kBlocking);
     ASSERT_TRUE(r.ok()) << r.error().message;
     ASSERT_TRUE(w.value()->WaitForReader(10'000'000'000).ok());
-    for (std::size_t i = 0; i < 4; ++i)
+    for (std::size_t i = 0; i < 4; ++i) {
       ASSERT_TRUE(w.value()->Send(stream[i]).ok()) << ToString(t) << " " << i;
+    }
     auto full = w.value()->Send(stream[4]);
     ASSERT_FALSE(full.ok()) << ToString(t);
     EXPECT_EQ(full.message(), message);

@@ -20,9 +20,15 @@ std::string_view ToString(RunState s) {
 }
 
 core::Result<RunState> ParseRunCommand(std::string_view s) {
-  if (s == "start") return RunState::kRunning;
-  if (s == "pause") return RunState::kPaused;
-  if (s == "stop") return RunState::kStopped;
+  if (s == "start") {
+    return RunState::kRunning;
+  }
+  if (s == "pause") {
+    return RunState::kPaused;
+  }
+  if (s == "stop") {
+    return RunState::kStopped;
+  }
   return core::Error{fmt::format("unknown run command '{}' (start, pause or stop)", s)};
 }
 
@@ -32,11 +38,14 @@ core::Result<std::optional<PacketView>> FrameAssembler::Next() {
     buf_.erase(buf_.begin(), buf_.begin() + static_cast<long>(consumed_));
     consumed_ = 0;
   }
-  if (buf_.size() < kPacketOverhead) return std::optional<PacketView>{};
+  if (buf_.size() < kPacketOverhead) {
+    return std::optional<PacketView>{};
+  }
   auto le = [&](std::size_t at, int n) {
     std::uint32_t v = 0;
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
       v |= static_cast<std::uint32_t>(static_cast<std::uint8_t>(buf_[at + i])) << (8 * i);
+    }
     return v;
   };
   const std::uint32_t length = le(12, 4);
@@ -46,12 +55,15 @@ core::Result<std::optional<PacketView>> FrameAssembler::Next() {
     return core::Error{fmt::format("corrupt control stream: {}: {}", ToString(*d.reason), d.detail)};
   }
   const std::size_t want = kPacketOverhead + length;
-  if (buf_.size() < want) return std::optional<PacketView>{};
+  if (buf_.size() < want) {
+    return std::optional<PacketView>{};
+  }
   current_.assign(buf_.begin(), buf_.begin() + static_cast<long>(want));
   consumed_ = want;
   Decoded d = decoder_.Decode(current_);
-  if (!d.ok())
+  if (!d.ok()) {
     return core::Error{fmt::format("corrupt control stream: {}: {}", ToString(*d.reason), d.detail)};
+  }
   return std::optional<PacketView>{d.packet};
 }
 

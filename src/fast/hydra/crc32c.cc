@@ -16,7 +16,9 @@ constexpr std::array<std::uint32_t, 256> MakeTable() {
   std::array<std::uint32_t, 256> t{};
   for (std::uint32_t i = 0; i < 256; ++i) {
     std::uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ kPoly : c >> 1;
+    for (int k = 0; k < 8; ++k) {
+      c = (c & 1u) ? (c >> 1) ^ kPoly : c >> 1;
+    }
     t[i] = c;
   }
   return t;
@@ -56,13 +58,17 @@ bool HaveSse42() {
 
 std::uint32_t Crc32cPortable(std::span<const std::byte> data, std::uint32_t crc) {
   std::uint32_t c = ~crc;
-  for (std::byte b : data) c = kTable[(c ^ static_cast<std::uint8_t>(b)) & 0xFFu] ^ (c >> 8);
+  for (std::byte b : data) {
+    c = kTable[(c ^ static_cast<std::uint8_t>(b)) & 0xFFu] ^ (c >> 8);
+  }
   return ~c;
 }
 
 std::uint32_t Crc32c(std::span<const std::byte> data, std::uint32_t crc) {
 #if defined(__x86_64__)
-  if (HaveSse42()) return Crc32cSse42(data, crc);
+  if (HaveSse42()) {
+    return Crc32cSse42(data, crc);
+  }
 #endif
   return Crc32cPortable(data, crc);
 }

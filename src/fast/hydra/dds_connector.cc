@@ -24,13 +24,19 @@ struct TopicEnds {
 };
 
 core::Result<TopicEnds> MakeTopic(const LinkSpec& spec) {
-  if (spec.name.empty() || spec.max_message_bytes == 0) return core::Error{"bad DDS link spec"};
+  if (spec.name.empty() || spec.max_message_bytes == 0) {
+    return core::Error{"bad DDS link spec"};
+  }
   auto part = Participant::Get(spec.dds_domain, spec.lease_ns);
-  if (!part.ok()) return part.error();
+  if (!part.ok()) {
+    return part.error();
+  }
   const std::string name = DdsTopicName(spec.name);
   const dds_entity_t t =
       dds_create_topic(part.value()->get(), &fast_hydra_Frame_desc, name.c_str(), nullptr, nullptr);
-  if (t < 0) return core::Error{fmt::format("dds_create_topic {}: {}", name, RetcodeName(t))};
+  if (t < 0) {
+    return core::Error{fmt::format("dds_create_topic {}: {}", name, RetcodeName(t))};
+  }
   return TopicEnds{std::move(part).value(), Entity(t)};
 }
 
@@ -59,7 +65,9 @@ class DdsWriter final : public LinkWriter {
       return core::Error{
           fmt::format("DDS link full for {} ms: the reader is not draining", timeout_ns_ / 1000000)};
     }
-    if (rc != DDS_RETCODE_OK) return core::Error{fmt::format("dds_write: {}", RetcodeName(rc))};
+    if (rc != DDS_RETCODE_OK) {
+      return core::Error{fmt::format("dds_write: {}", RetcodeName(rc))};
+    }
     return {};
   }
 
@@ -68,8 +76,12 @@ class DdsWriter final : public LinkWriter {
     for (;;) {
       dds_publication_matched_status_t st{};
       const dds_return_t rc = dds_get_publication_matched_status(writer_.get(), &st);
-      if (rc != DDS_RETCODE_OK) return core::Error{fmt::format("publication status: {}", RetcodeName(rc))};
-      if (st.current_count > 0) return {};
+      if (rc != DDS_RETCODE_OK) {
+        return core::Error{fmt::format("publication status: {}", RetcodeName(rc))};
+      }
+      if (st.current_count > 0) {
+        return {};
+      }
       if (std::chrono::steady_clock::now() >= deadline) {
         return core::Error{fmt::format("no DDS reader matched within {} ms", timeout_ns / 1000000)};
       }
@@ -101,8 +113,12 @@ class DdsReader final : public LinkReader {
 
   core::Result<std::size_t> TryReceive(std::span<std::byte> buf) override {
     if (next_ == batch_.size()) {
-      if (auto st = TakeBatch(); !st.ok()) return st.error();
-      if (batch_.empty()) return std::size_t{0};
+      if (auto st = TakeBatch(); !st.ok()) {
+        return st.error();
+      }
+      if (batch_.empty()) {
+        return std::size_t{0};
+      }
     }
     const std::vector<std::byte>& m = batch_[next_];
     if (m.size() > buf.size()) {
@@ -117,16 +133,24 @@ class DdsReader final : public LinkReader {
 
   core::Result<std::size_t> Receive(std::span<std::byte> buf, std::int64_t timeout_ns) override {
     auto r = TryReceive(buf);
-    if (!r.ok() || *r > 0) return r;
+    if (!r.ok() || *r > 0) {
+      return r;
+    }
     const dds_return_t w = dds_waitset_wait(waitset_.get(), nullptr, 0, timeout_ns);
-    if (w < 0) return core::Error{fmt::format("dds_waitset_wait: {}", RetcodeName(w))};
+    if (w < 0) {
+      return core::Error{fmt::format("dds_waitset_wait: {}", RetcodeName(w))};
+    }
     return TryReceive(buf);
   }
 
   bool WriterAlive() override {
     dds_liveliness_changed_status_t st{};
-    if (dds_get_liveliness_changed_status(reader_.get(), &st) != DDS_RETCODE_OK) return false;
-    if (st.alive_count > 0) seen_alive_ = true;
+    if (dds_get_liveliness_changed_status(reader_.get(), &st) != DDS_RETCODE_OK) {
+      return false;
+    }
+    if (st.alive_count > 0) {
+      seen_alive_ = true;
+    }
     return !(seen_alive_ && st.alive_count == 0);
   }
 
@@ -139,15 +163,23 @@ class DdsReader final : public LinkReader {
     batch_.clear();
     next_ = 0;
     const dds_return_t n = dds_take(reader_.get(), samples, info, kBatch, kBatch);
-    if (n < 0) return core::Error{fmt::format("dds_take: {}", RetcodeName(n))};
+    if (n < 0) {
+      return core::Error{fmt::format("dds_take: {}", RetcodeName(n))};
+    }
     for (int i = 0; i < n; ++i) {
-      if (!info[i].valid_data) continue;  // a dispose or no-writers notification, not data
+      if (!info[i].valid_data) {
+        continue;  // a dispose or no-writers notification, not data
+      }
       const auto* f = static_cast<const fast_hydra_Frame*>(samples[i]);
-      if (f->data._length == 0) continue;
+      if (f->data._length == 0) {
+        continue;
+      }
       const auto* p = reinterpret_cast<const std::byte*>(f->data._buffer);
       batch_.emplace_back(p, p + f->data._length);
     }
-    if (n > 0) dds_return_loan(reader_.get(), samples, n);
+    if (n > 0) {
+      dds_return_loan(reader_.get(), samples, n);
+    }
     return {};
   }
 
@@ -166,31 +198,45 @@ class DdsConnectorImpl final : public Connector {
 
   core::Result<std::unique_ptr<LinkWriter>> OpenWriter(const LinkSpec& spec) override {
     auto ends = MakeTopic(spec);
-    if (!ends.ok()) return ends.error();
+    if (!ends.ok()) {
+      return ends.error();
+    }
     Qos qos;
     dds::ApplyLinkQos(spec, qos);
     const dds_entity_t w = dds_create_writer(ends->participant->get(), ends->topic.get(), qos.get(), nullptr);
-    if (w < 0) return core::Error{fmt::format("dds_create_writer {}: {}", spec.name, RetcodeName(w))};
+    if (w < 0) {
+      return core::Error{fmt::format("dds_create_writer {}: {}", spec.name, RetcodeName(w))};
+    }
     return std::unique_ptr<LinkWriter>(
         new DdsWriter(std::move(ends).value(), Entity(w), spec.max_message_bytes, spec.send_timeout_ns));
   }
 
   core::Result<std::unique_ptr<LinkReader>> OpenReader(const LinkSpec& spec, WaitMode /*wait*/) override {
     auto ends = MakeTopic(spec);
-    if (!ends.ok()) return ends.error();
+    if (!ends.ok()) {
+      return ends.error();
+    }
     Qos qos;
     dds::ApplyLinkQos(spec, qos);
     const dds_entity_t r = dds_create_reader(ends->participant->get(), ends->topic.get(), qos.get(), nullptr);
-    if (r < 0) return core::Error{fmt::format("dds_create_reader {}: {}", spec.name, RetcodeName(r))};
+    if (r < 0) {
+      return core::Error{fmt::format("dds_create_reader {}: {}", spec.name, RetcodeName(r))};
+    }
     Entity reader(r);
     const dds_entity_t cond = dds_create_readcondition(r, DDS_ANY_STATE);
-    if (cond < 0) return core::Error{fmt::format("dds_create_readcondition: {}", RetcodeName(cond))};
+    if (cond < 0) {
+      return core::Error{fmt::format("dds_create_readcondition: {}", RetcodeName(cond))};
+    }
     Entity c(cond);
     const dds_entity_t ws = dds_create_waitset(ends->participant->get());
-    if (ws < 0) return core::Error{fmt::format("dds_create_waitset: {}", RetcodeName(ws))};
+    if (ws < 0) {
+      return core::Error{fmt::format("dds_create_waitset: {}", RetcodeName(ws))};
+    }
     Entity waitset(ws);
     const dds_return_t rc = dds_waitset_attach(ws, cond, 0);
-    if (rc != DDS_RETCODE_OK) return core::Error{fmt::format("dds_waitset_attach: {}", RetcodeName(rc))};
+    if (rc != DDS_RETCODE_OK) {
+      return core::Error{fmt::format("dds_waitset_attach: {}", RetcodeName(rc))};
+    }
     return std::unique_ptr<LinkReader>(
         new DdsReader(std::move(ends).value(), std::move(reader), std::move(waitset), std::move(c)));
   }

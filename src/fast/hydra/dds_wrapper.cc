@@ -13,7 +13,9 @@ std::string RetcodeName(dds_return_t rc) {
 }
 
 void Entity::Reset() {
-  if (e_ > 0) dds_delete(e_);
+  if (e_ > 0) {
+    dds_delete(e_);
+  }
   e_ = 0;
 }
 
@@ -40,7 +42,9 @@ std::map<std::uint32_t, std::weak_ptr<Participant>> g_participants;
 
 core::Result<std::shared_ptr<Participant>> Participant::Get(std::uint32_t domain, std::int64_t lease_ns) {
   std::lock_guard lock(g_mu);
-  if (auto p = g_participants[domain].lock()) return p;
+  if (auto p = g_participants[domain].lock()) {
+    return p;
+  }
   // The participant lease bounds how fast a dead process is noticed (DESIGN.md section 9).
   // A user's CYCLONEDDS_URI (interfaces, peers) still applies; the lease fragment comes last and wins.
   const char* user = std::getenv("CYCLONEDDS_URI");
@@ -56,7 +60,9 @@ core::Result<std::shared_ptr<Participant>> Participant::Get(std::uint32_t domain
   }
   Entity dom(d > 0 ? d : 0);
   const dds_entity_t p = dds_create_participant(domain, nullptr, nullptr);
-  if (p < 0) return core::Error{fmt::format("dds_create_participant({}): {}", domain, RetcodeName(p))};
+  if (p < 0) {
+    return core::Error{fmt::format("dds_create_participant({}): {}", domain, RetcodeName(p))};
+  }
   auto part = std::shared_ptr<Participant>(new Participant(std::move(dom), Entity(p)));
   g_participants[domain] = part;
   return part;

@@ -63,7 +63,9 @@ core::Result<std::unique_ptr<Client>> Connect(const DemoOptions& o, Printer& p) 
   co.server = o.server;
   co.lease_ns = o.lease_ns;
   auto c = Client::Connect(co);
-  if (!c.ok()) return c;
+  if (!c.ok()) {
+    return c;
+  }
   c.value()->OnPeer([&p](const PeerEvent& e) { p.Event(e); });
   c.value()->OnRunControl([&p](RunState s, const std::string& by) {
     p.Line(fmt::format("run {} {} {}", MonotonicNs(), ToString(s), by));
@@ -85,7 +87,9 @@ int RunServer(const ServerOptions& options, const std::atomic<bool>& stop, std::
     return 1;
   }
   p.Line("ready");
-  while (!stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  while (!stop.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   return 0;
 }
 
@@ -118,7 +122,9 @@ int RunDemoProvider(const DemoOptions& o, const std::atomic<bool>& stop, std::os
     }
     next += period;
     const std::int64_t wait = next - MonotonicNs();
-    if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
+    if (wait > 0) {
+      std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
+    }
   }
   return 0;
 }

@@ -70,7 +70,9 @@ class InprocWriter final : public LinkWriter {
     ring_.CloseWriter();
     std::lock_guard lock(Registry().mu);
     auto it = Registry().links.find(name_);
-    if (it != Registry().links.end() && it->second.lock() == block_) Registry().links.erase(it);
+    if (it != Registry().links.end() && it->second.lock() == block_) {
+      Registry().links.erase(it);
+    }
   }
   Transport transport() const override { return Transport::kInproc; }
   core::Status Send(std::span<const std::byte> m) override { return ring_.Push(m, timeout_); }
@@ -121,11 +123,15 @@ class InprocConnectorImpl final : public Connector {
  public:
   Transport transport() const override { return Transport::kInproc; }
   core::Result<std::unique_ptr<LinkWriter>> OpenWriter(const LinkSpec& spec) override {
-    if (auto st = CheckSpec(spec); !st.ok()) return st.error();
+    if (auto st = CheckSpec(spec); !st.ok()) {
+      return st.error();
+    }
     const std::size_t n = RingBlockBytes(spec.delivery, spec.depth, spec.max_message_bytes);
     std::lock_guard lock(Registry().mu);
     auto& slot = Registry().links[spec.name];
-    if (!slot.expired()) return core::Error{fmt::format("inproc link '{}' already has a writer", spec.name)};
+    if (!slot.expired()) {
+      return core::Error{fmt::format("inproc link '{}' already has a writer", spec.name)};
+    }
     auto block = std::make_shared<InprocBlock>(n);
     std::memset(block->mem, 0, n);
     RingInit(block->mem, n, spec.delivery, spec.depth, spec.max_message_bytes);
@@ -137,9 +143,13 @@ class InprocConnectorImpl final : public Connector {
     {
       std::lock_guard lock(Registry().mu);
       auto it = Registry().links.find(spec.name);
-      if (it != Registry().links.end()) block = it->second.lock();
+      if (it != Registry().links.end()) {
+        block = it->second.lock();
+      }
     }
-    if (!block) return core::Error{fmt::format("inproc link '{}' has no writer", spec.name)};
+    if (!block) {
+      return core::Error{fmt::format("inproc link '{}' has no writer", spec.name)};
+    }
     if (block->reader_attached.exchange(true)) {
       return core::Error{fmt::format("inproc link '{}' already has a reader", spec.name)};
     }
@@ -153,7 +163,9 @@ class Mapping {
  public:
   Mapping(void* p, std::size_t n) : p_(p), n_(n) {}
   ~Mapping() {
-    if (p_ != nullptr) munmap(p_, n_);
+    if (p_ != nullptr) {
+      munmap(p_, n_);
+    }
   }
   Mapping(const Mapping&) = delete;
   Mapping& operator=(const Mapping&) = delete;
@@ -206,7 +218,9 @@ class Fd {
  public:
   explicit Fd(int fd) : fd_(fd) {}
   ~Fd() {
-    if (fd_ >= 0) close(fd_);
+    if (fd_ >= 0) {
+      close(fd_);
+    }
   }
   Fd(const Fd&) = delete;
   Fd& operator=(const Fd&) = delete;
@@ -221,11 +235,15 @@ class ShmConnectorImpl final : public Connector {
   Transport transport() const override { return Transport::kShm; }
 
   core::Result<std::unique_ptr<LinkWriter>> OpenWriter(const LinkSpec& spec) override {
-    if (auto st = CheckSpec(spec); !st.ok()) return st.error();
+    if (auto st = CheckSpec(spec); !st.ok()) {
+      return st.error();
+    }
     const std::string object = ShmObjectName(spec.name);
     const std::size_t n = RingBlockBytes(spec.delivery, spec.depth, spec.max_message_bytes);
     Fd fd(shm_open(object.c_str(), O_CREAT | O_EXCL | O_RDWR | O_CLOEXEC, 0600));
-    if (fd.get() < 0) return core::Error{fmt::format("shm_open {}: {}", object, std::strerror(errno))};
+    if (fd.get() < 0) {
+      return core::Error{fmt::format("shm_open {}: {}", object, std::strerror(errno))};
+    }
     // Owner-only regardless of the umask.
     if (fchmod(fd.get(), 0600) != 0 || ftruncate(fd.get(), static_cast<off_t>(n)) != 0) {
       const int e = errno;
@@ -246,10 +264,13 @@ class ShmConnectorImpl final : public Connector {
   core::Result<std::unique_ptr<LinkReader>> OpenReader(const LinkSpec& spec, WaitMode wait) override {
     const std::string object = ShmObjectName(spec.name);
     Fd fd(shm_open(object.c_str(), O_RDWR | O_CLOEXEC, 0));
-    if (fd.get() < 0) return core::Error{fmt::format("shm_open {}: {}", object, std::strerror(errno))};
+    if (fd.get() < 0) {
+      return core::Error{fmt::format("shm_open {}: {}", object, std::strerror(errno))};
+    }
     struct stat st {};
-    if (fstat(fd.get(), &st) != 0)
+    if (fstat(fd.get(), &st) != 0) {
       return core::Error{fmt::format("fstat {}: {}", object, std::strerror(errno))};
+    }
     if (st.st_uid != geteuid()) {
       return core::Error{
           fmt::format("{} is owned by uid {}, not by us (uid {})", object, st.st_uid, geteuid())};
@@ -268,21 +289,27 @@ class ShmConnectorImpl final : public Connector {
     if (pread(fd.get(), &g, sizeof g, 0) != static_cast<ssize_t>(sizeof g)) {
       return core::Error{fmt::format("reading the header of {} failed", object)};
     }
-    if (auto v = RingValidate(g, size); !v.ok())
+    if (auto v = RingValidate(g, size); !v.ok()) {
       return core::Error{fmt::format("{}: {}", object, v.message())};
+    }
     if (g.slot_bytes < spec.max_message_bytes || g.delivery != static_cast<std::uint32_t>(spec.delivery)) {
       return core::Error{fmt::format("{}: ring of {} byte slots ({}) does not match the link ({} bytes, {})",
                                      object, g.slot_bytes, ToString(static_cast<Delivery>(g.delivery)),
                                      spec.max_message_bytes, ToString(spec.delivery))};
     }
     void* p = mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd.get(), 0);
-    if (p == MAP_FAILED) return core::Error{fmt::format("mmap {}: {}", object, std::strerror(errno))};
+    if (p == MAP_FAILED) {
+      return core::Error{fmt::format("mmap {}: {}", object, std::strerror(errno))};
+    }
     auto map = std::make_unique<Mapping>(p, size);
     // Re-check the mapped header (it could have changed since pread) and keep that one copy.
     auto mapped = RingSnapshot(p, size);
-    if (!mapped.ok()) return core::Error{fmt::format("{}: {}", object, mapped.error().message)};
-    if (!(mapped.value() == g))
+    if (!mapped.ok()) {
+      return core::Error{fmt::format("{}: {}", object, mapped.error().message)};
+    }
+    if (!(mapped.value() == g)) {
       return core::Error{fmt::format("{}: header changed while it was being opened", object)};
+    }
     shm_unlink(object.c_str());  // both ends hold it mapped; no name is left behind if either dies
     return std::unique_ptr<LinkReader>(new ShmReader(std::move(map), mapped.value(), wait));
   }

@@ -20,7 +20,9 @@ std::string UniqueName(const char* tag) {
 
 std::vector<std::byte> Message(std::uint32_t i, std::size_t n) {
   std::vector<std::byte> m(n);
-  for (std::size_t k = 0; k < n; ++k) m[k] = static_cast<std::byte>((i * 31 + k) & 0xFF);
+  for (std::size_t k = 0; k < n; ++k) {
+    m[k] = static_cast<std::byte>((std::size_t{i} * 31 + k) & 0xFF);
+  }
   return m;
 }
 
@@ -53,7 +55,9 @@ TEST_P(Connectors, DeliversEveryMessageInOrderAcrossWraparound) {
       for (;;) {
         auto n = r.value()->TryReceive(buf);
         ASSERT_TRUE(n.ok());
-        if (*n == 0) break;
+        if (*n == 0) {
+          break;
+        }
         ASSERT_EQ(std::vector<std::byte>(buf.begin(), buf.begin() + static_cast<long>(*n)),
                   Message(next_read, 1 + next_read % 300));
         ++next_read;
@@ -75,7 +79,9 @@ TEST_P(Connectors, ReliableSendTimesOutWhenTheReaderStalls) {
   ASSERT_TRUE(w.ok());
   auto r = connector().OpenReader(spec, WaitMode::kBlocking);
   ASSERT_TRUE(r.ok());
-  for (int i = 0; i < 4; ++i) ASSERT_TRUE(w.value()->Send(Message(i, 10)).ok());
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_TRUE(w.value()->Send(Message(i, 10)).ok());
+  }
   auto st = w.value()->Send(Message(4, 10));
   ASSERT_FALSE(st.ok());
   EXPECT_EQ(st.message(), "ring full for 20 ms: the reader is not draining");
@@ -95,7 +101,9 @@ TEST_P(Connectors, LatestValueKeepsOnlyTheNewest) {
   ASSERT_TRUE(r.ok());
   std::vector<std::byte> buf(256);
   EXPECT_EQ(r.value()->TryReceive(buf).value(), 0u);
-  for (int i = 0; i < 5; ++i) ASSERT_TRUE(w.value()->Send(Message(i, 20 + i)).ok());
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(w.value()->Send(Message(i, 20 + i)).ok());
+  }
   auto n = r.value()->TryReceive(buf);
   ASSERT_EQ(*n, 24u);
   EXPECT_EQ(std::vector<std::byte>(buf.begin(), buf.begin() + 24), Message(4, 24));
@@ -216,18 +224,25 @@ TEST(Shm, AnotherProcessReadsEveryMessageInOrderInBothWaitModes) {
     ASSERT_GE(child, 0);
     if (child == 0) {
       auto r = ShmConnector().OpenReader(spec, mode);
-      if (!r.ok()) _exit(2);
+      if (!r.ok()) {
+        _exit(2);
+      }
       std::vector<std::byte> buf(128);
       for (std::uint32_t i = 0; i < 20000; ++i) {
         auto n = r.value()->Receive(buf, 5'000'000'000);
-        if (!n.ok() || *n != 1 + i % 128) _exit(3);
+        if (!n.ok() || *n != 1 + i % 128) {
+          _exit(3);
+        }
         if (std::vector<std::byte>(buf.begin(), buf.begin() + static_cast<long>(*n)) !=
-            Message(i, 1 + i % 128))
+            Message(i, 1 + i % 128)) {
           _exit(4);
+        }
       }
       _exit(0);
     }
-    for (std::uint32_t i = 0; i < 20000; ++i) ASSERT_TRUE(w.value()->Send(Message(i, 1 + i % 128)).ok()) << i;
+    for (std::uint32_t i = 0; i < 20000; ++i) {
+      ASSERT_TRUE(w.value()->Send(Message(i, 1 + i % 128)).ok()) << i;
+    }
     int status = 0;
     ASSERT_EQ(waitpid(child, &status, 0), child);
     ASSERT_TRUE(WIFEXITED(status));

@@ -56,14 +56,18 @@ class Encoder {
     } else if constexpr (std::is_integral_v<T>) {
       PutUnsigned(static_cast<std::make_unsigned_t<T>>(v));
     } else if constexpr (detail::IsStdArray<T>::value) {
-      for (const auto& e : v) Put(e);
+      for (const auto& e : v) {
+        Put(e);
+      }
     } else if constexpr (std::is_same_v<T, std::string>) {
       PutUnsigned(static_cast<std::uint32_t>(v.size()));
       const auto* p = reinterpret_cast<const std::byte*>(v.data());
       out_.insert(out_.end(), p, p + v.size());
     } else if constexpr (detail::IsStdVector<T>::value) {
       PutUnsigned(static_cast<std::uint32_t>(v.size()));
-      for (const auto& e : v) Put(e);
+      for (const auto& e : v) {
+        Put(e);
+      }
     } else {
       // Fields() only reads through this visitor, so the const_cast never writes.
       const_cast<T&>(v).Fields(*this);
@@ -103,7 +107,9 @@ class Decoder {
   void Get(T& v) {
     if constexpr (std::is_same_v<T, bool>) {
       std::uint8_t b = GetUnsigned<std::uint8_t>();
-      if (b > 1) ok_ = false;
+      if (b > 1) {
+        ok_ = false;
+      }
       v = b == 1;
     } else if constexpr (std::is_enum_v<T>) {
       std::underlying_type_t<T> u{};
@@ -118,7 +124,9 @@ class Decoder {
     } else if constexpr (std::is_integral_v<T>) {
       v = static_cast<T>(GetUnsigned<std::make_unsigned_t<T>>());
     } else if constexpr (detail::IsStdArray<T>::value) {
-      for (auto& e : v) Get(e);
+      for (auto& e : v) {
+        Get(e);
+      }
     } else if constexpr (std::is_same_v<T, std::string>) {
       const std::uint32_t n = GetUnsigned<std::uint32_t>();
       if (!ok_ || n > remaining()) {
@@ -137,7 +145,9 @@ class Decoder {
         return;
       }
       v.resize(n);
-      for (auto& e : v) Get(e);
+      for (auto& e : v) {
+        Get(e);
+      }
     } else {
       v.Fields(*this);
     }

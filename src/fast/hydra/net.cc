@@ -17,7 +17,9 @@
 namespace fast::hydra {
 
 void UniqueFd::Reset() {
-  if (fd_ >= 0) close(fd_);
+  if (fd_ >= 0) {
+    close(fd_);
+  }
   fd_ = -1;
 }
 
@@ -56,14 +58,18 @@ sockaddr_in ToSockaddr(const HostPort& hp) {
 
 core::Result<UniqueFd> ListenTcp(const HostPort& where) {
   UniqueFd fd(socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
-  if (fd.get() < 0) return core::Error{fmt::format("socket: {}", std::strerror(errno))};
+  if (fd.get() < 0) {
+    return core::Error{fmt::format("socket: {}", std::strerror(errno))};
+  }
   int one = 1;
   setsockopt(fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   sockaddr_in sa = ToSockaddr(where);
   if (bind(fd.get(), reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
     return core::Error{fmt::format("bind {}:{}: {}", where.host, where.port, std::strerror(errno))};
   }
-  if (listen(fd.get(), 64) != 0) return core::Error{fmt::format("listen: {}", std::strerror(errno))};
+  if (listen(fd.get(), 64) != 0) {
+    return core::Error{fmt::format("listen: {}", std::strerror(errno))};
+  }
   return fd;
 }
 
@@ -89,7 +95,9 @@ core::Result<UniqueFd> ConnectTcp(const HostPort& where, std::int64_t timeout_ns
   // Retry refused connections until the deadline: the server may still be starting.
   while (MonotonicNs() < deadline) {
     UniqueFd fd(socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
-    if (fd.get() < 0) return core::Error{fmt::format("socket: {}", std::strerror(errno))};
+    if (fd.get() < 0) {
+      return core::Error{fmt::format("socket: {}", std::strerror(errno))};
+    }
     sockaddr_in sa = ToSockaddr(where);
     if (connect(fd.get(), reinterpret_cast<sockaddr*>(&sa), sizeof sa) == 0) {
       SetNoDelay(fd.get());
@@ -107,10 +115,14 @@ core::Status WriteAll(int fd, std::span<const std::byte> bytes) {
   while (off < bytes.size()) {
     const ssize_t n = send(fd, bytes.data() + off, bytes.size() - off, MSG_NOSIGNAL);
     if (n < 0) {
-      if (errno == EINTR) continue;
+      if (errno == EINTR) {
+        continue;
+      }
       if (errno == EAGAIN || errno == EWOULDBLOCK) {
         pollfd p{fd, POLLOUT, 0};
-        if (poll(&p, 1, 1000) <= 0) return core::Error{"send: peer not reading for 1 s"};
+        if (poll(&p, 1, 1000) <= 0) {
+          return core::Error{"send: peer not reading for 1 s"};
+        }
         continue;
       }
       return core::Error{fmt::format("send: {}", std::strerror(errno))};

@@ -8,13 +8,16 @@ namespace fast::hydra {
 namespace {
 
 void StoreLe(std::byte* p, std::uint64_t v, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::byte>((v >> (8 * i)) & 0xFFu);
+  for (std::size_t i = 0; i < n; ++i) {
+    p[i] = static_cast<std::byte>((v >> (8 * i)) & 0xFFu);
+  }
 }
 
 std::uint64_t LoadLe(const std::byte* p, std::size_t n) {
   std::uint64_t v = 0;
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     v |= static_cast<std::uint64_t>(static_cast<std::uint8_t>(p[i])) << (8 * i);
+  }
   return v;
 }
 
@@ -66,7 +69,9 @@ core::Result<std::size_t> EncodePacketInto(const PacketHeader& header, std::span
   StoreLe(p + 16, header.sequence, 8);
   StoreLe(p + 24, static_cast<std::uint64_t>(header.sclk_ns), 8);
   StoreLe(p + 32, static_cast<std::uint64_t>(header.true_time_ns), 8);
-  if (!payload.empty()) std::memcpy(p + kHeaderBytes, payload.data(), payload.size());
+  if (!payload.empty()) {
+    std::memcpy(p + kHeaderBytes, payload.data(), payload.size());
+  }
   const std::uint32_t crc = Crc32c(std::span<const std::byte>(p, kHeaderBytes + payload.size()));
   StoreLe(p + kHeaderBytes + payload.size(), crc, 4);
   return total;
@@ -80,7 +85,9 @@ core::Status EncodePacket(const PacketHeader& header, std::span<const std::byte>
   }
   out.resize(kPacketOverhead + payload.size());
   auto n = EncodePacketInto(header, payload, out);
-  if (!n.ok()) return n.error();
+  if (!n.ok()) {
+    return n.error();
+  }
   return {};
 }
 
@@ -138,7 +145,9 @@ Decoded DecodePacket(std::span<const std::byte> bytes, const DecodeOptions& opti
 
 std::uint64_t PacketCounters::rejected_total() const {
   std::uint64_t s = 0;
-  for (auto c : rejected) s += c;
+  for (auto c : rejected) {
+    s += c;
+  }
   return s;
 }
 

@@ -11,7 +11,9 @@ namespace {
 
 std::vector<std::byte> Bytes(std::initializer_list<int> v) {
   std::vector<std::byte> out;
-  for (int b : v) out.push_back(static_cast<std::byte>(b));
+  for (int b : v) {
+    out.push_back(static_cast<std::byte>(b));
+  }
   return out;
 }
 
@@ -41,7 +43,9 @@ TEST(Crc32c, MatchesTheCheckValueAndThePortableTable) {
   std::mt19937 rng(5);
   for (std::size_t n = 0; n < 300; ++n) {
     std::vector<std::byte> d(n);
-    for (auto& b : d) b = static_cast<std::byte>(rng() & 0xFF);
+    for (auto& b : d) {
+      b = static_cast<std::byte>(rng() & 0xFF);
+    }
     ASSERT_EQ(Crc32c(d), Crc32cPortable(d)) << n;
     // Continuation equals the one-shot CRC.
     const std::size_t cut = n / 3;
@@ -86,10 +90,16 @@ TEST(Packet, EveryTruncationIsRejectedAsTruncated) {
 
 // The reason a single bit flip must produce, by the documented check order.
 RejectReason ExpectedForFlip(std::size_t byte, std::uint32_t new_length, std::uint32_t length) {
-  if (byte < 4) return RejectReason::kBadMagic;
-  if (byte < 6) return RejectReason::kWrongVersion;
+  if (byte < 4) {
+    return RejectReason::kBadMagic;
+  }
+  if (byte < 6) {
+    return RejectReason::kWrongVersion;
+  }
   if (byte >= 12 && byte < 16) {
-    if (new_length > kDefaultMaxPayload) return RejectReason::kOversized;
+    if (new_length > kDefaultMaxPayload) {
+      return RejectReason::kOversized;
+    }
     return new_length > length ? RejectReason::kTruncated : RejectReason::kLengthMismatch;
   }
   return RejectReason::kBadCrc;
@@ -98,7 +108,9 @@ RejectReason ExpectedForFlip(std::size_t byte, std::uint32_t new_length, std::ui
 TEST(Packet, EveryBitFlipInHeaderPayloadAndCrcIsRejectedWithTheRightReason) {
   // A longer payload so flips land in every region.
   std::vector<std::byte> payload(100);
-  for (std::size_t i = 0; i < payload.size(); ++i) payload[i] = static_cast<std::byte>(i * 7 + 3);
+  for (std::size_t i = 0; i < payload.size(); ++i) {
+    payload[i] = static_cast<std::byte>(i * 7 + 3);
+  }
   std::vector<std::byte> good;
   ASSERT_TRUE(EncodePacket(GoldenHeader(), payload, good).ok());
   PacketDecoder dec;
@@ -108,7 +120,9 @@ TEST(Packet, EveryBitFlipInHeaderPayloadAndCrcIsRejectedWithTheRightReason) {
       std::vector<std::byte> bad = good;
       bad[i] ^= static_cast<std::byte>(1 << bit);
       std::uint32_t new_length = 100;
-      if (i >= 12 && i < 16) new_length ^= 1u << (8 * (i - 12) + bit);
+      if (i >= 12 && i < 16) {
+        new_length ^= 1u << (8 * (i - 12) + bit);
+      }
       const RejectReason want = ExpectedForFlip(i, new_length, 100);
       Decoded d = dec.Decode(bad);
       ASSERT_FALSE(d.ok()) << "byte " << i << " bit " << bit;
@@ -127,7 +141,9 @@ TEST(Packet, EveryBitFlipInHeaderPayloadAndCrcIsRejectedWithTheRightReason) {
 TEST(Packet, EveryFalseLengthIsRejected) {
   for (std::uint32_t len = 0; len <= 200; ++len) {
     std::vector<std::byte> bad = kGolden;
-    for (int i = 0; i < 4; ++i) bad[12 + i] = static_cast<std::byte>((len >> (8 * i)) & 0xFF);
+    for (int i = 0; i < 4; ++i) {
+      bad[12 + i] = static_cast<std::byte>((len >> (8 * i)) & 0xFF);
+    }
     Decoded d = DecodePacket(bad);
     if (len == 3) {
       ASSERT_TRUE(d.ok());

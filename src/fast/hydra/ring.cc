@@ -37,7 +37,9 @@ std::size_t Stride(std::uint32_t slot_bytes) {
 }
 
 std::uint32_t SlotCount(Delivery delivery, std::uint32_t depth) {
-  if (delivery == Delivery::kLatestValue) return 1;
+  if (delivery == Delivery::kLatestValue) {
+    return 1;
+  }
   return std::bit_ceil(std::max<std::uint32_t>(depth, 2));
 }
 
@@ -128,11 +130,14 @@ core::Status RingValidate(const RingGeometry& g, std::size_t actual_bytes) {
 }
 
 core::Result<RingGeometry> RingSnapshot(const void* block, std::size_t bytes) {
-  if (bytes < kRingHeaderBytes)
+  if (bytes < kRingHeaderBytes) {
     return core::Error{fmt::format("block of {} bytes has no room for a header", bytes)};
+  }
   RingGeometry g{};
   std::memcpy(&g, block, sizeof g);
-  if (auto st = RingValidate(g, bytes); !st.ok()) return st.error();
+  if (auto st = RingValidate(g, bytes); !st.ok()) {
+    return st.error();
+  }
   return g;
 }
 
@@ -168,7 +173,9 @@ core::Status Ring::Push(std::span<const std::byte> message, std::int64_t timeout
       // Full: spin briefly, then sleep until the reader frees a slot or the timeout passes.
       const std::int64_t deadline = NowNs() + timeout_ns;
       for (int spin = 0;; ++spin) {
-        if (head - control_->tail.load(std::memory_order_acquire) <= mask_) break;
+        if (head - control_->tail.load(std::memory_order_acquire) <= mask_) {
+          break;
+        }
         if (spin < 256) {
           CpuRelax();
           continue;
@@ -223,7 +230,9 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
   if (latest_) {
     for (;;) {
       const std::uint64_t s1 = control_->seq.load(std::memory_order_acquire);
-      if (s1 == last_seen_seq_) return std::size_t{0};
+      if (s1 == last_seen_seq_) {
+        return std::size_t{0};
+      }
       if (s1 & 1u) {
         CpuRelax();
         continue;
@@ -234,14 +243,20 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
       const std::uint32_t n = std::min(len, cap);
       std::memcpy(buf.data(), slot + kSlotPrefix, n);
       // The release half of this RMW keeps the copy from moving below the re-check.
-      if (control_->seq.fetch_add(0, std::memory_order_acq_rel) != s1) continue;  // torn: the writer was busy
+      if (control_->seq.fetch_add(0, std::memory_order_acq_rel) != s1) {
+        continue;  // torn: the writer was busy
+      }
       last_seen_seq_ = s1;
-      if (len == 0 || len > cap) return core::Error{fmt::format("corrupt slot length {}", len)};
+      if (len == 0 || len > cap) {
+        return core::Error{fmt::format("corrupt slot length {}", len)};
+      }
       return std::size_t{len};
     }
   }
   const std::uint64_t tail = control_->tail.load(std::memory_order_relaxed);
-  if (control_->head.load(kLoadOrder) == tail) return std::size_t{0};
+  if (control_->head.load(kLoadOrder) == tail) {
+    return std::size_t{0};
+  }
   const std::byte* slot = SlotAt(tail);
   std::uint32_t len = 0;
   std::memcpy(&len, slot, 4);
@@ -261,13 +276,19 @@ core::Result<std::size_t> Ring::TryPop(std::span<std::byte> buf) {
 
 core::Result<std::size_t> Ring::Pop(std::span<std::byte> buf, std::int64_t timeout_ns, WaitMode wait) {
   auto r = TryPop(buf);
-  if (!r.ok() || *r > 0) return r;
+  if (!r.ok() || *r > 0) {
+    return r;
+  }
   const std::int64_t deadline = NowNs() + timeout_ns;
   if (wait == WaitMode::kBusyPoll) {
     for (std::uint32_t i = 1;; ++i) {
       r = TryPop(buf);
-      if (!r.ok() || *r > 0) return r;
-      if ((i & 1023u) == 0 && NowNs() >= deadline) return std::size_t{0};
+      if (!r.ok() || *r > 0) {
+        return r;
+      }
+      if ((i & 1023u) == 0 && NowNs() >= deadline) {
+        return std::size_t{0};
+      }
     }
   }
   for (;;) {

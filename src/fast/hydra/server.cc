@@ -78,20 +78,28 @@ class Server::Impl {
   std::int64_t next_pps_ = 0;
 
   void Log(std::string line) {
-    if (opts_.log) opts_.log(line);
+    if (opts_.log) {
+      opts_.log(line);
+    }
     log_.push_back(std::move(line));
   }
 
   template <typename T>
   void SendTo(ClientRec& c, const T& m) {
-    if (!c.dead.empty()) return;
+    if (!c.dead.empty()) {
+      return;
+    }
     auto bytes = EncodeControl(m, ++c.out_seq);
-    if (auto st = WriteAll(c.fd.get(), bytes); !st.ok()) c.dead = st.message();
+    if (auto st = WriteAll(c.fd.get(), bytes); !st.ok()) {
+      c.dead = st.message();
+    }
   }
 
   ClientRec* ClientOf(std::uint32_t sid) {
     auto s = services_.find(sid);
-    if (s == services_.end()) return nullptr;
+    if (s == services_.end()) {
+      return nullptr;
+    }
     auto c = clients_.find(s->second.client);
     return c == clients_.end() ? nullptr : c->second.get();
   }
@@ -99,7 +107,7 @@ class Server::Impl {
   void Run() {
     std::vector<pollfd> fds;
     std::vector<std::uint32_t> ids;
-    std::vector<std::byte> buf(64 * 1024);
+    std::vector<std::byte> buf(std::size_t{64} * 1024);
     next_pps_ = MonotonicNs() + opts_.pps_period_ns;
     while (!stop_.load()) {
       {
@@ -125,11 +133,17 @@ class Server::Impl {
           std::uint64_t v;
           (void)!read(wake_fd_.get(), &v, sizeof v);
         }
-        if (fds[0].revents & POLLIN) Accept();
+        if (fds[0].revents & POLLIN) {
+          Accept();
+        }
         for (std::size_t i = 2; i < fds.size(); ++i) {
-          if (fds[i].revents == 0) continue;
+          if (fds[i].revents == 0) {
+            continue;
+          }
           auto it = clients_.find(ids[i - 2]);
-          if (it == clients_.end()) continue;
+          if (it == clients_.end()) {
+            continue;
+          }
           ReadFrom(*it->second, buf);
         }
       }
@@ -145,10 +159,14 @@ class Server::Impl {
         ++pps_count_;
         msg::Pps p{pps_count_, WallNs()};
         for (auto& [id, c] : clients_) {
-          if (c->welcomed) SendTo(*c, p);
+          if (c->welcomed) {
+            SendTo(*c, p);
+          }
         }
         next_pps_ += opts_.pps_period_ns;
-        if (next_pps_ < now) next_pps_ = now + opts_.pps_period_ns;  // after a stall, do not burst
+        if (next_pps_ < now) {
+          next_pps_ = now + opts_.pps_period_ns;  // after a stall, do not burst
+        }
         DropDead();
       }
     }
@@ -157,7 +175,9 @@ class Server::Impl {
   void Accept() {
     for (;;) {
       const int fd = accept4(listen_fd_.get(), nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-      if (fd < 0) return;
+      if (fd < 0) {
+        return;
+      }
       SetNoDelay(fd);
       auto c = std::make_unique<ClientRec>();
       c->id = next_client_++;
@@ -177,8 +197,12 @@ class Server::Impl {
         break;
       }
       if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK) break;
-        if (errno == EINTR) continue;
+        if (errno == EAGAIN || errno == EWOULDBLOCK) {
+          break;
+        }
+        if (errno == EINTR) {
+          continue;
+        }
         closed = fmt::format("connection error: {}", std::strerror(errno));
         break;
       }
@@ -192,10 +216,14 @@ class Server::Impl {
         c.dead = next.error().message;
         break;
       }
-      if (!next->has_value()) break;
+      if (!next->has_value()) {
+        break;
+      }
       Handle(c, **next);
     }
-    if (c.dead.empty() && !closed.empty()) c.dead = closed;
+    if (c.dead.empty() && !closed.empty()) {
+      c.dead = closed;
+    }
   }
 
   template <typename T>
@@ -215,7 +243,9 @@ class Server::Impl {
         c.dead = "first message was not a hello";
         return;
       }
-      if (!Parse(c, p, h)) return;
+      if (!Parse(c, p, h)) {
+        return;
+      }
       std::string refuse;
       if (h.protocol != kControlProtocol) {
         refuse = fmt::format("client speaks protocol {}, server speaks {}", h.protocol, kControlProtocol);
@@ -250,14 +280,20 @@ class Server::Impl {
         return;
       case msg::kDeclare: {
         msg::Declare d;
-        if (Parse(c, p, d)) OnDeclare(c, d);
+        if (Parse(c, p, d)) {
+          OnDeclare(c, d);
+        }
         return;
       }
       case msg::kWithdraw: {
         msg::Withdraw w;
-        if (!Parse(c, p, w)) return;
+        if (!Parse(c, p, w)) {
+          return;
+        }
         auto it = services_.find(w.service_id);
-        if (it == services_.end() || it->second.client != c.id) return;
+        if (it == services_.end() || it->second.client != c.id) {
+          return;
+        }
         Log(fmt::format("client '{}' withdrew {} {}", c.name, ToString(it->second.service.role),
                         it->second.service.key()));
         RemoveService(w.service_id, "withdrawn");
@@ -266,17 +302,23 @@ class Server::Impl {
       }
       case msg::kWriterReady: {
         msg::WriterReady r;
-        if (Parse(c, p, r)) OnWriterReady(r);
+        if (Parse(c, p, r)) {
+          OnWriterReady(r);
+        }
         return;
       }
       case msg::kReaderReady: {
         msg::ReaderReady r;
-        if (Parse(c, p, r)) OnReaderReady(r);
+        if (Parse(c, p, r)) {
+          OnReaderReady(r);
+        }
         return;
       }
       case msg::kRunControlRequest: {
         msg::RunControlRequest r;
-        if (Parse(c, p, r)) SetRunStateLocked(r.state, c.name);
+        if (Parse(c, p, r)) {
+          SetRunStateLocked(r.state, c.name);
+        }
         return;
       }
       case msg::kBye:
@@ -310,7 +352,9 @@ class Server::Impl {
       Log(fmt::format("client '{}' declaration refused: {}", c.name, reply.message));
     }
     SendTo(c, reply);
-    if (reply.service_id != 0) Rematch();
+    if (reply.service_id != 0) {
+      Rematch();
+    }
   }
 
   core::Result<Transport> Choose(const ClientRec& p, const Service& ps, const ClientRec& c,
@@ -329,7 +373,9 @@ class Server::Impl {
     if (pref == Transport::kShm && !same_host) {
       return core::Error{fmt::format("shm needs '{}' and '{}' on one host", p.name, c.name)};
     }
-    if (pref != Transport::kAuto) return pref;
+    if (pref != Transport::kAuto) {
+      return pref;
+    }
     return same_proc ? Transport::kInproc : same_host ? Transport::kShm : Transport::kDds;
   }
 
@@ -338,21 +384,35 @@ class Server::Impl {
     ClientRec* pc = ClientOf(psid);
     ClientRec* cc = ClientOf(csid);
     Log(fmt::format("match refused: {}", message));
-    if (cc) SendTo(*cc, msg::MatchRefused{csid, pc ? pc->name : "", message});
-    if (pc) SendTo(*pc, msg::MatchRefused{psid, cc ? cc->name : "", message});
+    if (cc) {
+      SendTo(*cc, msg::MatchRefused{csid, pc ? pc->name : "", message});
+    }
+    if (pc) {
+      SendTo(*pc, msg::MatchRefused{psid, cc ? cc->name : "", message});
+    }
   }
 
   void Rematch() {
     std::set<std::uint32_t> linked;
-    for (auto& [id, l] : links_) linked.insert(l.consumer_sid);
+    for (auto& [id, l] : links_) {
+      linked.insert(l.consumer_sid);
+    }
     for (auto& [csid, cs] : services_) {
-      if (cs.service.role != Role::kConsumer || linked.count(csid)) continue;
+      if (cs.service.role != Role::kConsumer || linked.count(csid)) {
+        continue;
+      }
       for (auto& [psid, ps] : services_) {
-        if (ps.service.role != Role::kProvider || ps.service.key() != cs.service.key()) continue;
-        if (refused_.count({psid, csid})) continue;
+        if (ps.service.role != Role::kProvider || ps.service.key() != cs.service.key()) {
+          continue;
+        }
+        if (refused_.count({psid, csid})) {
+          continue;
+        }
         ClientRec* pc = ClientOf(psid);
         ClientRec* cc = ClientOf(csid);
-        if (!pc || !cc || !pc->dead.empty() || !cc->dead.empty()) continue;
+        if (!pc || !cc || !pc->dead.empty() || !cc->dead.empty()) {
+          continue;
+        }
         if (ps.service.type != cs.service.type) {
           Refuse(psid, csid,
                  fmt::format("service '{}': consumer '{}' wants {} v{} but provider '{}' offers {} v{}",
@@ -392,12 +452,16 @@ class Server::Impl {
 
   void OnWriterReady(const msg::WriterReady& r) {
     auto it = links_.find(r.link_id);
-    if (it == links_.end() || it->second.state != LinkState::kOpeningWriter) return;
+    if (it == links_.end() || it->second.state != LinkState::kOpeningWriter) {
+      return;
+    }
     LinkRec& l = it->second;
     ClientRec* pc = ClientOf(l.provider_sid);
     ClientRec* cc = ClientOf(l.consumer_sid);
     if (!cc) {  // the consumer went away meanwhile: close the writer the provider just opened
-      if (pc) SendTo(*pc, msg::LinkDown{l.id, "", "consumer gone"});
+      if (pc) {
+        SendTo(*pc, msg::LinkDown{l.id, "", "consumer gone"});
+      }
       links_.erase(it);
       return;
     }
@@ -419,12 +483,16 @@ class Server::Impl {
 
   void OnReaderReady(const msg::ReaderReady& r) {
     auto it = links_.find(r.link_id);
-    if (it == links_.end() || it->second.state != LinkState::kOpeningReader) return;
+    if (it == links_.end() || it->second.state != LinkState::kOpeningReader) {
+      return;
+    }
     LinkRec& l = it->second;
     ClientRec* pc = ClientOf(l.provider_sid);
     ClientRec* cc = ClientOf(l.consumer_sid);
     if (!r.error.empty() || !pc) {
-      if (pc) SendTo(*pc, msg::LinkDown{l.id, cc ? cc->name : "", "reader failed: " + r.error});
+      if (pc) {
+        SendTo(*pc, msg::LinkDown{l.id, cc ? cc->name : "", "reader failed: " + r.error});
+      }
       const std::uint32_t p = l.provider_sid, c = l.consumer_sid;
       links_.erase(it);
       Refuse(p, c, fmt::format("consumer '{}' could not open the reader: {}", cc ? cc->name : "?", r.error));
@@ -444,7 +512,9 @@ class Server::Impl {
       LinkRec& l = it->second;
       if (l.provider_sid == sid || l.consumer_sid == sid) {
         const std::uint32_t other = l.provider_sid == sid ? l.consumer_sid : l.provider_sid;
-        if (ClientRec* oc = ClientOf(other)) SendTo(*oc, msg::LinkDown{l.id, owner_name, reason});
+        if (ClientRec* oc = ClientOf(other)) {
+          SendTo(*oc, msg::LinkDown{l.id, owner_name, reason});
+        }
         it = links_.erase(it);
       } else {
         ++it;
@@ -462,7 +532,9 @@ class Server::Impl {
     for (;;) {
       auto it =
           std::find_if(clients_.begin(), clients_.end(), [](auto& kv) { return !kv.second->dead.empty(); });
-      if (it == clients_.end()) break;
+      if (it == clients_.end()) {
+        break;
+      }
       any = true;
       ClientRec& c = *it->second;
       const std::string name = c.name;
@@ -472,19 +544,29 @@ class Server::Impl {
         Log(fmt::format("client '{}' lost: {}", name, reason));
         std::vector<std::uint32_t> sids;
         for (auto& [sid, s] : services_) {
-          if (s.client == c.id) sids.push_back(sid);
+          if (s.client == c.id) {
+            sids.push_back(sid);
+          }
         }
-        for (auto sid : sids) RemoveService(sid, reason);  // peers hear the name while it is still known
+        for (auto sid : sids) {
+          RemoveService(sid, reason);  // peers hear the name while it is still known
+        }
       }
-      if (!welcomed && reason != "refused") Log(fmt::format("connection dropped before hello: {}", reason));
+      if (!welcomed && reason != "refused") {
+        Log(fmt::format("connection dropped before hello: {}", reason));
+      }
       clients_.erase(it);
       if (welcomed) {
         for (auto& [id, other] : clients_) {
-          if (other->welcomed) SendTo(*other, msg::ClientGone{name, reason});
+          if (other->welcomed) {
+            SendTo(*other, msg::ClientGone{name, reason});
+          }
         }
       }
     }
-    if (any) Rematch();
+    if (any) {
+      Rematch();
+    }
   }
 
   void SetRunStateLocked(RunState s, const std::string& by) {
@@ -492,17 +574,23 @@ class Server::Impl {
     ++run_seq_;
     Log(fmt::format("run control: {} (by '{}')", ToString(s), by));
     for (auto& [id, c] : clients_) {
-      if (c->welcomed) SendTo(*c, msg::RunControl{s, run_seq_, by});
+      if (c->welcomed) {
+        SendTo(*c, msg::RunControl{s, run_seq_, by});
+      }
     }
   }
 };
 
 core::Result<std::unique_ptr<Server>> Server::Start(ServerOptions options) {
   auto where = ParseHostPort(options.listen, kDefaultServerPort);
-  if (!where.ok()) return where.error();
+  if (!where.ok()) {
+    return where.error();
+  }
   auto impl = std::make_unique<Impl>(std::move(options));
   auto fd = ListenTcp(*where);
-  if (!fd.ok()) return fd.error();
+  if (!fd.ok()) {
+    return fd.error();
+  }
   impl->listen_fd_ = std::move(fd).value();
   SetNonBlocking(impl->listen_fd_.get());
   impl->wake_fd_ = UniqueFd(eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK));
@@ -519,7 +607,9 @@ core::Result<std::unique_ptr<Server>> Server::Start(ServerOptions options) {
 }
 
 Server::~Server() {
-  if (!impl_) return;
+  if (!impl_) {
+    return;
+  }
   impl_->stop_ = true;
   std::uint64_t one = 1;
   (void)!write(impl_->wake_fd_.get(), &one, sizeof one);
@@ -545,7 +635,9 @@ std::vector<std::string> Server::Clients() const {
   std::lock_guard lock(impl_->mu_);
   std::vector<std::string> out;
   for (auto& [id, c] : impl_->clients_) {
-    if (c->welcomed) out.push_back(c->name);
+    if (c->welcomed) {
+      out.push_back(c->name);
+    }
   }
   std::sort(out.begin(), out.end());
   return out;

@@ -30,7 +30,9 @@ template <typename F>
 bool WaitFor(F pred, int timeout_ms = 5000) {
   const std::int64_t deadline = MonotonicNs() + std::int64_t{timeout_ms} * 1'000'000;
   while (MonotonicNs() < deadline) {
-    if (pred()) return true;
+    if (pred()) {
+      return true;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return pred();
@@ -85,7 +87,9 @@ std::optional<ImuSample> Exchange(Publisher& pub, Subscription& sub, std::int32_
 
 bool HasEvent(const Client& c, PeerEvent::Kind kind, const std::string& peer) {
   for (auto& e : c.Events()) {
-    if (e.kind == kind && e.peer == peer) return true;
+    if (e.kind == kind && e.peer == peer) {
+      return true;
+    }
   }
   return false;
 }
@@ -261,12 +265,15 @@ TEST(Matching, LeaverIsReportedByNameAndARestartedProviderIsMatchedAgain) {
   ASSERT_TRUE(WaitFor([&] { return HasEvent(*fsw, PeerEvent::Kind::kLost, "dyn"); }));
   std::vector<std::string> lost, gone;
   for (auto& e : fsw->Events()) {
-    if (e.kind == PeerEvent::Kind::kLost)
+    if (e.kind == PeerEvent::Kind::kLost) {
       lost.push_back(e.service + " " + e.peer + " " + e.message + " " + e.source);
+    }
   }
   ASSERT_TRUE(WaitFor([&] { return HasEvent(*fsw, PeerEvent::Kind::kClientGone, "dyn"); }));
   for (auto& e : fsw->Events()) {
-    if (e.kind == PeerEvent::Kind::kClientGone) gone.push_back(e.peer + " " + e.message);
+    if (e.kind == PeerEvent::Kind::kClientGone) {
+      gone.push_back(e.peer + " " + e.message);
+    }
   }
   // The Publisher is withdrawn first (the link goes down), then the client says goodbye.
   EXPECT_EQ(lost, std::vector<std::string>{"imu@1 dyn withdrawn server"});
@@ -341,7 +348,9 @@ TEST(Matching, CorruptPacketsOnALinkAreRejectedAndCountedByTheSubscription) {
     const std::int64_t deadline = MonotonicNs() + 5'000'000'000;
     while (MonotonicNs() < deadline) {
       auto next = frames.Next();
-      if (!next.ok()) return std::nullopt;
+      if (!next.ok()) {
+        return std::nullopt;
+      }
       if (next->has_value()) {
         if ((*next)->header.type_id == type) {
           return std::vector<std::byte>((*next)->payload.begin(), (*next)->payload.end());
@@ -407,7 +416,9 @@ TEST(Matching, CorruptPacketsOnALinkAreRejectedAndCountedByTheSubscription) {
       other_type,                                               // wrong type
       good,
   };
-  for (auto& m : sent) ASSERT_TRUE(writer.value()->Send(m).ok());
+  for (auto& m : sent) {
+    ASSERT_TRUE(writer.value()->Send(m).ok());
+  }
   auto m = sub.value()->Wait(2'000'000'000);
   ASSERT_TRUE(m.ok() && m->has_value());
   ImuSample got;
@@ -451,15 +462,15 @@ TEST(Docs, TheReadmeSnippetRuns) {
   options.name = "fsw1";
   auto fsw = fast::hydra::Client::Connect(options).value();
   std::atomic<int> got{0};
-  auto sub =
-      fsw->Consume(
-             imu, fast::hydra::WaitMode::kBlocking,
-             [&](const fast::hydra::Message& m) {
-               DocImuSample s;
-               if (DecodeTyped(PacketView{m.header, m.payload}, s).ok() && s.k == 7 && m.header.sclk_ns == 5)
-                 ++got;
-             })
-          .value();
+  auto sub = fsw->Consume(imu, fast::hydra::WaitMode::kBlocking,
+                          [&](const fast::hydra::Message& m) {
+                            DocImuSample s;
+                            if (DecodeTyped(PacketView{m.header, m.payload}, s).ok() && s.k == 7 &&
+                                m.header.sclk_ns == 5) {
+                              ++got;
+                            }
+                          })
+                 .value();
   fsw->OnPeer([](const fast::hydra::PeerEvent& e) { std::puts(Describe(e).c_str()); });
   ASSERT_TRUE(WaitFor([&] { return pub->consumer_count() == 1; }));
   ASSERT_TRUE(pub->PublishValue(DocImuSample{7, {0.1, 0.0, 0.0}}, {sclk, t}).ok());

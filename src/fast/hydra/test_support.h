@@ -16,7 +16,9 @@ namespace fast::hydra::testing {
 // namespace with loopback up and multicast routed over it. Returns an empty string on success, or
 // why it could not (for example not root).
 inline std::string EnterPrivateNetworkNamespace() {
-  if (unshare(CLONE_NEWNET) != 0) return std::string("unshare(CLONE_NEWNET): ") + std::strerror(errno);
+  if (unshare(CLONE_NEWNET) != 0) {
+    return std::string("unshare(CLONE_NEWNET): ") + std::strerror(errno);
+  }
   if (std::system("ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo") !=
       0) {
     return "could not bring up loopback with multicast in the new namespace";

@@ -22,13 +22,17 @@ int main(int argc, char** argv) {
   w->add_option("link", link)->required();
   w->callback([&] {
     std::signal(SIGTERM, OnStop);
-    if (fast::hydra::RunDdsWriter(link, g_stop, std::cout) != 0) throw CLI::RuntimeError(1);
+    if (fast::hydra::RunDdsWriter(link, g_stop, std::cout) != 0) {
+      throw CLI::RuntimeError(1);
+    }
   });
   CLI::App* r = app.add_subcommand("dds-reader", "raw DDS reader end (no server)");
   r->add_option("link", link)->required();
   r->callback([&] {
     std::signal(SIGTERM, OnStop);
-    if (fast::hydra::RunDdsReader(link, g_stop, std::cout) != 0) throw CLI::RuntimeError(1);
+    if (fast::hydra::RunDdsReader(link, g_stop, std::cout) != 0) {
+      throw CLI::RuntimeError(1);
+    }
   });
   CLI11_PARSE(app, argc, argv);
   return 0;

@@ -43,11 +43,15 @@ class Proc {
     if (pid_ == 0) {
       if (!netns.empty()) {
         const int ns = open(("/var/run/netns/" + netns).c_str(), O_RDONLY | O_CLOEXEC);
-        if (ns < 0 || setns(ns, CLONE_NEWNET) != 0) _exit(126);
+        if (ns < 0 || setns(ns, CLONE_NEWNET) != 0) {
+          _exit(126);
+        }
       }
       dup2(fds[1], 1);
       std::vector<char*> args;
-      for (auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      for (auto& a : argv) {
+        args.push_back(const_cast<char*>(a.c_str()));
+      }
       args.push_back(nullptr);
       execv(args[0], args.data());
       _exit(127);
@@ -96,8 +100,9 @@ class Proc {
     });
     if (!found) {
       for (std::size_t i = from; i < lines_.size(); ++i) {
-        if (lines_[i].rfind(prefix, 0) == 0 && lines_[i].find(contains) != std::string::npos)
+        if (lines_[i].rfind(prefix, 0) == 0 && lines_[i].find(contains) != std::string::npos) {
           found = lines_[i];
+        }
       }
     }
     return found;
@@ -122,7 +127,9 @@ class Proc {
     char buf[4096];
     for (;;) {
       const ssize_t n = read(fd_, buf, sizeof buf);
-      if (n <= 0) break;
+      if (n <= 0) {
+        break;
+      }
       partial.append(buf, static_cast<std::size_t>(n));
       std::size_t nl;
       while ((nl = partial.find('\n')) != std::string::npos) {
@@ -149,7 +156,9 @@ class Proc {
 std::vector<std::string> Split(const std::string& s) {
   std::istringstream in(s);
   std::vector<std::string> out;
-  for (std::string w; in >> w;) out.push_back(w);
+  for (std::string w; in >> w;) {
+    out.push_back(w);
+  }
   return out;
 }
 
@@ -157,7 +166,9 @@ template <typename F>
 bool WaitFor(F pred, int timeout_ms) {
   const std::int64_t deadline = MonotonicNs() + timeout_ms * kMs;
   while (MonotonicNs() < deadline) {
-    if (pred()) return true;
+    if (pred()) {
+      return true;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return pred();
@@ -353,7 +364,9 @@ class Namespaces {
     ok_ = std::system(("bash -c '" + script + "' >/dev/null 2>&1").c_str()) == 0;
   }
   ~Namespaces() {
-    for (auto& n : {s_, a_, b_}) (void)std::system(("ip netns del " + n + " 2>/dev/null").c_str());
+    for (auto& n : {s_, a_, b_}) {
+      (void)std::system(("ip netns del " + n + " 2>/dev/null").c_str());
+    }
   }
   bool ok() const { return ok_; }
   const std::string& s() const { return s_; }
@@ -370,8 +383,12 @@ std::int64_t FirstField(const std::string& line, std::size_t index) {
 }
 
 TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill9Within300ms) {
-  if (kUnderTsan) GTEST_SKIP() << kTsanReason;
-  if (geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces";
+  if (kUnderTsan) {
+    GTEST_SKIP() << kTsanReason;
+  }
+  if (geteuid() != 0) {
+    GTEST_SKIP() << "needs root to create network namespaces";
+  }
   Namespaces ns;
   ASSERT_TRUE(ns.ok()) << "could not create the namespaces and veth pairs";
   const std::string addr = "10.77.0.1:7400";
@@ -398,7 +415,9 @@ TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill
   ASSERT_TRUE(WaitFor([&] { return fsw.CountLines("data ") >= 100; }, 15000));
   std::vector<std::string> data;
   for (auto& l : fsw.Lines()) {
-    if (l.rfind("data ", 0) == 0) data.push_back(l);
+    if (l.rfind("data ", 0) == 0) {
+      data.push_back(l);
+    }
   }
   ASSERT_GE(data.size(), 100u);
   for (std::size_t i = 0; i < data.size(); ++i) {
@@ -450,8 +469,12 @@ TEST(MultiHost, ServerAndTwoClientsInThreeNamespacesExchangeOverDdsAndNoticeKill
 }
 
 TEST(MultiHost, DdsLivelinessLeaseNoticesAKilledWriterWithin300ms) {
-  if (kUnderTsan) GTEST_SKIP() << kTsanReason;
-  if (geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces";
+  if (kUnderTsan) {
+    GTEST_SKIP() << kTsanReason;
+  }
+  if (geteuid() != 0) {
+    GTEST_SKIP() << "needs root to create network namespaces";
+  }
   Namespaces ns;
   ASSERT_TRUE(ns.ok());
   const std::string link = "lease" + std::to_string(getpid());
