@@ -66,7 +66,7 @@ ModelBuilder DemoSpacecraft() {
     tip.rotation_shapes << side * 0.12, 0, 0, 0.4, 0, 0;
     mb.AddNode(tip);
   }
-  auto body = [&](const char* name, const char* parent, const char* joint, double mass, Vec3 at) {
+  auto body = [&](const char* name, const char* parent, const char* joint, double mass, const Vec3& at) {
     BodySpec b;
     b.name = name;
     b.parent = parent;
@@ -115,10 +115,6 @@ int RunDemo(const DemoOptions& opt) {
   for (int i = 6; i < m.nu(); ++i) s0.u[i] = 0.05 * std::sin(1.7 * i);  // every joint moving
   std::printf("\n%-8s %14s %14s %16s %14s %12s\n", "method", "energy drift", "momentum drift",
               "tip deflection", "bus rate", "us/step");
-  struct Row {
-    const char* method;
-    integrate::IntegratorOptions o;
-  };
   for (const char* method : {"euler", "rk4", "cvode"}) {
     integrate::IntegratorOptions o;
     o.method = method;

@@ -2,6 +2,7 @@
 // accumulates double seconds.
 #pragma once
 
+#include <compare>
 #include <cstdint>
 
 namespace fast::core {

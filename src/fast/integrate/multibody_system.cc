@@ -54,7 +54,7 @@ void MultibodySystem::SetInputs(const Loads& loads) {
 }
 
 core::Status MultibodySystem::Advance(Integrator& integrator, core::SimTime dt) {
-  const core::Status s = integrator.Advance(*this, time_.seconds(), dt.seconds(), x_);
+  core::Status s = integrator.Advance(*this, time_.seconds(), dt.seconds(), x_);
   if (!s.ok()) return s;
   time_ += dt;
   Refresh();
