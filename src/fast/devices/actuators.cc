@@ -59,10 +59,11 @@ Vec3 ReactionWheel::MomentumInertial(const integrate::MultibodySystem& sys) cons
 }
 
 double ReactionWheel::NetTorque(double omega) const {
-  double tau = std::clamp(applied_, -p_.max_torque_N_m, p_.max_torque_N_m);
+  double tau = motor_failed_ ? 0.0 : std::clamp(applied_, -p_.max_torque_N_m, p_.max_torque_N_m);
   if (std::abs(omega) >= p_.max_speed_rad_s && tau * omega > 0) tau = 0;
-  const double friction = p_.viscous_friction_N_m_s * omega +
-                          p_.coulomb_friction_N_m * std::tanh(omega / p_.coulomb_smoothing_rad_s);
+  const double friction =
+      friction_factor_ * (p_.viscous_friction_N_m_s * omega +
+                          p_.coulomb_friction_N_m * std::tanh(omega / p_.coulomb_smoothing_rad_s));
   return tau - friction;
 }
 
@@ -84,19 +85,27 @@ void ReactionWheel::Derivatives(const integrate::ModelContext& ctx, std::span<do
   xdot[0] = NetTorque(RelativeSpeed(ctx, ctx.x[0], &w_N));
 }
 
-void ReactionWheel::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+core::Status ReactionWheel::ScheduleFault(const Fault& f) {
+  return faults_.Add("reaction wheel", name(), f, {FaultKind::kWheelFailed, FaultKind::kWheelFriction});
+}
+
+bool ReactionWheel::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   sample_.tick = tick;
   sample_.time = core::kTick * tick;
   sample_.speed_rad_s = Speed(sys);
   sample_.momentum_N_m_s = sys.model_states(offset_, 1)[0];
   sample_.torque_command_N_m = command_;
+  return true;
 }
 
 bool ReactionWheel::PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) {
   (void)sys;
-  (void)tick;
-  const bool changed = applied_ != command_;
+  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
+  const bool changed =
+      applied_ != command_ || motor_failed_ != fx.wheel_failed || friction_factor_ != fx.friction_factor;
   applied_ = command_;
+  motor_failed_ = fx.wheel_failed;
+  friction_factor_ = fx.friction_factor;
   return changed;
 }
 
@@ -160,6 +169,10 @@ bool Thruster::PrepareStep(const integrate::MultibodySystem& sys, std::int64_t t
   const std::int64_t a = std::max(t0, open_ns_ + open_delay_ns_);
   const std::int64_t b = std::min(t1, close_ns_ >= kNever ? kNever : close_ns_ + close_delay_ns_);
   double duty = b > a ? static_cast<double>(b - a) / static_cast<double>(core::kTick.ns) : 0.0;
+  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
+  if (fx.stuck_on) duty = 1.0;
+  if (fx.stuck_off) duty = 0.0;
+  duty *= fx.thrust_factor;  // a degraded thruster: thrust and flow scale together
   const double m = Propellant(sys), dt = core::kTick.seconds();
   if (m <= 1e-12 * p_.propellant_kg)  // empty, up to the rounding of the integrated mass
     duty = 0;
@@ -180,11 +193,17 @@ void Thruster::Derivatives(const integrate::ModelContext& ctx, std::span<double>
   xdot[0] = -duty_ * mdot_kg_s_;
 }
 
-void Thruster::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+core::Status Thruster::ScheduleFault(const Fault& f) {
+  return faults_.Add("thruster", name(), f,
+                     {FaultKind::kThrusterStuckOn, FaultKind::kThrusterStuckOff, FaultKind::kThrustDegraded});
+}
+
+bool Thruster::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   sample_.tick = tick;
   sample_.time = core::kTick * tick;
   sample_.duty = duty_;
   sample_.propellant_kg = Propellant(sys);
+  return true;
 }
 
 }  // namespace fast::devices

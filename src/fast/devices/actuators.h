@@ -55,7 +55,8 @@ class ReactionWheel final : public Device,
   const ReactionWheelSample& sample() const { return sample_; }
 
   // Device
-  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  core::Status ScheduleFault(const Fault& f) override;
   bool PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   // ContinuousModel
   std::string name() const override { return config_.name; }
@@ -73,6 +74,8 @@ class ReactionWheel final : public Device,
   Vec3 axis_;
   double command_ = 0;  // written by flight software
   double applied_ = 0;  // held over the current tick
+  bool motor_failed_ = false;
+  double friction_factor_ = 1.0;
   int offset_ = -1;
   ReactionWheelSample sample_;
 };
@@ -125,7 +128,8 @@ class Thruster final : public Device,
   double duty() const { return duty_; }
   const ThrusterSample& sample() const { return sample_; }
 
-  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  core::Status ScheduleFault(const Fault& f) override;
   bool PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   std::string name() const override { return config_.name; }
   int num_states() const override { return 1; }

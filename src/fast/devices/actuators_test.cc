@@ -279,3 +279,71 @@ TEST(Thruster, TankEmptiesAtTheAnalyticTimeThenGivesNoForce) {
 
 }  // namespace
 }  // namespace fast::devices
+
+namespace fast::devices {
+namespace {
+
+Fault FaultAt(FaultKind kind, int ms, double factor = 1.0) {
+  Fault f;
+  f.kind = kind;
+  f.start = core::SimTime::Milliseconds(ms);
+  f.factor = factor;
+  return f;
+}
+
+TEST(ActuatorFaults, ThrusterStuckOnStuckOffAndDegraded) {
+  {
+    Pushed b(Jet(2.0));
+    ASSERT_TRUE(b.t->ScheduleFault(FaultAt(FaultKind::kThrusterStuckOn, 100)).ok());
+    b.Run(100);
+    EXPECT_EQ(b.Impulse(), 0.0);  // nothing before its time
+    b.Run(200);
+    EXPECT_NEAR(b.Impulse(), 2.0 * 0.2, 1e-13);  // fully open from 100 ms with no command
+    ASSERT_EQ(b.t->fault_log().size(), 1u);
+    EXPECT_EQ(b.t->fault_log()[0].time, core::SimTime::Milliseconds(100));
+  }
+  {
+    Pushed b(Jet(2.0));
+    ASSERT_TRUE(b.t->ScheduleFault(FaultAt(FaultKind::kThrusterStuckOff, 50)).ok());
+    ASSERT_TRUE(b.t->CommandPulse(0, 0.1));
+    b.Run(300);
+    EXPECT_NEAR(b.Impulse(), 2.0 * 0.05, 1e-13);  // a 100 ms pulse cut at 50 ms
+  }
+  {
+    Pushed b(Jet(2.0));
+    ASSERT_TRUE(b.t->ScheduleFault(FaultAt(FaultKind::kThrustDegraded, 50, 0.5)).ok());
+    ASSERT_TRUE(b.t->CommandPulse(0, 0.1));
+    b.Run(300);
+    EXPECT_NEAR(b.Impulse(), 2.0 * 0.05 + 1.0 * 0.05, 1e-13);
+    const double mdot = 2.0 / (60 * kStandardGravity);
+    EXPECT_NEAR(b.t->Propellant(b.sys), 1.0 - mdot * 0.05 - 0.5 * mdot * 0.05, 1e-15);  // flow degrades too
+  }
+  Pushed b(Jet(2.0));
+  EXPECT_EQ(b.t->ScheduleFault(FaultAt(FaultKind::kThrustDegraded, 0, 1.5)).message(),
+            "thruster 't1': fault thrust_degraded factor must be in [0, 1] (got 1.5)");
+}
+
+TEST(ActuatorFaults, WheelFailedAndFrictionIncreased) {
+  {
+    HeldWheel h(Wheel("rw", "w", 1));
+    ASSERT_TRUE(h.w->ScheduleFault(FaultAt(FaultKind::kWheelFailed, 500)).ok());
+    h.w->SetTorqueCommand(0.1);  // 10 rad/s^2 until the failure at 0.5 s
+    h.Run(1000);
+    EXPECT_NEAR(h.w->Speed(h.sys), 5.0, 1e-9);
+    ASSERT_EQ(h.w->fault_log().size(), 1u);
+    EXPECT_EQ(h.w->fault_log()[0].time, core::SimTime::Milliseconds(500));
+  }
+  {
+    ReactionWheelParams p = Wheel("rw", "w", 1);
+    p.viscous_friction_N_m_s = 1e-3;
+    p.initial_speed_rad_s = 100;
+    HeldWheel h(p);
+    ASSERT_TRUE(h.w->ScheduleFault(FaultAt(FaultKind::kWheelFriction, 1000, 10)).ok());
+    h.Run(2000);
+    // e^(-0.1 * 1) for the first second, then ten times the friction: e^(-1 * 1).
+    EXPECT_NEAR(h.w->Speed(h.sys) / (100 * std::exp(-0.1) * std::exp(-1.0)), 1.0, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace fast::devices

@@ -75,8 +75,7 @@ int DeviceSet::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) 
   int n = 0;
   for (const auto& d : devices_) {
     if (!d->rate().Due(tick)) continue;
-    d->Sample(sys, tick);
-    ++n;
+    n += d->Sample(sys, tick) ? 1 : 0;
   }
   return n;
 }

@@ -19,6 +19,7 @@
 
 #include "fast/core/error.h"
 #include "fast/core/time.h"
+#include "fast/devices/faults.h"
 #include "fast/devices/random.h"
 #include "fast/integrate/multibody_system.h"
 
@@ -83,8 +84,12 @@ class Device {
   int node() const { return node_; }
   const Rate& rate() const { return config_.rate; }
   // Called only on ticks where rate().Due(tick); reads sys at the start of the tick (kinematics and
-  // accelerations valid). Must not allocate or throw.
-  virtual void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) = 0;
+  // accelerations valid). Returns false if it gave no output (a dropout). Must not allocate or throw.
+  virtual bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) = 0;
+  // Schedules a fault (before the run); refused, naming the device and why, if it does not apply.
+  virtual core::Status ScheduleFault(const Fault& f) = 0;
+  // When each scheduled fault took effect and ended.
+  const std::vector<FaultEvent>& fault_log() const { return faults_.log(); }
   // Actuators: fix what is applied over tick [tick, tick + 1). Returns true if that changed, so the
   // system's derivative must be refreshed. Must not allocate or throw.
   virtual bool PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) {
@@ -97,6 +102,7 @@ class Device {
   Device(DeviceConfig config, int node) : config_(std::move(config)), node_(node) {}
   DeviceConfig config_;
   int node_;
+  FaultSchedule faults_;
 };
 
 // Refreshes the system's cached derivative after a model's inputs changed outside sys.SetInputs.
@@ -111,7 +117,7 @@ class DeviceSet {
     devices_.push_back(d);
     return d;
   }
-  // Samples every device due at this tick, in insertion order. Returns how many sampled.
+  // Samples every device due at this tick, in insertion order. Returns how many gave output.
   int Sample(const integrate::MultibodySystem& sys, std::int64_t tick);
   // Lets every actuator fix its loads for this tick; refreshes sys's derivative if any changed.
   void PrepareStep(integrate::MultibodySystem& sys, std::int64_t tick);

@@ -27,7 +27,7 @@ double Quantise(double y, double q) {
 }  // namespace
 
 Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, std::int64_t tick, double T,
-                  std::uint32_t block0, const Vec3& truth) {
+                  std::uint32_t block0, const Vec3& truth, const FaultEffects& fx) {
   const auto sample = static_cast<std::uint64_t>(tick);
   std::array<double, 2> z[5];
   for (std::uint32_t b = 0; b < 5; ++b) z[b] = rng.Normals(sample, block0 + b);
@@ -46,9 +46,13 @@ Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, 
     }
   }
   Vec3 y = truth + 1e-6 * e.scale_factor_ppm.cwiseProduct(truth) + e.misalignment_rad * truth;
-  const double white = e.white_density / std::sqrt(T);
+  const double white = fx.noise_factor * e.white_density / std::sqrt(T);
   for (int i = 0; i < 3; ++i) {
-    double v = y[i] + e.bias[i] + s.gm_bias[i] + s.rw_bias[i] + white * w[i];
+    if (fx.stuck) {
+      y[i] = fx.stuck_value[i];
+      continue;
+    }
+    double v = y[i] + e.bias[i] + fx.bias_step[i] + s.gm_bias[i] + s.rw_bias[i] + white * w[i];
     if (e.range > 0) v = std::clamp(v, -e.range, e.range);
     y[i] = Quantise(v, e.resolution);
   }
@@ -90,13 +94,23 @@ Gyro::Gyro(const GyroParams& p, int node)
       errors_(GyroErrors(p)),
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
-void Gyro::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+constexpr std::initializer_list<FaultKind> kSensorFaults = {FaultKind::kSensorStuck, FaultKind::kBiasStep,
+                                                            FaultKind::kNoiseIncrease, FaultKind::kDropout};
+
+core::Status Gyro::ScheduleFault(const Fault& f) {
+  return faults_.Add("gyro", name(), f, kSensorFaults);
+}
+
+bool Gyro::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
   const Vec3 w_N =
       dynamics::NodeAngularVelocity(sys.model(), sys.workspace(), sys.state(), node_, dynamics::Frame::kNode);
-  const Vec3 y = MeasureTriad(errors_, state_, rng_, tick, rate().period().seconds(), 0, w_N);
+  const Vec3 y = MeasureTriad(errors_, state_, rng_, tick, rate().period().seconds(), 0, w_N, fx);
+  if (fx.dropout) return false;  // the error processes run on; only the output is lost
   sample_.tick = tick;
   sample_.time = core::kTick * tick;
   for (int i = 0; i < 3; ++i) sample_.rate_rad_s[i] = y[i];
+  return true;
 }
 
 // ---- Accelerometer ----
@@ -144,12 +158,19 @@ Accelerometer::Accelerometer(const AccelerometerParams& p, int node)
       errors_(AccelerometerErrors(p)),
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
-void Accelerometer::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+core::Status Accelerometer::ScheduleFault(const Fault& f) {
+  return faults_.Add("accelerometer", name(), f, kSensorFaults);
+}
+
+bool Accelerometer::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
   const Vec3 y = MeasureTriad(errors_, state_, rng_, tick, rate().period().seconds(), 0,
-                              SpecificForceAtNode(sys, node_));
+                              SpecificForceAtNode(sys, node_), fx);
+  if (fx.dropout) return false;
   sample_.tick = tick;
   sample_.time = core::kTick * tick;
   for (int i = 0; i < 3; ++i) sample_.specific_force_m_s2[i] = y[i];
+  return true;
 }
 
 // ---- IMU ----
@@ -173,19 +194,31 @@ Imu::Imu(const ImuParams& p, int node)
       accel_(AccelerometerErrors(p.accelerometer)),
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
-void Imu::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+core::Status Imu::ScheduleFault(const Fault& f) {
+  return faults_.Add("imu", name(), f, kSensorFaults);
+}
+core::Status Imu::ScheduleAccelerometerFault(const Fault& f) {
+  return accel_faults_.Add("imu", name(), f,
+                           {FaultKind::kSensorStuck, FaultKind::kBiasStep, FaultKind::kNoiseIncrease});
+}
+
+bool Imu::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+  const FaultEffects gfx = faults_.Evaluate(core::kTick * tick);
+  const FaultEffects afx = accel_faults_.Evaluate(core::kTick * tick);
   const double T = rate().period().seconds();
   const Vec3 w_N =
       dynamics::NodeAngularVelocity(sys.model(), sys.workspace(), sys.state(), node_, dynamics::Frame::kNode);
-  const Vec3 g = MeasureTriad(gyro_, state_.gyro, rng_, tick, T, 0, w_N);
+  const Vec3 g = MeasureTriad(gyro_, state_.gyro, rng_, tick, T, 0, w_N, gfx);
   const Vec3 a =
-      MeasureTriad(accel_, state_.accelerometer, rng_, tick, T, 8, SpecificForceAtNode(sys, node_));
+      MeasureTriad(accel_, state_.accelerometer, rng_, tick, T, 8, SpecificForceAtNode(sys, node_), afx);
+  if (gfx.dropout) return false;
   sample_.tick = tick;
   sample_.time = core::kTick * tick;
   for (int i = 0; i < 3; ++i) {
     sample_.rate_rad_s[i] = g[i];
     sample_.specific_force_m_s2[i] = a[i];
   }
+  return true;
 }
 
 }  // namespace fast::devices

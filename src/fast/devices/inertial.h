@@ -39,9 +39,10 @@ struct TriadState {
   bool started = false;  // gm_bias drawn from its stationary distribution
 };
 
-// One reading; draws normals from blocks [block0, block0 + 7) of sample `tick`.
+// One reading; draws normals from blocks [block0, block0 + 7) of sample `tick` (the same draws
+// whatever the faults, so a fault changes nothing but its own effect).
 Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, std::int64_t tick, double T,
-                  std::uint32_t block0, const Vec3& truth);
+                  std::uint32_t block0, const Vec3& truth, const FaultEffects& fx = {});
 
 // ---- Gyro ----
 struct GyroNoise {
@@ -71,7 +72,8 @@ TriadErrors GyroErrors(const GyroParams& p);
 class Gyro final : public Device {
  public:
   static core::Result<std::shared_ptr<Gyro>> Create(const dynamics::Model& m, const GyroParams& p);
-  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  core::Status ScheduleFault(const Fault& f) override;
   const GyroSample& sample() const { return sample_; }
   const TriadState& state() const { return state_; }
   void set_state(const TriadState& s) { state_ = s; }
@@ -114,7 +116,8 @@ class Accelerometer final : public Device {
  public:
   static core::Result<std::shared_ptr<Accelerometer>> Create(const dynamics::Model& m,
                                                              const AccelerometerParams& p);
-  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  core::Status ScheduleFault(const Fault& f) override;
   const AccelerometerSample& sample() const { return sample_; }
   const TriadState& state() const { return state_; }
 
@@ -127,6 +130,9 @@ class Accelerometer final : public Device {
 };
 
 // ---- IMU: both triads on one node, one rate, one sample ----
+// Faults: kSensorStuck, kBiasStep and kNoiseIncrease with Fault::value in rad/s act on the gyro
+// triad; schedule them through ScheduleAccelerometerFault to act on the accelerometer triad (m/s^2).
+// A kDropout drops the whole sample.
 struct ImuParams {
   DeviceConfig config;  // the gyro's and accelerometer's own configs are ignored
   GyroParams gyro;
@@ -145,14 +151,18 @@ struct ImuState {
 class Imu final : public Device {
  public:
   static core::Result<std::shared_ptr<Imu>> Create(const dynamics::Model& m, const ImuParams& p);
-  void Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
+  core::Status ScheduleFault(const Fault& f) override;
   const ImuSample& sample() const { return sample_; }
   const ImuState& state() const { return state_; }
   void set_state(const ImuState& s) { state_ = s; }
+  core::Status ScheduleAccelerometerFault(const Fault& f);
+  const std::vector<FaultEvent>& accelerometer_fault_log() const { return accel_faults_.log(); }
 
  private:
   Imu(const ImuParams& p, int node);
   TriadErrors gyro_, accel_;
+  FaultSchedule accel_faults_;  // faults_ holds the gyro triad's and the dropouts
   RandomStream rng_;
   ImuState state_;
   ImuSample sample_;

@@ -1,0 +1,120 @@
+// The device step loop allocates nothing: sampling sensors, actuator commands, PrepareStep with
+// faults taking effect and ending, and the RK4 advance with the devices' continuous states,
+// counted with a global operator new.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "fast/devices/actuators.h"
+#include "fast/devices/inertial.h"
+#include "fast/devices/test_support.h"
+#include "fast/integrate/integrator.h"
+
+// GCC pairs the replaced operator delete with inlined library allocations and warns; the pair
+// here is malloc/free throughout.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
+namespace {
+std::atomic<long> g_allocs{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  ++g_allocs;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace fast::devices {
+namespace {
+
+TEST(Allocation, DeviceTickLoopAllocatesNothing) {
+  using dynamics::Transform;
+  Transform T;
+  T.p = Vec3(0.2, -0.1, 0.3);
+  const dynamics::Model m =
+      testing::FreeBody(20, Vec3(2, 3, 4), {{"imu", T}, {"rw", Transform::Identity()}, {"jet", T}},
+                        dynamics::Environment::Uniform(Vec3(0, 0, -1)));
+  integrate::MultibodySystem sys(m);
+  DeviceSet set;
+  DeviceConfig c;
+  c.node = "imu";
+  c.rate.divider = 10;
+  ImuParams ip;
+  ip.config = c;
+  ip.config.name = "imu";
+  ip.gyro.noise = {0.1, 5, 50, 1};
+  ip.accelerometer.noise = {1e-4, 1e-4, 30, 1e-5};
+  auto imu = set.Add(*Imu::Create(m, ip));
+  GyroParams gp;
+  gp.config = c;
+  gp.config.name = "g";
+  gp.config.device_id = 1;
+  gp.noise = ip.gyro.noise;
+  auto gyro = set.Add(*Gyro::Create(m, gp));
+  ReactionWheelParams wp;
+  wp.config = c;
+  wp.config.name = "rw";
+  wp.config.node = "rw";
+  wp.inertia_kg_m2 = 0.01;
+  wp.max_torque_N_m = 0.1;
+  wp.max_speed_rad_s = 600;
+  wp.viscous_friction_N_m_s = 1e-5;
+  wp.initial_speed_rad_s = 100;
+  auto wheel = set.Add(*ReactionWheel::Create(m, wp));
+  wheel->Attach(sys);
+  ThrusterParams tp;
+  tp.config = c;
+  tp.config.name = "jet";
+  tp.config.node = "jet";
+  tp.thrust_N = 1;
+  tp.isp_s = 60;
+  tp.propellant_kg = 0.1;
+  tp.opening_delay_s = 0.002;
+  auto jet = set.Add(*Thruster::Create(m, tp));
+  jet->Attach(sys);
+  Fault f;
+  f.kind = FaultKind::kNoiseIncrease;
+  f.factor = 2;
+  f.start = core::SimTime::Milliseconds(30);
+  f.end = core::SimTime::Milliseconds(60);
+  ASSERT_TRUE(gyro->ScheduleFault(f).ok());
+  f.kind = FaultKind::kDropout;
+  ASSERT_TRUE(imu->ScheduleFault(f).ok());
+  f.kind = FaultKind::kWheelFriction;
+  ASSERT_TRUE(wheel->ScheduleFault(f).ok());
+  f.kind = FaultKind::kThrustDegraded;
+  f.factor = 0.5;
+  ASSERT_TRUE(jet->ScheduleFault(f).ok());
+  auto integ = std::move(integrate::MakeIntegrator({})).value();
+  ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());  // the integrator's buffers are sized on first use
+
+  const long before = g_allocs.load();
+  int given = 0;
+  for (std::int64_t tick = 1; tick < 100; ++tick) {
+    given += set.Sample(sys, tick);
+    if (tick % 20 == 0) {
+      wheel->SetTorqueCommand(tick % 40 == 0 ? 0.05 : -0.05);
+      jet->CommandPulse(tick, 0.0105);
+    }
+    set.PrepareStep(sys, tick);
+    ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());
+  }
+  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_GT(given, 0);
+  EXPECT_EQ(gyro->fault_log().size(), 2u);  // started and ended inside the loop
+  EXPECT_GT(jet->sample().propellant_kg, 0.0);
+  EXPECT_LT(jet->Propellant(sys), 0.1);
+}
+
+}  // namespace
+}  // namespace fast::devices

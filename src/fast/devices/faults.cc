@@ -1,0 +1,101 @@
+#include "fast/devices/faults.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace fast::devices {
+
+const char* FaultKindName(FaultKind k) {
+  switch (k) {
+    case FaultKind::kSensorStuck:
+      return "sensor_stuck";
+    case FaultKind::kBiasStep:
+      return "bias_step";
+    case FaultKind::kNoiseIncrease:
+      return "noise_increase";
+    case FaultKind::kDropout:
+      return "dropout";
+    case FaultKind::kThrusterStuckOn:
+      return "thruster_stuck_on";
+    case FaultKind::kThrusterStuckOff:
+      return "thruster_stuck_off";
+    case FaultKind::kThrustDegraded:
+      return "thrust_degraded";
+    case FaultKind::kWheelFailed:
+      return "wheel_failed";
+    case FaultKind::kWheelFriction:
+      return "wheel_friction";
+  }
+  return "?";
+}
+
+core::Status FaultSchedule::Add(const char* device, const std::string& name, const Fault& f,
+                                std::initializer_list<FaultKind> allowed) {
+  const auto fail = [&](const std::string& why) {
+    return core::Error{fmt::format("{} '{}': fault {} {}", device, name, FaultKindName(f.kind), why)};
+  };
+  if (std::find(allowed.begin(), allowed.end(), f.kind) == allowed.end()) return fail("does not apply to it");
+  if (f.start.ns < 0 || f.end <= f.start)
+    return fail(fmt::format("needs 0 <= start < end (got {} ns, {} ns)", f.start.ns, f.end.ns));
+  if (!f.value.allFinite()) return fail("value must be finite");
+  if (f.kind == FaultKind::kThrustDegraded && !(f.factor >= 0 && f.factor <= 1))
+    return fail(fmt::format("factor must be in [0, 1] (got {})", f.factor));
+  if ((f.kind == FaultKind::kNoiseIncrease || f.kind == FaultKind::kWheelFriction) &&
+      !(f.factor >= 0 && std::isfinite(f.factor)))
+    return fail(fmt::format("factor must be >= 0 (got {})", f.factor));
+  faults_.push_back(f);
+  phase_.push_back(0);
+  log_.reserve(2 * faults_.size());
+  return {};
+}
+
+FaultEffects FaultSchedule::Evaluate(core::SimTime t) {
+  FaultEffects e;
+  for (size_t i = 0; i < faults_.size(); ++i) {
+    const Fault& f = faults_[i];
+    if (phase_[i] == 0 && t >= f.start) {
+      phase_[i] = 1;
+      log_.push_back({t, f.kind, true});
+    }
+    if (phase_[i] == 1 && t >= f.end) {
+      phase_[i] = 2;
+      log_.push_back({t, f.kind, false});
+    }
+    if (phase_[i] != 1) continue;
+    switch (f.kind) {
+      case FaultKind::kSensorStuck:
+        e.stuck = true;
+        e.stuck_value = f.value;
+        break;
+      case FaultKind::kBiasStep:
+        e.bias_step += f.value;
+        break;
+      case FaultKind::kNoiseIncrease:
+        e.noise_factor *= f.factor;
+        break;
+      case FaultKind::kDropout:
+        e.dropout = true;
+        break;
+      case FaultKind::kThrusterStuckOn:
+        e.stuck_on = true;
+        break;
+      case FaultKind::kThrusterStuckOff:
+        e.stuck_off = true;
+        break;
+      case FaultKind::kThrustDegraded:
+        e.thrust_factor *= f.factor;
+        break;
+      case FaultKind::kWheelFailed:
+        e.wheel_failed = true;
+        break;
+      case FaultKind::kWheelFriction:
+        e.friction_factor *= f.factor;
+        break;
+    }
+  }
+  return e;
+}
+
+}  // namespace fast::devices

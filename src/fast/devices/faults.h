@@ -1,0 +1,77 @@
+// Faults scheduled by time (issue 3). A fault is active over [start, end) of simulated time; a
+// sensor fault changes every sample taken at or after start, an actuator fault every tick that
+// starts at or after start. Each device keeps its own schedule and a log of when each fault took
+// effect and ended (preallocated when the fault is scheduled: the step loop allocates nothing).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/core/time.h"
+#include "fast/math/spatial.h"
+
+namespace fast::devices {
+
+enum class FaultKind : std::uint8_t {
+  kSensorStuck,       // sensors: output stuck at `value` (units of the output, SI)
+  kBiasStep,          // sensors: bias += `value` (SI)
+  kNoiseIncrease,     // sensors: white-noise density * `factor` (>= 0)
+  kDropout,           // sensors: no output
+  kThrusterStuckOn,   // thruster: fully open whatever the commands
+  kThrusterStuckOff,  // thruster: closed whatever the commands
+  kThrustDegraded,    // thruster: thrust and flow * `factor` (in [0, 1])
+  kWheelFailed,       // reaction wheel: no motor torque (friction still acts)
+  kWheelFriction,     // reaction wheel: friction * `factor` (>= 0)
+};
+const char* FaultKindName(FaultKind k);
+
+inline constexpr core::SimTime kForever{std::numeric_limits<std::int64_t>::max()};
+
+struct Fault {
+  FaultKind kind = FaultKind::kSensorStuck;
+  core::SimTime start;
+  core::SimTime end = kForever;
+  math::Vec3 value = math::Vec3::Zero();
+  double factor = 1.0;
+};
+
+// The combined effect of the faults active at one time.
+struct FaultEffects {
+  bool stuck = false;
+  math::Vec3 stuck_value = math::Vec3::Zero();
+  math::Vec3 bias_step = math::Vec3::Zero();
+  double noise_factor = 1.0;
+  bool dropout = false;
+  bool stuck_on = false, stuck_off = false;
+  double thrust_factor = 1.0;
+  bool wheel_failed = false;
+  double friction_factor = 1.0;
+};
+
+struct FaultEvent {
+  core::SimTime time;  // the sample or tick time at which the change took effect
+  FaultKind kind;
+  bool started;  // false: the fault ended
+};
+
+class FaultSchedule {
+ public:
+  // Before the run. `device` and `name` name the device in errors; `allowed` lists the kinds that
+  // apply to it.
+  core::Status Add(const char* device, const std::string& name, const Fault& f,
+                   std::initializer_list<FaultKind> allowed);
+  // Effects at time t (non-decreasing between calls); logs faults that start or end. No allocation.
+  FaultEffects Evaluate(core::SimTime t);
+  const std::vector<FaultEvent>& log() const { return log_; }
+  bool empty() const { return faults_.empty(); }
+
+ private:
+  std::vector<Fault> faults_;
+  std::vector<std::uint8_t> phase_;  // 0 pending, 1 active, 2 ended
+  std::vector<FaultEvent> log_;
+};
+
+}  // namespace fast::devices
