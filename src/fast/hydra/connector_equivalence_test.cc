@@ -72,6 +72,8 @@ TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
   // DDS binds every address: keep it inside a network namespace of this test's own.
   const std::string why = testing::EnterPrivateNetworkNamespace();
   if (!why.empty()) {
+    // CI runs as root and must run these; elsewhere, without the privilege, say why and skip.
+    if (geteuid() == 0) FAIL() << why;
     GTEST_SKIP() << why;
   }
   const auto stream = Stream();
@@ -95,6 +97,8 @@ TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
 TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector) {
   const std::string why = testing::EnterPrivateNetworkNamespace();
   if (!why.empty()) {
+    // CI runs as root and must run these; elsewhere, without the privilege, say why and skip.
+    if (geteuid() == 0) FAIL() << why;
     GTEST_SKIP() << why;
   }
   const auto stream = Stream();
@@ -133,6 +137,8 @@ TEST(ConnectorEquivalence, LatestValueGivesOnlyTheNewestMessageOnEveryConnector)
 TEST(ConnectorEquivalence, ReliableSendFailsAfterTheTimeoutWhenDepthMessagesAreUnread) {
   const std::string why = testing::EnterPrivateNetworkNamespace();
   if (!why.empty()) {
+    // CI runs as root and must run these; elsewhere, without the privilege, say why and skip.
+    if (geteuid() == 0) FAIL() << why;
     GTEST_SKIP() << why;
   }
   const auto stream = Stream();
