@@ -9,6 +9,8 @@
 
 #include "fast/devices/actuators.h"
 #include "fast/devices/inertial.h"
+#include "fast/devices/relative.h"
+#include "fast/devices/star_tracker.h"
 #include "fast/devices/test_support.h"
 #include "fast/integrate/integrator.h"
 
@@ -95,7 +97,40 @@ TEST(Allocation, DeviceTickLoopAllocatesNothing) {
   f.kind = FaultKind::kThrustDegraded;
   f.factor = 0.5;
   ASSERT_TRUE(jet->ScheduleFault(f).ok());
+  StarTrackerParams sp;
+  sp.config = c;
+  sp.config.name = "st";
+  sp.config.device_id = 2;
+  sp.cross_boresight_noise_arcsec = 5;
+  sp.outages = {{core::SimTime::Milliseconds(40), core::SimTime::Milliseconds(50)}};
+  set.Add(*StarTracker::Create(m, sp));
+  // A second spacecraft seen by a relative sensor and optical metrology.
+  const dynamics::Model m2 = testing::FreeBody(5, Vec3(1, 1, 1), {{"retro", T}});
+  integrate::MultibodySystem other(m2);
+  dynamics::State s2 = dynamics::State::Zero(m2);
+  s2.q.segment<3>(4) = Vec3(0, 0, 20);
+  other.SetState(s2);
+  InProcessSource source;
+  source.Add(2, &other);
+  RelativeSensorParams rp;
+  rp.config = c;
+  rp.config.name = "rs";
+  rp.config.device_id = 3;
+  rp.target_spacecraft = 2;
+  rp.target_node = "retro";
+  rp.range_noise_m = 0.01;
+  auto rs = set.Add(*RelativeSensor::Create(m, rp, &source));
+  OpticalMetrologyParams op;
+  op.config = c;
+  op.config.name = "om";
+  op.config.device_id = 4;
+  op.config.rate.divider = 1;
+  op.target_spacecraft = 2;
+  op.target_node = "retro";
+  op.noise_nm = 5;
+  set.Add(*OpticalMetrology::Create(m, op, &source));
   auto integ = std::move(integrate::MakeIntegrator({})).value();
+  ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
   ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());  // the integrator's buffers are sized on first use
 
   const long before = g_allocs.load();
@@ -108,12 +143,15 @@ TEST(Allocation, DeviceTickLoopAllocatesNothing) {
     }
     set.PrepareStep(sys, tick);
     ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());
+    ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
   }
   EXPECT_EQ(g_allocs.load() - before, 0);
   EXPECT_GT(given, 0);
   EXPECT_EQ(gyro->fault_log().size(), 2u);  // started and ended inside the loop
   EXPECT_GT(jet->sample().propellant_kg, 0.0);
   EXPECT_LT(jet->Propellant(sys), 0.1);
+  EXPECT_EQ(source.queries(), 99 + 9);  // metrology on ticks 1..99, relative sensor on 10..90
+  EXPECT_GT(rs->sample().range_m, 19.0);
 }
 
 }  // namespace
