@@ -41,6 +41,7 @@ void ReactionWheel::Attach(integrate::MultibodySystem& sys) {
 }
 
 void ReactionWheel::SetSpeed(integrate::MultibodySystem& sys, double speed_rad_s) const {
+  FAST_CHECK(offset_ >= 0, "reaction wheel used before Attach");
   const Vec3 w_N =
       dynamics::NodeAngularVelocity(sys.model(), sys.workspace(), sys.state(), node_, dynamics::Frame::kNode);
   const double H = p_.inertia_kg_m2 * (axis_.dot(w_N) + speed_rad_s);
@@ -48,6 +49,7 @@ void ReactionWheel::SetSpeed(integrate::MultibodySystem& sys, double speed_rad_s
 }
 
 double ReactionWheel::Speed(const integrate::MultibodySystem& sys) const {
+  FAST_CHECK(offset_ >= 0, "reaction wheel used before Attach");
   const Vec3 w_N =
       dynamics::NodeAngularVelocity(sys.model(), sys.workspace(), sys.state(), node_, dynamics::Frame::kNode);
   return sys.model_states(offset_, 1)[0] / p_.inertia_kg_m2 - axis_.dot(w_N);
@@ -90,6 +92,7 @@ core::Status ReactionWheel::ScheduleFault(const Fault& f) {
 }
 
 bool ReactionWheel::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
+  FAST_CHECK(offset_ >= 0, "reaction wheel used before Attach");
   sample_.tick = tick;
   sample_.time = core::kTick * tick;
   sample_.speed_rad_s = Speed(sys);
@@ -161,6 +164,7 @@ void Thruster::CommandOff(std::int64_t tick) {
 }
 
 double Thruster::Propellant(const integrate::MultibodySystem& sys) const {
+  FAST_CHECK(offset_ >= 0, "thruster used before Attach");
   return sys.model_states(offset_, 1)[0];
 }
 
