@@ -132,6 +132,7 @@ Workspace::Workspace(const Model& m)
     w.S.setZero();
     w.U.setZero();
     w.Dinv.setZero();
+    w.llt6.compute(Mat6::Identity());  // a defined state, so the workspace copies cleanly
     if (b.parent >= 0 && m.node(b.parent_node).flexible) {
       w.J_N = Eigen::MatrixXd::Zero(6, m.body(b.parent).n_modes);
     }
@@ -144,7 +145,7 @@ Workspace::Workspace(const Model& m)
       w.p_e = Eigen::VectorXd::Zero(nm);
       w.q_ext = Eigen::VectorXd::Zero(nm);
       w.eta_dd = Eigen::VectorXd::Zero(nm);
-      w.llt = Eigen::LLT<Eigen::MatrixXd>(nm);
+      w.llt.compute(Eigen::MatrixXd::Identity(nm, nm));  // sizes its storage and sets its info
     }
   }
 }
