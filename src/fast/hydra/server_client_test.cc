@@ -434,7 +434,7 @@ TEST(Matching, CorruptPacketsOnALinkAreRejectedAndCountedByTheSubscription) {
   EXPECT_EQ(c.rejected_total(), 6u);
 }
 
-// The snippet in docs/hydra.md, as written there (plus a server on a free port).
+// The snippet in README.md (HYDRA section), as written there (plus a server on a free port).
 struct DocImuSample {  // plain data: fields in wire order
   static constexpr std::uint32_t kTypeId = 1001;
   static constexpr const char* kTypeName = "ImuSample";
