@@ -120,6 +120,7 @@ class Accelerometer final : public Device {
   core::Status ScheduleFault(const Fault& f) override;
   const AccelerometerSample& sample() const { return sample_; }
   const TriadState& state() const { return state_; }
+  void set_state(const TriadState& s) { state_ = s; }
 
  private:
   Accelerometer(const AccelerometerParams& p, int node);

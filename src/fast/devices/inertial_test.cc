@@ -221,6 +221,27 @@ TEST(Accelerometer, ReadsCentripetalTermOffTheCentreOfMass) {
   EXPECT_NEAR((Vec3(c[0], c[1], c[2]) - Vec3(0.3, 0, 0)).norm(), 0, 1e-12);  // node (= body) axes
 }
 
+// With a 3 N m torque about body z (Izz = 3 kg m^2: 1 rad/s^2) on the body spinning at 2 rad/s,
+// the off-centre accelerometer reads the tangential term wdot x r = 0.5 m/s^2 along body y (node
+// -z) besides the centripetal -2 m/s^2 along x.
+TEST(Accelerometer, ReadsTangentialTermUnderAngularAcceleration) {
+  const dynamics::Model m = Bus();
+  integrate::MultibodySystem sys(m);
+  dynamics::State s = dynamics::State::Zero(m);
+  s.u[2] = 2.0;
+  sys.SetState(s);
+  dynamics::Loads loads(m);
+  loads.AddNodeWrench(m.FindNode("com"), dynamics::Frame::kBody, Vec3::Zero(), Vec3(0, 0, 3));
+  sys.SetInputs(loads);
+  AccelerometerParams p;
+  p.config = BaseGyro("a", 1).config;
+  auto acc = Accelerometer::Create(m, p);
+  ASSERT_TRUE(acc.ok());
+  (*acc)->Sample(sys, 0);
+  const auto& f = (*acc)->sample().specific_force_m_s2;
+  EXPECT_NEAR((Vec3(f[0], f[1], f[2]) - Vec3(-2.0, 0, -0.5)).norm(), 0, 1e-12);
+}
+
 // Specific force excludes gravity: in free fall it reads only the rotational terms; a node fixed in
 // the inertial frame reads 1 g up (checked with the body held by a prescribed zero acceleration).
 TEST(Accelerometer, SpecificForceSubtractsGravity) {
@@ -338,6 +359,36 @@ TEST(Imu, OneSeedIsBitIdenticalWhateverTheOrderAndTwoSeedsDiffer) {
   EXPECT_EQ(differ, 600);  // every component of every sample
   // The IMU's gyro triad and the separate gyro share seed and noise but not the stream.
   EXPECT_NE(a.imu[5].rate_rad_s[0], a.gyro[5].rate_rad_s[0]);
+}
+
+}  // namespace
+}  // namespace fast::devices
+
+namespace fast::devices {
+namespace {
+
+// The discrete state is a plain copyable struct: restoring a checkpoint replays the samples bit
+// for bit (the random draws are addressed by tick, not consumed).
+TEST(Gyro, RestoredStateReplaysSamplesBitForBit) {
+  const dynamics::Model m = Bus();
+  integrate::MultibodySystem sys(m);
+  GyroParams p = BaseGyro("g", 8, 10);
+  p.noise = {0.3, 20, 5, 3};
+  auto g = *Gyro::Create(m, p);
+  for (std::int64_t k = 0; k < 500; ++k) g->Sample(sys, k * 10);
+  const TriadState checkpoint = g->state();
+  std::vector<GyroSample> first, second;
+  for (std::int64_t k = 500; k < 1000; ++k) {
+    g->Sample(sys, k * 10);
+    first.push_back(g->sample());
+  }
+  g->set_state(checkpoint);
+  for (std::int64_t k = 500; k < 1000; ++k) {
+    g->Sample(sys, k * 10);
+    second.push_back(g->sample());
+  }
+  EXPECT_TRUE(BitEqual(first, second));
+  EXPECT_NE(first.front().rate_rad_s, first.back().rate_rad_s);
 }
 
 }  // namespace
