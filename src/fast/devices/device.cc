@@ -63,12 +63,7 @@ Vec3 GravityAt(const dynamics::Environment& env, const Vec3& r) {
 }
 
 void RefreshDerivative(integrate::MultibodySystem& sys) {
-  // SetModelStates re-evaluates the derivative at the current state; rewrite the first model state
-  // with its own value (through a copy: the source would alias the destination).
-  const int nqu = sys.model().nq() + sys.model().nu();
-  if (sys.size() == nqu) return;
-  const double v = sys.x()[nqu];
-  sys.SetModelStates(nqu, {&v, 1});
+  sys.NotifyInputsChanged();
 }
 
 int DeviceSet::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {

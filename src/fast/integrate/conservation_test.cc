@@ -77,8 +77,8 @@ TEST(Conservation, CvodeAtRtol1e12Over100Seconds) {
   const Drift d = RunConservation(m, **integ, 100.0);
   std::printf("cvode rtol 1e-12, 100 s: energy %.3g, momentum %.3g (relative)\n", d.energy_rel,
               d.momentum_rel);
-  EXPECT_LT(d.energy_rel, 1e-9);     // measured 3.1e-10
-  EXPECT_LT(d.momentum_rel, 3e-10);  // measured 4.6e-11
+  EXPECT_LT(d.energy_rel, 1e-9);            // measured 3.1e-10
+  EXPECT_LT(d.momentum_rel, 3e-10);         // measured 4.6e-11
   EXPECT_EQ((*integ)->stats().reinits, 1);  // one start, no restart: inputs never changed
 }
 

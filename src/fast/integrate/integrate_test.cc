@@ -264,3 +264,51 @@ TEST(Analytic, CircularOrbitPeriod) {
 
 }  // namespace
 }  // namespace fast::integrate
+
+namespace fast::integrate {
+namespace {
+
+// A force whose command the caller changes between steps, as a wheel's torque command.
+class CommandedForce final : public ContinuousModel {
+ public:
+  explicit CommandedForce(std::shared_ptr<double> command) : command_(std::move(command)) {}
+  std::string name() const override { return "commanded"; }
+  int num_states() const override { return 0; }
+  void InitialState(std::span<double>) const override {}
+  void AddLoads(const ModelContext&, dynamics::Loads& loads) const override { loads.tau[0] += *command_; }
+  void Derivatives(const ModelContext&, std::span<double>) const override {}
+
+ private:
+  std::shared_ptr<double> command_;
+};
+
+TEST(MultibodySystem, ModelCommandChangeRecomputesTheDerivativeAndRestartsCvode) {
+  ModelBuilder mb;
+  BodySpec b;
+  b.name = "cart";
+  b.joint.type = "slider";
+  mb.AddBody(b);
+  const Model model = Compile(mb);
+  auto cmd = std::make_shared<double>(0.0);
+  MultibodySystem sys(model);
+  sys.AddContinuousModel(std::make_shared<CommandedForce>(cmd));
+  auto rk4 = Make("rk4");
+  ASSERT_TRUE(sys.Advance(*rk4, core::kTick).ok());
+  *cmd = 2.0;
+  sys.NotifyInputsChanged();
+  EXPECT_DOUBLE_EQ(sys.workspace().udot[0], 2.0);  // accelerations at the current state, new command
+  ASSERT_TRUE(sys.Advance(*rk4, core::kTick).ok());
+  // Constant force over the second step from rest-after-zero-force: x = 1/2 a t^2 exactly.
+  EXPECT_NEAR(sys.state().q[0], 0.5 * 2.0 * 1e-6, 1e-18);
+  EXPECT_NEAR(sys.state().u[0], 2.0 * 1e-3, 1e-16);
+  auto cv = Make("cvode", 1e-10, 1e-14);
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(sys.Advance(*cv, core::kTick).ok());
+  EXPECT_EQ(cv->stats().reinits, 1);
+  *cmd = -1.0;
+  sys.NotifyInputsChanged();
+  ASSERT_TRUE(sys.Advance(*cv, core::kTick).ok());
+  EXPECT_EQ(cv->stats().reinits, 2);
+}
+
+}  // namespace
+}  // namespace fast::integrate

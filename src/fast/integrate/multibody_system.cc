@@ -53,6 +53,11 @@ void MultibodySystem::SetInputs(const Loads& loads) {
   Refresh();  // accelerations at the current state under the new inputs
 }
 
+void MultibodySystem::NotifyInputsChanged() {
+  ++epoch_;
+  Refresh();
+}
+
 core::Status MultibodySystem::Advance(Integrator& integrator, core::SimTime dt) {
   core::Status s = integrator.Advance(*this, time_.seconds(), dt.seconds(), x_);
   if (!s.ok()) return s;

@@ -57,6 +57,9 @@ class MultibodySystem final : public OdeSystem {
   // Inputs held constant over an Advance; a change bumps the input epoch (CVODE restarts there).
   const dynamics::Loads& inputs() const { return inputs_; }
   void SetInputs(const dynamics::Loads& loads);
+  // A continuous model's own inputs (a wheel's torque command, a valve) changed between steps: the
+  // derivative at the current state is recomputed and adaptive integrators restart here.
+  void NotifyInputsChanged();
 
   // Advances by dt with the given integrator, then refreshes kinematics and accelerations.
   core::Status Advance(Integrator& integrator, core::SimTime dt);
