@@ -180,17 +180,7 @@ void ForwardDynamics(const Model& m, const State& s, const Loads& loads, Workspa
   for (int i = 0; i < n; ++i) {
     const Body& b = m.body(i);
     BodyScratch& w = ws.body[i];
-    Vec6 a_in = w.c;
-    if (b.parent >= 0) {
-      const BodyScratch& pw = ws.body[b.parent];
-      if (m.node(b.parent_node).flexible) {
-        Vec6 a_N = w.T_PN.MotionToChild(pw.a);
-        a_N.noalias() += w.J_N * pw.eta_dd;
-        a_in += w.T_NB.MotionToChild(a_N);
-      } else {
-        a_in += w.T_PB.MotionToChild(pw.a);
-      }
-    }
+    const Vec6 a_in = BiasedParentAcceleration(m, i, ws);
     double* udot = ws.udot.data() + b.u_index;
     if (b.prescribed) {
       w.a = a_in;

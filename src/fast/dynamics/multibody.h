@@ -88,6 +88,22 @@ Eigen::MatrixXd MassMatrix(const Model& m, const State& s, Workspace& ws);
 // Renormalises the quaternions of ball and free joints in q.
 void NormalizeQuaternions(const Model& m, Eigen::Ref<Eigen::VectorXd> q);
 
+// The parent's acceleration carried into body i's axes (through a flexible node's modes where it hangs
+// on one) plus its bias acceleration: the part of its acceleration that its own speeds do not set.
+// Used by the outward sweeps of ForwardDynamics and InverseDynamics.
+inline Vec6 BiasedParentAcceleration(const Model& m, int i, const Workspace& ws) {
+  const Body& b = m.body(i);
+  const BodyScratch& w = ws.body[i];
+  if (b.parent < 0) return w.c;
+  const BodyScratch& pw = ws.body[b.parent];
+  if (m.node(b.parent_node).flexible) {
+    Vec6 a_N = w.T_PN.MotionToChild(pw.a);
+    a_N.noalias() += w.J_N * pw.eta_dd;
+    return w.c + w.T_NB.MotionToChild(a_N);
+  }
+  return w.c + w.T_PB.MotionToChild(pw.a);
+}
+
 // ---- Node queries (after ForwardKinematics; accelerations after ForwardDynamics) ----
 // Pose of a node in the inertial frame (deformed, for flexible bodies).
 Transform NodePose(const Model& m, const Workspace& ws, const State& s, int node);

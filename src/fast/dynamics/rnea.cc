@@ -14,17 +14,7 @@ void RneaPasses(const Model& m, const State& s, const Eigen::VectorXd& udot, Wor
   for (int i = 0; i < n; ++i) {
     const Body& b = m.body(i);
     BodyScratch& w = ws.body[i];
-    Vec6 a = w.c;
-    if (b.parent >= 0) {
-      const BodyScratch& pw = ws.body[b.parent];
-      if (m.node(b.parent_node).flexible) {
-        Vec6 a_N = w.T_PN.MotionToChild(pw.a);
-        a_N.noalias() += w.J_N * pw.eta_dd;
-        a += w.T_NB.MotionToChild(a_N);
-      } else {
-        a += w.T_PB.MotionToChild(pw.a);
-      }
-    }
+    Vec6 a = BiasedParentAcceleration(m, i, ws);
     for (int j = 0; j < b.nu_joint; ++j) a += w.S.col(j) * udot[b.u_index + j];
     w.a = a;
     Vec6 h = b.I_B * w.V;
