@@ -20,5 +20,7 @@ fast_test(hydra_connector_equivalence_test SOURCES connector_equivalence_test.cc
 fast_test(hydra_server_client_test SOURCES server_client_test.cc DEPS FAST::hydra LABELS hydra)
 
 # Multi-process and network-namespace tests, and the decoder fuzzer.
-add_subdirectory(${PROJECT_SOURCE_DIR}/tests/integration/hydra ${CMAKE_BINARY_DIR}/tests/integration/hydra)
-add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz/hydra ${CMAKE_BINARY_DIR}/fuzz/hydra)
+if(FAST_BUILD_TESTS)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/integration/hydra ${CMAKE_BINARY_DIR}/tests/integration/hydra)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz/hydra ${CMAKE_BINARY_DIR}/fuzz/hydra)
+endif()
