@@ -3,38 +3,13 @@
 // counted with a global operator new.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "fast/core/testing/alloc_counter.h"
 #include "fast/devices/actuators.h"
 #include "fast/devices/inertial.h"
 #include "fast/devices/relative.h"
 #include "fast/devices/star_tracker.h"
 #include "fast/devices/test_support.h"
 #include "fast/integrate/integrator.h"
-
-// GCC pairs the replaced operator delete with inlined library allocations and warns; the pair
-// here is malloc/free throughout.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-
-namespace {
-std::atomic<long> g_allocs{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  ++g_allocs;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace fast::devices {
 namespace {
@@ -133,7 +108,7 @@ TEST(Allocation, DeviceTickLoopAllocatesNothing) {
   ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
   ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());  // the integrator's buffers are sized on first use
 
-  const long before = g_allocs.load();
+  const long before = core::testing::AllocationCount();
   int given = 0;
   for (std::int64_t tick = 1; tick < 100; ++tick) {
     given += set.Sample(sys, tick);
@@ -145,7 +120,7 @@ TEST(Allocation, DeviceTickLoopAllocatesNothing) {
     ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());
     ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
   }
-  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_EQ(core::testing::AllocationCount() - before, 0);
   EXPECT_GT(given, 0);
   EXPECT_EQ(gyro->fault_log().size(), 2u);  // started and ended inside the loop
   EXPECT_GT(jet->sample().propellant_kg, 0.0);

@@ -7,4 +7,4 @@ target_link_libraries(fast_dynamics_testing PUBLIC FAST::dynamics PRIVATE fast_w
 
 fast_test(dynamics_test SOURCES model_test.cc consistency_test.cc kinematics_test.cc
           DEPS FAST::dynamics_testing)
-fast_test(dynamics_alloc_test SOURCES alloc_test.cc DEPS FAST::dynamics_testing)
+fast_test(dynamics_alloc_test SOURCES alloc_test.cc DEPS FAST::dynamics_testing FAST::alloc_counter)

@@ -2,30 +2,18 @@
 // bodies, counted with a global operator new.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "fast/core/testing/alloc_counter.h"
 #include "fast/dynamics/test_models.h"
-
-namespace {
-std::atomic<long> g_allocs{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  ++g_allocs;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace fast::dynamics {
 namespace {
+
+TEST(Allocation, CounterSeesAnAllocation) {
+  const long before = core::testing::AllocationCount();
+  int* volatile p = new int(1);
+  delete p;
+  EXPECT_EQ(core::testing::AllocationCount() - before, 1);
+}
 
 TEST(Allocation, ForwardAndInverseDynamicsAllocateNothing) {
   testing::RandomTreeOptions o;
@@ -37,13 +25,13 @@ TEST(Allocation, ForwardAndInverseDynamicsAllocateNothing) {
   const Loads l = testing::RandomLoads(*m, rng);
   Workspace ws(*m);
   const Eigen::VectorXd udot = Eigen::VectorXd::Ones(m->nu());
-  const long before = g_allocs.load();
+  const long before = core::testing::AllocationCount();
   for (int i = 0; i < 10; ++i) {
     ForwardDynamics(*m, s, l, ws);
     InverseDynamics(*m, s, l, udot, ws);
     (void)KineticEnergy(*m, s, ws);
   }
-  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_EQ(core::testing::AllocationCount() - before, 0);
 }
 
 }  // namespace
