@@ -4,6 +4,12 @@ add_subdirectory(math)
 add_subdirectory(dynamics)
 add_subdirectory(integrate)
 add_subdirectory(devices)
+# Layers added as they are built (issue 4 onwards); each guarded so a partial tree configures.
+foreach(_layer sclk spacecraft scenario)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_layer}/CMakeLists.txt)
+    add_subdirectory(${_layer})
+  endif()
+endforeach()
 # HYDRA depends on core only (no physics).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hydra/CMakeLists.txt)
   add_subdirectory(hydra)
