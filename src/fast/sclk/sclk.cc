@@ -1,0 +1,122 @@
+#include "fast/sclk/sclk.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+
+namespace fast::sclk {
+namespace {
+
+constexpr std::int64_t kPpt = 1000000000000;  // 10^12
+__extension__ typedef __int128 i128;  // exact products of ns and ppt
+
+// floor(a * b / c) for c > 0, exact.
+std::int64_t MulDivFloor(std::int64_t a, std::int64_t b, std::int64_t c) {
+  const i128 p = static_cast<i128>(a) * b;
+  i128 q = p / c;
+  if ((p % c != 0) && (p < 0)) --q;
+  return static_cast<std::int64_t>(q);
+}
+
+core::Error Bad(const std::string& key, const std::string& why) {
+  return core::Error{fmt::format("clock: {} {}", key, why)};
+}
+
+}  // namespace
+
+Sclk::Sclk() = default;
+
+core::Result<Sclk> Sclk::Create(const SclkParams& p, devices::StreamKey key) {
+  if (p.tick.ns <= 0) return Bad("tick", fmt::format("must be > 0 ns (got {})", p.tick.ns));
+  if (!std::isfinite(p.drift_ppm) || std::abs(p.drift_ppm) > 1e4)
+    return Bad("drift_ppm", fmt::format("must be within +-10000 (got {})", p.drift_ppm));
+  if (p.jitter_rms.ns < 0 || p.jitter_rms.ns * 64 > p.tick.ns)
+    return Bad("jitter", fmt::format("rms must be in [0, tick/64] = [0, {} ns] (got {} ns)", p.tick.ns / 64,
+                                     p.jitter_rms.ns));
+  for (const auto& s : p.steps)
+    if (s.at.ns < 0) return Bad("steps.at", fmt::format("must be >= 0 (got {} ns)", s.at.ns));
+  Sclk c;
+  c.p_ = p;
+  std::stable_sort(c.p_.steps.begin(), c.p_.steps.end(),
+                   [](const ClockStep& a, const ClockStep& b) { return a.at < b.at; });
+  c.drift_ppt_ = static_cast<std::int64_t>(std::llround(p.drift_ppm * 1e6));
+  key.device = kClockStreamDevice;
+  c.rng_ = devices::RandomStream(key);
+  return c;
+}
+
+SimTime Sclk::NominalTickTime(std::int64_t n) const {
+  return SimTime{MulDivFloor(n * p_.tick.ns, kPpt, kPpt + drift_ppt_)};
+}
+
+SimTime Sclk::Jitter(std::int64_t n) const {
+  if (n <= 0 || p_.jitter_rms.ns == 0) return {};
+  const double sigma = static_cast<double>(p_.jitter_rms.ns);
+  const double z = std::clamp(rng_.Normals(static_cast<std::uint64_t>(n), 0)[0], -4.0, 4.0);
+  return SimTime{std::llround(sigma * z)};
+}
+
+SimTime Sclk::StepsAt(SimTime t) const {
+  SimTime sum;
+  for (const auto& s : p_.steps) {
+    if (s.at > t) break;
+    sum += s.delta;
+  }
+  return sum;
+}
+
+SimTime Sclk::Register(std::int64_t n) const {
+  return p_.offset + p_.tick * n + StepsAt(TickTime(n));
+}
+
+std::int64_t Sclk::TickAt(SimTime t) const {
+  std::int64_t n = std::max<std::int64_t>(0, MulDivFloor(t.ns, kPpt + drift_ppt_, p_.tick.ns * kPpt));
+  while (TickTime(n + 1) <= t) ++n;
+  while (n > 0 && TickTime(n) > t) --n;
+  return n;
+}
+
+SimTime Sclk::Fine(SimTime t) const {
+  return p_.offset + t + SimTime{MulDivFloor(t.ns, drift_ppt_, kPpt)} + StepsAt(t);
+}
+
+PpsDiscipline::PpsDiscipline(SimTime period, double max_rate_error)
+    : period_(period), max_rate_error_(max_rate_error) {}
+
+void PpsDiscipline::Start(SimTime sclk0) {
+  anchor_true_ = {};
+  anchor_sclk_ = sclk0;
+  last_latch_ = sclk0;
+  last_pulse_ = 0;
+  num_ = den_ = 1;
+}
+
+void PpsDiscipline::OnPulse(std::int64_t m, SimTime sclk_latched) {
+  FAST_CHECK(m > last_pulse_, "PPS pulses must be numbered upwards");
+  const std::int64_t expected = period_.ns * (m - last_pulse_);
+  const std::int64_t advance = (sclk_latched - last_latch_).ns;
+  const double rel = std::abs(static_cast<double>(advance - expected)) / static_cast<double>(expected);
+  if (rel > max_rate_error_ || advance <= 0) {
+    ++steps_detected_;  // a clock step: keep the rate, re-anchor
+  } else {
+    num_ = expected;
+    den_ = advance;
+  }
+  anchor_true_ = period_ * m;
+  anchor_sclk_ = sclk_latched;
+  last_latch_ = sclk_latched;
+  last_pulse_ = m;
+  ++pulses_;
+}
+
+SimTime PpsDiscipline::IntegratorTime(SimTime sclk) const {
+  return anchor_true_ + SimTime{MulDivFloor((sclk - anchor_sclk_).ns, num_, den_)};
+}
+
+double PpsDiscipline::rate_estimate() const { return static_cast<double>(den_) / static_cast<double>(num_); }
+
+double PpsDiscipline::offset_estimate_s() const { return (anchor_sclk_ - anchor_true_).seconds(); }
+
+}  // namespace fast::sclk
