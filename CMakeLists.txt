@@ -50,3 +50,6 @@ endif()
 if(FAST_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# The installed CMake package, find_package(FAST): every layer defined above that can be exported.
+fast_install_package()

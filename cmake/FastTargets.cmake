@@ -1,11 +1,26 @@
-# fast_layer(NAME SOURCES ... DEPS ...): one library per layer; a layer links only the layers before it.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+option(FAST_INSTALL "Install the layer libraries and headers as a CMake package (find_package(FAST))" ON)
+
+# fast_layer(NAME SOURCES ... DEPS ... [NO_INSTALL]): one library per layer; a layer links only the
+# layers before it. Every layer is part of the installed package (FAST::NAME, headers under
+# include/fast/NAME) unless NO_INSTALL; fast_install_package() decides at the end of the configure
+# whether each one can be exported (see there).
 function(fast_layer name)
-  cmake_parse_arguments(L "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(L "NO_INSTALL" "" "SOURCES;DEPS" ${ARGN})
   add_library(fast_${name} ${L_SOURCES})
   add_library(FAST::${name} ALIAS fast_${name})
+  set_target_properties(fast_${name} PROPERTIES EXPORT_NAME ${name})
   target_include_directories(fast_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
-                                                 $<INSTALL_INTERFACE:include>)
-  target_link_libraries(fast_${name} PUBLIC ${L_DEPS} PRIVATE fast_warnings)
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(fast_${name} PUBLIC cxx_std_20)
+  # The warning set is for our own sources: BUILD_INTERFACE keeps it out of the installed package.
+  target_link_libraries(fast_${name} PUBLIC ${L_DEPS} PRIVATE $<BUILD_INTERFACE:fast_warnings>)
+  if(NOT L_NO_INSTALL)
+    set_property(GLOBAL APPEND PROPERTY FAST_PACKAGE_LAYERS ${name})
+    set_property(TARGET fast_${name} PROPERTY FAST_HEADER_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+  endif()
 endfunction()
 
 # fast_test(NAME SOURCES ... DEPS ...): a GoogleTest executable registered with CTest.
@@ -17,4 +32,91 @@ function(fast_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main fast_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+endfunction()
+
+# Packages FASTConfig.cmake finds for its users (keep in step with cmake/FASTConfig.cmake.in). A layer
+# that links an imported target of any other package, or one of our targets that is not an installed
+# layer, is left out of the package with a message, so the export never refers to what it lacks.
+set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt spdlog)
+
+# Installs every installable layer into the export set FASTTargets with FASTConfig.cmake and
+# FASTConfigVersion.cmake under lib/cmake/FAST. Called once, after every layer is defined.
+function(fast_install_package)
+  if(NOT FAST_INSTALL)
+    return()
+  endif()
+  get_property(layers GLOBAL PROPERTY FAST_PACKAGE_LAYERS)
+  list(JOIN FAST_PACKAGE_DEPENDENCIES "|" known)
+  set(installed "")
+  set(skipped "")
+  set(sundials_components "")
+  foreach(layer IN LISTS layers)  # defined in dependency order
+    get_target_property(libs fast_${layer} LINK_LIBRARIES)
+    get_target_property(ilibs fast_${layer} INTERFACE_LINK_LIBRARIES)
+    set(why "")
+    set(components "")
+    foreach(lib IN LISTS libs ilibs)
+      if(lib MATCHES "^\\$<" OR lib MATCHES "^::@" OR lib MATCHES "-NOTFOUND$" OR NOT TARGET ${lib})
+        continue()  # generator expressions (the warning set), directory markers, plain flags
+      endif()
+      get_target_property(imported ${lib} IMPORTED)
+      get_target_property(aliased ${lib} ALIASED_TARGET)
+      if(imported)
+        if(NOT lib MATCHES "^(${known})::")
+          set(why "links ${lib}, from a package FASTConfig.cmake does not find")
+          break()
+        endif()
+        if(lib MATCHES "^SUNDIALS::(.+)$")
+          list(APPEND components ${CMAKE_MATCH_1})
+        endif()
+      else()
+        if(aliased)
+          set(lib ${aliased})
+        endif()
+        if(NOT lib MATCHES "^fast_(.+)$" OR NOT CMAKE_MATCH_1 IN_LIST installed)
+          set(why "links ${lib}, which is not an installed layer")
+          break()
+        endif()
+      endif()
+    endforeach()
+    if(why)
+      list(APPEND skipped "${layer} (${why})")
+      continue()
+    endif()
+    list(APPEND installed ${layer})
+    list(APPEND sundials_components ${components})
+    if(FAST_SANITIZE)  # the libraries are instrumented: their users must link the runtime
+      string(REPLACE ";" "," san "${FAST_SANITIZE}")
+      target_link_options(fast_${layer} INTERFACE $<INSTALL_INTERFACE:-fsanitize=${san}>)
+    endif()
+    install(TARGETS fast_${layer} EXPORT FASTTargets
+            ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+            LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+            RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+    get_target_property(dir fast_${layer} FAST_HEADER_DIR)
+    install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fast/${layer}
+            FILES_MATCHING PATTERN "*.h"
+            PATTERN "*_test.h" EXCLUDE PATTERN "test_*.h" EXCLUDE PATTERN "testing" EXCLUDE)
+  endforeach()
+  if(NOT installed)
+    return()
+  endif()
+  list(REMOVE_DUPLICATES sundials_components)
+  list(JOIN sundials_components " " FAST_SUNDIALS_COMPONENTS)
+  set(FAST_INSTALLED_LAYERS ${installed})
+  set(cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/FAST)
+  install(EXPORT FASTTargets NAMESPACE FAST:: DESTINATION ${cmake_dir})
+  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/FASTConfig.cmake.in
+                                ${PROJECT_BINARY_DIR}/package/FASTConfig.cmake INSTALL_DESTINATION ${cmake_dir})
+  # Before 1.0 a minor version may break the API.
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/package/FASTConfigVersion.cmake
+                                   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/package/FASTConfig.cmake
+                ${PROJECT_BINARY_DIR}/package/FASTConfigVersion.cmake DESTINATION ${cmake_dir})
+  list(TRANSFORM installed PREPEND "FAST::" OUTPUT_VARIABLE shown)
+  list(JOIN shown " " shown)
+  message(STATUS "FAST package: installs ${shown}")
+  foreach(s IN LISTS skipped)
+    message(STATUS "FAST package: leaves out layer ${s}")
+  endforeach()
 endfunction()
