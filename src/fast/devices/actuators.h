@@ -53,6 +53,9 @@ class ReactionWheel final : public Device,
   double Speed(const integrate::MultibodySystem& sys) const;
   Vec3 MomentumInertial(const integrate::MultibodySystem& sys) const;
   const ReactionWheelSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
 
   // Device
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
@@ -127,6 +130,9 @@ class Thruster final : public Device,
   const Vec3& force_N() const { return force_N_; }
   double duty() const { return duty_; }
   const ThrusterSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
 
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;

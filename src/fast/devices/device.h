@@ -88,6 +88,11 @@ class Device {
   virtual bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) = 0;
   // Schedules a fault (before the run); refused, naming the device and why, if it does not apply.
   virtual core::Status ScheduleFault(const Fault& f) = 0;
+  // Telemetry of the last sample: the number of columns, their names (with units, e.g.
+  // "rate_x_rad_s") and their values. Devices without telemetry keep the defaults.
+  virtual int telemetry_width() const { return 0; }
+  virtual void TelemetryNames(std::vector<std::string>& names) const { (void)names; }
+  virtual void Telemetry(double* out) const { (void)out; }
   // When each scheduled fault took effect and ended.
   const std::vector<FaultEvent>& fault_log() const { return faults_.log(); }
   // Actuators: fix what is applied over tick [tick, tick + 1). Returns true if that changed, so the

@@ -75,6 +75,9 @@ class Gyro final : public Device {
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;
   const GyroSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
   const TriadState& state() const { return state_; }
   void set_state(const TriadState& s) { state_ = s; }
 
@@ -119,6 +122,9 @@ class Accelerometer final : public Device {
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;
   const AccelerometerSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
   const TriadState& state() const { return state_; }
   void set_state(const TriadState& s) { state_ = s; }
 
@@ -155,6 +161,9 @@ class Imu final : public Device {
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;
   const ImuSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
   const ImuState& state() const { return state_; }
   void set_state(const ImuState& s) { state_ = s; }
   core::Status ScheduleAccelerometerFault(const Fault& f);

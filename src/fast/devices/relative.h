@@ -73,6 +73,9 @@ class RelativeSensor final : public Device {
   // kDropout, kNoiseIncrease (both noises), kBiasStep (value[0]: range bias, m).
   core::Status ScheduleFault(const Fault& f) override;
   const RelativeSensorSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
 
  private:
   RelativeSensor(const RelativeSensorParams& p, int node, int target_node, RelativeStateSource* source);
@@ -109,6 +112,9 @@ class OpticalMetrology final : public Device {
   // kDropout, kNoiseIncrease, kBiasStep (value[0], m), kSensorStuck (value[0], m).
   core::Status ScheduleFault(const Fault& f) override;
   const OpticalMetrologySample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
 
  private:
   OpticalMetrology(const OpticalMetrologyParams& p, int node, int target_node, RelativeStateSource* source);

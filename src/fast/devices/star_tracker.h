@@ -38,6 +38,9 @@ class StarTracker final : public Device {
   // kDropout, kNoiseIncrease (both noises * factor) and kBiasStep (value: rotation vector, rad).
   core::Status ScheduleFault(const Fault& f) override;
   const StarTrackerSample& sample() const { return sample_; }
+  int telemetry_width() const override;
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
 
  private:
   StarTracker(const StarTrackerParams& p, int node);

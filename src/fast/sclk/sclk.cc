@@ -1,16 +1,16 @@
 #include "fast/sclk/sclk.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
-
-#include <fmt/format.h>
 
 namespace fast::sclk {
 namespace {
 
 constexpr std::int64_t kPpt = 1000000000000;  // 10^12
-__extension__ typedef __int128 i128;  // exact products of ns and ppt
+__extension__ typedef __int128 i128;          // exact products of ns and ppt
 
 // floor(a * b / c) for c > 0, exact.
 std::int64_t MulDivFloor(std::int64_t a, std::int64_t b, std::int64_t c) {
@@ -115,8 +115,12 @@ SimTime PpsDiscipline::IntegratorTime(SimTime sclk) const {
   return anchor_true_ + SimTime{MulDivFloor((sclk - anchor_sclk_).ns, num_, den_)};
 }
 
-double PpsDiscipline::rate_estimate() const { return static_cast<double>(den_) / static_cast<double>(num_); }
+double PpsDiscipline::rate_estimate() const {
+  return static_cast<double>(den_) / static_cast<double>(num_);
+}
 
-double PpsDiscipline::offset_estimate_s() const { return (anchor_sclk_ - anchor_true_).seconds(); }
+double PpsDiscipline::offset_estimate_s() const {
+  return (anchor_sclk_ - anchor_true_).seconds();
+}
 
 }  // namespace fast::sclk

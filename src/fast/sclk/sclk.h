@@ -104,8 +104,8 @@ class PpsDiscipline {
  private:
   SimTime period_{core::SimTime::Seconds(1)};
   double max_rate_error_ = 1e-3;
-  SimTime anchor_true_;  // integrator time at the anchor
-  SimTime anchor_sclk_;  // SCLK at the anchor
+  SimTime anchor_true_;             // integrator time at the anchor
+  SimTime anchor_sclk_;             // SCLK at the anchor
   std::int64_t num_ = 1, den_ = 1;  // true ns per SCLK ns = num / den
   SimTime last_latch_;
   std::int64_t last_pulse_ = -1;

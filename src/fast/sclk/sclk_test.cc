@@ -40,7 +40,8 @@ TEST(Sclk, TickTimesAreExactMultiplesOfTheDriftedPeriod) {
   for (std::int64_t n : {1, 7, 1000, 123457, 3600000}) {
     // floor(n ms / 1.00025)
     __extension__ typedef __int128 i128;
-    const auto expect = static_cast<std::int64_t>(i128{n} * 1000000 * 1000000000000 / (1000000000000 + 250000000));
+    const auto expect =
+        static_cast<std::int64_t>(i128{n} * 1000000 * 1000000000000 / (1000000000000 + 250000000));
     EXPECT_EQ(c.NominalTickTime(n).ns, expect) << n;
     EXPECT_EQ(c.TickAt(c.TickTime(n)), n);
     EXPECT_EQ(c.TickAt(c.TickTime(n) - SimTime{1}), n - 1);
@@ -49,7 +50,8 @@ TEST(Sclk, TickTimesAreExactMultiplesOfTheDriftedPeriod) {
 
 TEST(Sclk, DialledInStepAppearsExactlyAtItsTime) {
   const SimTime at = SimTime::Seconds(600);
-  const Sclk c = Make(0, {}, {}, {{at, SimTime::Milliseconds(250)}, {SimTime::Seconds(900), SimTime::Milliseconds(-40)}});
+  const Sclk c = Make(
+      0, {}, {}, {{at, SimTime::Milliseconds(250)}, {SimTime::Seconds(900), SimTime::Milliseconds(-40)}});
   EXPECT_EQ(c.ReadAt(at - SimTime{1}).ns, SimTime::Milliseconds(599999).ns);
   EXPECT_EQ(c.ReadAt(at).ns, SimTime::Milliseconds(600250).ns);
   EXPECT_EQ(c.ReadAt(SimTime::Seconds(900) - SimTime{1}).ns, SimTime::Milliseconds(900249).ns);
@@ -147,7 +149,8 @@ TEST(PpsDiscipline, AClockStepReanchorsWithoutCorruptingTheRate) {
   const std::int64_t n = c.TickAt(SimTime::FromSeconds(150.25));
   EXPECT_LT(std::abs((d.IntegratorTime(c.Register(n)) - c.TickTime(n)).seconds()), 1e-6);
   // The offset estimate at the last pulse is the true SCLK offset there.
-  EXPECT_NEAR(d.offset_estimate_s(), (c.Fine(SimTime::Seconds(200)) - SimTime::Seconds(200)).seconds(), 1e-12);
+  EXPECT_NEAR(d.offset_estimate_s(), (c.Fine(SimTime::Seconds(200)) - SimTime::Seconds(200)).seconds(),
+              1e-12);
 }
 
 }  // namespace

@@ -1,0 +1,170 @@
+#include "fast/spacecraft/spacecraft.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstring>
+
+namespace fast::spacecraft {
+namespace {
+
+// Heap order: the message delivered first on top.
+bool LaterThan(const Message& a, const Message& b) {
+  if (a.deliver_true != b.deliver_true) return a.deliver_true > b.deliver_true;
+  if (a.from != b.from) return a.from > b.from;
+  return a.seq > b.seq;
+}
+
+}  // namespace
+
+const char* TimingName(Timing t) {
+  return t == Timing::kGlobal ? "global" : "local";
+}
+
+Spacecraft::Spacecraft(const dynamics::Model& model, SpacecraftOptions o) : o_(std::move(o)), sys_(model) {}
+
+core::Result<std::unique_ptr<Spacecraft>> Spacecraft::Create(const dynamics::Model& model,
+                                                             SpacecraftOptions o) {
+  const std::string who = fmt::format("spacecraft '{}'", o.name);
+  if (o.id >= 65535) return core::Error{fmt::format("{}: id must be < 65535 (got {})", who, o.id)};
+  if (o.rti_divider < 1)
+    return core::Error{fmt::format("{}: rti_divider must be >= 1 (got {})", who, o.rti_divider)};
+  if (o.telemetry_divider < 1)
+    return core::Error{fmt::format("{}: telemetry_divider must be >= 1 (got {})", who, o.telemetry_divider)};
+  if (o.pps_period.ns <= 0) return core::Error{fmt::format("{}: pps_period must be > 0", who)};
+  auto clock = sclk::Sclk::Create(o.clock, devices::StreamKey{o.seed, o.id, 0});
+  if (!clock.ok()) return core::Error{fmt::format("{}: {}", who, clock.error().message)};
+  auto integrator = integrate::MakeIntegrator(o.integrator);
+  if (!integrator.ok()) return core::Error{fmt::format("{}: {}", who, integrator.error().message)};
+  std::unique_ptr<Spacecraft> sc(new Spacecraft(model, std::move(o)));
+  sc->clock_ = std::move(*clock);
+  sc->integrator_ = std::move(*integrator);
+  sc->pps_ = sclk::PpsDiscipline(sc->o_.pps_period);
+  return sc;
+}
+
+void Spacecraft::On(Phase phase, std::function<void(TickContext&)> f) {
+  callbacks_[static_cast<int>(phase)].push_back(std::move(f));
+}
+
+core::Status Spacecraft::Start() {
+  if (started_) return core::Error{fmt::format("spacecraft '{}': Start called twice", o_.name)};
+  started_ = true;
+  pps_.Start(clock_.Register(0));
+  tick_ = 0;
+  next_true_ = TrueTimeOf(0);
+  sys_.set_time(IntegratorTarget(0));
+  outbox_.reserve(256);
+  inbox_.reserve(1024);
+
+  Telemetry& t = telemetry_;
+  t.time_columns = {"tick", "true_ns", "sclk_ns", "integ_ns", "wall_ns"};
+  const auto& m = sys_.model();
+  for (int i = 0; i < m.nq(); ++i) t.columns.push_back(fmt::format("q{}", i));
+  for (int i = 0; i < m.nu(); ++i) t.columns.push_back(fmt::format("u{}", i));
+  for (int i = m.nq() + m.nu(); i < sys_.size(); ++i) t.columns.push_back(fmt::format("x{}", i));
+  std::vector<std::string> names;
+  for (int d = 0; d < devices_.size(); ++d) {
+    names.clear();
+    devices_.at(d).TelemetryNames(names);
+    FAST_CHECK(static_cast<int>(names.size()) == devices_.at(d).telemetry_width(),
+               "a device's telemetry names disagree with its width");
+    for (const auto& n : names) t.columns.push_back(devices_.at(d).name() + "." + n);
+  }
+  row_.assign(t.columns.size(), 0.0);
+  return {};
+}
+
+SimTime Spacecraft::TrueTimeOf(std::int64_t n) const {
+  return o_.timing == Timing::kGlobal ? core::kTick * n : clock_.TickTime(n);
+}
+
+SimTime Spacecraft::IntegratorTarget(std::int64_t n) const {
+  return o_.timing == Timing::kGlobal ? core::kTick * n : pps_.IntegratorTime(clock_.Register(n));
+}
+
+void Spacecraft::Run(Phase p, TickContext& ctx) {
+  for (auto& f : callbacks_[static_cast<int>(p)]) f(ctx);
+}
+
+core::Status Spacecraft::Tick(std::int64_t wall_ns) {
+  FAST_CHECK(started_, "Spacecraft::Tick before Start");
+  const std::int64_t n = tick_;
+  const SimTime now = next_true_;
+  // 1. clock and PPS
+  if (o_.timing == Timing::kLocal && o_.pps) {
+    while (o_.pps_period * next_pulse_ <= now) {
+      pps_.OnPulse(next_pulse_, clock_.Fine(o_.pps_period * next_pulse_));
+      ++next_pulse_;
+    }
+  }
+  const bool interrupt = n % o_.rti_divider == 0;
+  TickContext ctx{*this, n, now, clock_.Register(n), sys_.time(), interrupt};
+  // 2. messages
+  while (!inbox_.empty() && inbox_.front().deliver_true <= now) {
+    std::pop_heap(inbox_.begin(), inbox_.end(), LaterThan);
+    delivering_ = &inbox_.back();
+    Run(Phase::kDeliver, ctx);
+    delivering_ = nullptr;
+    inbox_.pop_back();
+    ++delivered_;
+  }
+  // 3. sensors
+  devices_.Sample(sys_, n);
+  Run(Phase::kSensorsWritten, ctx);
+  // 4. interrupt
+  if (interrupt) {
+    ++interrupts_;
+    Run(Phase::kInterrupt, ctx);
+  }
+  // 5. commands
+  Run(Phase::kCommands, ctx);
+  devices_.PrepareStep(sys_, n);
+  // 6. telemetry
+  if (n % o_.telemetry_divider == 0) Record(ctx, wall_ns);
+  // 7. advance
+  const SimTime dt = IntegratorTarget(n + 1) - sys_.time();
+  if (dt.ns > 0) {
+    auto s = sys_.Advance(*integrator_, dt);
+    if (!s.ok()) return core::Error{fmt::format("spacecraft '{}' tick {}: {}", o_.name, n, s.message())};
+  }
+  ++tick_;
+  next_true_ = TrueTimeOf(tick_);
+  ctx.integ_time = sys_.time();
+  Run(Phase::kAfterAdvance, ctx);
+  return {};
+}
+
+void Spacecraft::Record(const TickContext& ctx, std::int64_t wall_ns) {
+  Telemetry& t = telemetry_;
+  for (std::int64_t v : {ctx.tick, ctx.true_time.ns, ctx.sclk.ns, sys_.time().ns, wall_ns})
+    t.times.push_back(v);
+  const auto& x = sys_.x();
+  std::size_t k = 0;
+  for (int i = 0; i < sys_.size(); ++i) row_[k++] = x[i];
+  for (int d = 0; d < devices_.size(); ++d) {
+    devices_.at(d).Telemetry(row_.data() + k);
+    k += static_cast<std::size_t>(devices_.at(d).telemetry_width());
+  }
+  t.values.insert(t.values.end(), row_.begin(), row_.end());
+}
+
+bool Spacecraft::Send(std::uint32_t to, const void* data, std::size_t size) {
+  if (size > kMaxMessageBytes) return false;
+  Message& m = outbox_.emplace_back();
+  m.from = o_.id;
+  m.to = to;
+  m.seq = seq_++;
+  m.sent_true = next_true_;
+  m.sent_sclk = clock_.Register(tick_);
+  m.size = static_cast<std::uint16_t>(size);
+  std::memcpy(m.data.data(), data, size);
+  return true;
+}
+
+void Spacecraft::Receive(const Message& m) {
+  inbox_.push_back(m);
+  std::push_heap(inbox_.begin(), inbox_.end(), LaterThan);
+}
+
+}  // namespace fast::spacecraft

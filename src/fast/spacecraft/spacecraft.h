@@ -1,0 +1,175 @@
+// One spacecraft simulation and its executive (issue 4, paper Sections III-IV, DESIGN.md section 2).
+// A Spacecraft holds its multibody system and integrator, its devices, its SCLK, its PPS discipline,
+// its mailboxes and its telemetry. The Formation (formation.h) drives many of them in lockstep or
+// real time; Spacecraft::Tick is the whole of one tick and is the same in every mode.
+//
+// Three times are kept apart: true time (the formation's timeline: when a tick happens), SCLK time
+// (what the spacecraft's clock register reads) and integrator time (the time of the dynamics state,
+// the spacecraft's notion of true time). With global timing a tick n happens at true time n ms and
+// the integrator integrates exactly 1 ms per tick; with local timing tick n happens when the
+// spacecraft's own SCLK ticks (Sclk::TickTime) and the integrator integrates SCLK time, scaled by the
+// PPS discipline when PPS is on. Wall-clock time is recorded beside both in real time.
+//
+// The order of events in tick n (fixed; equal-time events across spacecraft never interact within a
+// tick, so this order alone makes runs deterministic):
+//   1. clock: the register takes its tick-n value; PPS pulses at true times <= this tick's are
+//      latched in order (the discipline's anchor moves);
+//   2. messages: inbox messages with delivery time <= this tick's true time are delivered, in order
+//      of (delivery time, sender, sequence number), to kDeliver callbacks;
+//   3. sensors: every device due at tick n samples the state (at the integrator time of tick n), in
+//      the order devices were added; then kSensorsWritten callbacks (write sensor data);
+//   4. interrupt: if the RTI is due (n % rti_divider == 0), kInterrupt callbacks (flight software);
+//   5. commands: kCommands callbacks (read commands), then every actuator fixes what it applies over
+//      the tick (DeviceSet::PrepareStep);
+//   6. telemetry: a row if n % telemetry_divider == 0 (the state and samples of tick n, the commands
+//      applied over it);
+//   7. advance: the dynamics to the integrator time of tick n + 1; then kAfterAdvance callbacks.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/core/time.h"
+#include "fast/devices/device.h"
+#include "fast/integrate/integrator.h"
+#include "fast/integrate/multibody_system.h"
+#include "fast/sclk/sclk.h"
+
+namespace fast::spacecraft {
+
+using core::SimTime;
+
+enum class Timing { kGlobal, kLocal };
+const char* TimingName(Timing t);
+
+// An inter-spacecraft message as the executive carries it. Fixed capacity: the tick loop allocates
+// nothing. Link effects (delay, jitter, dropouts) are decided by a LinkModel (formation.h).
+inline constexpr int kMaxMessageBytes = 512;
+struct Message {
+  std::uint32_t from = 0, to = 0;
+  std::uint64_t seq = 0;   // per sender, from 0
+  SimTime sent_true;       // true time of the sending tick
+  SimTime sent_sclk;       // the sender's SCLK register then (the time tag)
+  SimTime deliver_true;    // decided by the link
+  std::uint16_t size = 0;  // bytes used in data
+  std::array<std::uint8_t, kMaxMessageBytes> data{};
+};
+
+struct SpacecraftOptions {
+  std::string name;
+  std::uint32_t id = 0;    // index in the formation, < 65535
+  std::uint64_t seed = 0;  // run seed (devices' streams and the clock's jitter)
+  Timing timing = Timing::kGlobal;
+  sclk::SclkParams clock;
+  bool pps = true;                           // local timing: discipline integrator time
+  SimTime pps_period = SimTime::Seconds(1);  // true time between pulses
+  int rti_divider = 1;                       // interrupt every rti_divider ticks, >= 1
+  int telemetry_divider = 10;                // a telemetry row every telemetry_divider ticks, >= 1
+  integrate::IntegratorOptions integrator;
+};
+
+class Spacecraft;
+
+// What callbacks see of the tick they run in.
+struct TickContext {
+  Spacecraft& sc;
+  std::int64_t tick;
+  SimTime true_time;
+  SimTime sclk;        // the register
+  SimTime integ_time;  // of the dynamics state at this point of the tick
+  bool interrupt;      // the RTI is due this tick
+};
+
+enum class Phase { kDeliver, kSensorsWritten, kInterrupt, kCommands, kAfterAdvance };
+
+// A telemetry table: int64 time columns then double columns, one row per record.
+struct Telemetry {
+  std::vector<std::string> time_columns;  // tick, true_ns, sclk_ns, integ_ns, wall_ns
+  std::vector<std::string> columns;       // q.., u.., continuous states, device columns
+  std::vector<std::int64_t> times;        // rows x time_columns
+  std::vector<double> values;             // rows x columns
+  std::size_t rows() const { return time_columns.empty() ? 0 : times.size() / time_columns.size(); }
+};
+
+class Spacecraft {
+ public:
+  // `model` must outlive the spacecraft. Add devices and callbacks, then Start, then Tick.
+  static core::Result<std::unique_ptr<Spacecraft>> Create(const dynamics::Model& model,
+                                                          SpacecraftOptions options);
+
+  const std::string& name() const { return o_.name; }
+  std::uint32_t id() const { return o_.id; }
+  const SpacecraftOptions& options() const { return o_; }
+  integrate::MultibodySystem& system() { return sys_; }
+  const integrate::MultibodySystem& system() const { return sys_; }
+  devices::DeviceSet& devices() { return devices_; }
+  const sclk::Sclk& clock() const { return clock_; }
+  const sclk::PpsDiscipline& pps() const { return pps_; }
+
+  // Adds a device; actuators with continuous states are attached to the system (before Start).
+  template <typename D>
+  std::shared_ptr<D> AddDevice(std::shared_ptr<D> d) {
+    if constexpr (requires { d->Attach(sys_); }) d->Attach(sys_);
+    return devices_.Add(std::move(d));
+  }
+  // Callbacks run in registration order within their phase.
+  void On(Phase phase, std::function<void(TickContext&)> f);
+
+  // Sets up telemetry columns and the clock; the system's state must be set. Refuses a second call.
+  core::Status Start();
+  // True time of the next tick.
+  SimTime next_true_time() const { return next_true_; }
+  std::int64_t next_tick() const { return tick_; }
+  // Runs the next tick (the order above). `wall_ns` is recorded in telemetry (0 in lockstep).
+  core::Status Tick(std::int64_t wall_ns = 0);
+
+  // Queues a message to another spacecraft (from a callback); the formation routes it.
+  bool Send(std::uint32_t to, const void* data, std::size_t size);
+  // Messages sent since the last TakeOutbox (the formation takes them at exchanges).
+  std::vector<Message>& outbox() { return outbox_; }
+  // Adds a routed message to the inbox (delivery time already decided).
+  void Receive(const Message& m);
+  // The message being delivered (kDeliver callbacks only).
+  const Message& delivering() const { return *delivering_; }
+
+  const Telemetry& telemetry() const { return telemetry_; }
+  Telemetry& telemetry() { return telemetry_; }
+  // Counts.
+  std::int64_t interrupts() const { return interrupts_; }
+  std::int64_t delivered() const { return delivered_; }
+  std::int64_t sent() const { return static_cast<std::int64_t>(seq_); }
+
+ private:
+  Spacecraft(const dynamics::Model& model, SpacecraftOptions o);
+  void Run(Phase p, TickContext& ctx);
+  SimTime TrueTimeOf(std::int64_t n) const;
+  SimTime IntegratorTarget(std::int64_t n) const;
+  void Record(const TickContext& ctx, std::int64_t wall_ns);
+
+  SpacecraftOptions o_;
+  integrate::MultibodySystem sys_;
+  std::unique_ptr<integrate::Integrator> integrator_;
+  devices::DeviceSet devices_;
+  sclk::Sclk clock_;
+  sclk::PpsDiscipline pps_;
+  std::array<std::vector<std::function<void(TickContext&)>>, 5> callbacks_;
+  bool started_ = false;
+  std::int64_t tick_ = 0;
+  SimTime next_true_;
+  std::int64_t next_pulse_ = 1;
+  std::vector<Message> outbox_;
+  std::vector<Message> inbox_;  // a min-heap on (deliver_true, from, seq)
+  const Message* delivering_ = nullptr;
+  std::uint64_t seq_ = 0;
+  Telemetry telemetry_;
+  std::vector<double> row_;
+  std::int64_t interrupts_ = 0;
+  std::int64_t delivered_ = 0;
+};
+
+}  // namespace fast::spacecraft

@@ -1,0 +1,334 @@
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "fast/devices/actuators.h"
+#include "fast/devices/inertial.h"
+#include "fast/devices/relative.h"
+#include "fast/devices/star_tracker.h"
+#include "fast/devices/test_support.h"
+#include "fast/spacecraft/formation.h"
+
+namespace fast::spacecraft {
+namespace {
+
+using dynamics::Transform;
+using dynamics::Vec3;
+
+const dynamics::Model& Bus() {
+  static const dynamics::Model m =
+      devices::testing::FreeBody(100, Vec3(10, 12, 14),
+                                 {{"center", Transform::Identity()},
+                                  {"imu", Transform{dynamics::Mat3::Identity(), Vec3(0.3, 0.1, 0)}},
+                                  {"px", Transform{dynamics::Mat3::Identity(), Vec3(0.5, 0, 0)}},
+                                  {"py", Transform{dynamics::Mat3::Identity(), Vec3(0, 0.5, 0)}}});
+  return m;
+}
+
+SpacecraftOptions Options(std::uint32_t id, Timing timing, double drift_ppm = 0) {
+  SpacecraftOptions o;
+  o.name = "sc" + std::to_string(id);
+  o.id = id;
+  o.seed = 7;
+  o.timing = timing;
+  o.clock.drift_ppm = drift_ppm;
+  o.integrator.method = "rk4";
+  return o;
+}
+
+std::unique_ptr<Spacecraft> Make(const SpacecraftOptions& o, Vec3 p = Vec3::Zero()) {
+  auto sc = Spacecraft::Create(Bus(), o);
+  EXPECT_TRUE(sc.ok()) << sc.error().message;
+  dynamics::State s = dynamics::State::Zero(Bus());
+  s.q.segment<3>(4) = p;
+  (*sc)->system().SetState(s);
+  return std::move(*sc);
+}
+
+// ---- clocks through the executive ----
+
+TEST(Executive, SclkRegisterReadsTheAnalyticValueAndRtiCountsAreExact) {
+  auto o = Options(0, Timing::kLocal, 100);
+  o.clock.offset = SimTime::Milliseconds(5);
+  o.rti_divider = 4;
+  o.telemetry_divider = 1000;
+  o.integrator.method = "euler";
+  auto sc = Make(o);
+  ASSERT_TRUE(sc->Start().ok());
+  while (sc->next_true_time() < SimTime::Seconds(10)) ASSERT_TRUE(sc->Tick().ok());
+  // At +100 ppm tick n falls at n ms / 1.0001: ticks 0..10000 fall before 10 s (tick 10001 exactly at
+  // it), so 10001 ticks ran and the RTI, every 4th tick from 0, was raised 2501 times.
+  EXPECT_EQ(sc->next_tick(), 10001);
+  EXPECT_EQ(sc->interrupts(), 2501);
+  const auto& t = sc->telemetry();
+  ASSERT_EQ(t.time_columns[2], "sclk_ns");
+  // Row k is tick 1000 k: register 5 ms + 1000 k ms; tick 10000 at true 10000 ms / 1.0001.
+  const std::size_t last = t.rows() - 1;
+  EXPECT_EQ(t.times[last * 5 + 0], 10000);
+  EXPECT_EQ(t.times[last * 5 + 2], SimTime::Milliseconds(10005).ns);
+  EXPECT_EQ(t.times[last * 5 + 1], 9999000099);
+}
+
+double MaxIntegratorError(double ppm, bool pps, double* final_offset) {
+  auto o = Options(0, Timing::kLocal, ppm);
+  o.pps = pps;
+  o.telemetry_divider = 1000000;
+  o.integrator.method = "euler";
+  o.clock.jitter_rms = SimTime::Microseconds(5);
+  auto sc = Make(o);
+  double worst = 0;
+  sc->On(Phase::kSensorsWritten, [&](TickContext& c) {
+    worst = std::max(worst, std::abs((c.integ_time - c.true_time).seconds()));
+    *final_offset = (c.integ_time - c.true_time).seconds();
+  });
+  EXPECT_TRUE(sc->Start().ok());
+  while (sc->next_true_time() < SimTime::Seconds(1800)) {
+    auto s = sc->Tick();
+    if (!s.ok()) return 1e9;
+  }
+  return worst;
+}
+
+TEST(Executive, PpsKeepsIntegratorTimesWithin1msOverThirtyMinutes) {
+  for (double ppm : {-100.0, 0.0, 100.0}) {
+    double fin = 0;
+    const double with = MaxIntegratorError(ppm, true, &fin);
+    // Bound: the first second integrates uncorrected (100 us at 100 ppm) plus 4 sigma of jitter.
+    EXPECT_LT(with, 1e-3) << ppm;
+    EXPECT_LT(with, 100e-6 + 20e-6 + 1e-9) << ppm;
+    const double without = MaxIntegratorError(ppm, false, &fin);
+    // Integrator time is elapsed SCLK time: ahead of true time by drift * t (180 ms at 100 ppm).
+    EXPECT_NEAR(fin, 1800 * ppm * 1e-6, 20e-6 + 1e-6) << ppm;
+    EXPECT_NEAR(without, 1800 * std::abs(ppm) * 1e-6, 20e-6 + 1e-6) << ppm;
+  }
+}
+
+// ---- event order ----
+
+TEST(Executive, EventsAtEqualTimesFollowTheDocumentedOrder) {
+  auto o = Options(0, Timing::kGlobal);
+  o.rti_divider = 2;
+  o.telemetry_divider = 1;
+  auto sc = Make(o);
+  std::vector<std::string> log;
+  sc->On(Phase::kDeliver, [&](TickContext& c) {
+    log.push_back(
+        fmt::format("{} deliver from {} seq {}", c.tick, c.sc.delivering().from, c.sc.delivering().seq));
+  });
+  sc->On(Phase::kSensorsWritten, [&](TickContext& c) { log.push_back(fmt::format("{} sensors", c.tick)); });
+  sc->On(Phase::kInterrupt, [&](TickContext& c) { log.push_back(fmt::format("{} interrupt", c.tick)); });
+  sc->On(Phase::kCommands, [&](TickContext& c) { log.push_back(fmt::format("{} commands", c.tick)); });
+  sc->On(Phase::kAfterAdvance, [&](TickContext& c) {
+    log.push_back(fmt::format("{} advanced to {} ns", c.tick, c.integ_time.ns));
+  });
+  ASSERT_TRUE(sc->Start().ok());
+  // Three messages due at tick 1 (1 ms), received out of order; one due at 1.5 ms shows at tick 2.
+  auto msg = [](std::uint32_t from, std::uint64_t seq, std::int64_t due_us) {
+    Message m;
+    m.from = from;
+    m.seq = seq;
+    m.deliver_true = SimTime::Microseconds(due_us);
+    return m;
+  };
+  sc->Receive(msg(2, 0, 1000));
+  sc->Receive(msg(1, 5, 1000));
+  sc->Receive(msg(1, 4, 1000));
+  sc->Receive(msg(0, 9, 1500));
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(sc->Tick().ok());
+  const std::vector<std::string> expect = {"0 sensors",
+                                           "0 interrupt",
+                                           "0 commands",
+                                           "0 advanced to 1000000 ns",
+                                           "1 deliver from 1 seq 4",
+                                           "1 deliver from 1 seq 5",
+                                           "1 deliver from 2 seq 0",
+                                           "1 sensors",
+                                           "1 commands",
+                                           "1 advanced to 2000000 ns",
+                                           "2 deliver from 0 seq 9",
+                                           "2 sensors",
+                                           "2 interrupt",
+                                           "2 commands",
+                                           "2 advanced to 3000000 ns"};
+  EXPECT_EQ(log, expect);
+  EXPECT_EQ(sc->telemetry().rows(), 3u);
+}
+
+// ---- a coupled formation: sensors, thrusters, relative sensing, messages ----
+
+struct Wired {
+  std::unique_ptr<Formation> f;
+  std::vector<std::vector<std::uint64_t>> received;  // per spacecraft: (from, seq, sclk tag) hashes
+};
+
+Wired Build(int n, int threads, Timing timing) {
+  Wired w;
+  FormationOptions fo;
+  fo.threads = threads;
+  w.f = std::make_unique<Formation>(fo);
+  w.received.resize(static_cast<std::size_t>(n));
+  w.f->SetLinks(std::make_unique<FixedDelayLinks>(SimTime::Milliseconds(20)));
+  for (int i = 0; i < n; ++i) {
+    auto o = Options(static_cast<std::uint32_t>(i), timing, (i - 1) * 50.0);
+    o.rti_divider = 10;
+    o.telemetry_divider = 10;
+    EXPECT_TRUE(w.f->Add(Make(o, Vec3(10.0 * i, 0.2 * i, 0))).ok());
+  }
+  for (int i = 0; i < n; ++i) {
+    Spacecraft& sc = w.f->at(i);
+    const auto id = static_cast<std::uint32_t>(i);
+    devices::ImuParams ip;
+    ip.config = {"imu", "imu", 1, id, 7, {10, 0}};
+    ip.gyro.noise.arw_deg_per_rth = 0.01;
+    ip.accelerometer.noise.vrw_m_s2_per_rhz = 1e-4;
+    auto imu = sc.AddDevice(*devices::Imu::Create(Bus(), ip));
+    devices::StarTrackerParams sp;
+    sp.config = {"st", "center", 2, id, 7, {100, 0}};
+    sp.cross_boresight_noise_arcsec = 5;
+    sp.about_boresight_noise_arcsec = 30;
+    sc.AddDevice(*devices::StarTracker::Create(Bus(), sp));
+    devices::RelativeSensorParams rp;
+    rp.config = {"rel", "px", 3, id, 7, {100, 0}};
+    rp.target_spacecraft = static_cast<std::uint32_t>((i + 1) % n);
+    rp.target_node = "center";
+    rp.range_noise_m = 0.01;
+    auto rel = sc.AddDevice(*devices::RelativeSensor::Create(Bus(), rp, &w.f->board()));
+    w.f->AddCoupling(SimTime::Milliseconds(100));
+    std::vector<std::shared_ptr<devices::Thruster>> thr;
+    for (int k = 0; k < 2; ++k) {
+      devices::ThrusterParams tp;
+      tp.config = {fmt::format("thr{}", k), "center", static_cast<std::uint32_t>(10 + k), id, 7, {1, 0}};
+      tp.thrust_N = 2;
+      tp.isp_s = 60;
+      tp.direction = k == 0 ? Vec3(Vec3::UnitX()) : Vec3(-Vec3::UnitX());
+      tp.propellant_kg = 3;
+      tp.opening_delay_s = 0.002;
+      tp.minimum_impulse_bit_N_s = 0.002;
+      thr.push_back(sc.AddDevice(*devices::Thruster::Create(Bus(), tp)));
+    }
+    // Flight software stand-in: keep 10 m from the next spacecraft along x; tell it our range.
+    sc.On(Phase::kInterrupt, [rel, thr, imu](TickContext& c) {
+      const auto& s = rel->sample();
+      if (s.tick < 0) return;
+      const double err = s.range_m - 10.0 + 0.05 * imu->sample().rate_rad_s[2];
+      const double width = std::min(0.009, std::abs(err) * 0.05);
+      if (width > 0.001) thr[err > 0 ? 0 : 1]->CommandPulse(c.tick, width);
+      double payload[2] = {s.range_m, static_cast<double>(c.tick)};
+      c.sc.Send((c.sc.id() + 1) % 3, payload, sizeof payload);
+    });
+    auto& rec = w.received[static_cast<std::size_t>(i)];
+    sc.On(Phase::kDeliver, [&rec](TickContext& c) {
+      const Message& m = c.sc.delivering();
+      double payload[2];
+      std::memcpy(payload, m.data.data(), sizeof payload);
+      std::uint64_t bits;
+      std::memcpy(&bits, &payload[0], 8);
+      rec.push_back(bits ^ (static_cast<std::uint64_t>(m.sent_sclk.ns) * 31) ^ (m.seq << 48) ^
+                    static_cast<std::uint64_t>(c.tick));
+    });
+  }
+  EXPECT_TRUE(w.f->Start().ok());
+  return w;
+}
+
+void ExpectSame(const Wired& a, const Wired& b) {
+  ASSERT_EQ(a.f->size(), b.f->size());
+  for (int i = 0; i < a.f->size(); ++i) {
+    const Telemetry& x = a.f->at(i).telemetry();
+    const Telemetry& y = b.f->at(i).telemetry();
+    ASSERT_EQ(x.rows(), y.rows());
+    ASSERT_EQ(x.values.size(), y.values.size());
+    EXPECT_EQ(std::memcmp(x.values.data(), y.values.data(), x.values.size() * sizeof(double)), 0) << i;
+    for (std::size_t r = 0; r < x.rows(); ++r)
+      for (int c = 0; c < 4; ++c) ASSERT_EQ(x.times[r * 5 + c], y.times[r * 5 + c]);  // wall_ns aside
+    EXPECT_EQ(a.received[static_cast<std::size_t>(i)], b.received[static_cast<std::size_t>(i)]) << i;
+  }
+}
+
+TEST(Lockstep, BitIdenticalOnOneAndTwoThreadsAndAcrossRuns) {
+  for (Timing timing : {Timing::kGlobal, Timing::kLocal}) {
+    Wired one = Build(3, 1, timing), two = Build(3, 2, timing), again = Build(3, 2, timing);
+    for (Wired* w : {&one, &two, &again}) ASSERT_TRUE(w->f->RunLockstep(SimTime::Seconds(20)).ok());
+    ExpectSame(one, two);
+    ExpectSame(two, again);
+    // The formation did something: thrusters fired, messages flowed, relative sensors read.
+    const Telemetry& t = one.f->at(0).telemetry();
+    const auto col = [&](const std::string& name) {
+      return static_cast<std::size_t>(std::find(t.columns.begin(), t.columns.end(), name) -
+                                      t.columns.begin());
+    };
+    const std::size_t prop = col("thr0.propellant_kg"), rng = col("rel.range_m");
+    ASSERT_LT(prop, t.columns.size());
+    const std::size_t last = t.rows() - 1;
+    EXPECT_LT(t.values[last * t.columns.size() + prop] +
+                  t.values[last * t.columns.size() + col("thr1.propellant_kg")],
+              6.0);
+    EXPECT_GT(t.values[last * t.columns.size() + rng], 5.0);
+    EXPECT_GT(one.received[1].size(), 1500u);
+    EXPECT_EQ(one.f->exchange_stats().late, 0);
+  }
+}
+
+TEST(Lockstep, WindowIsTheLookaheadTheCouplingsAllowNotOneTick) {
+  Wired w = Build(3, 2, Timing::kGlobal);
+  // 20 ms link delay < 100 ms relative-sensing period.
+  EXPECT_EQ(w.f->window().ns, SimTime::Milliseconds(20).ns);
+  ASSERT_TRUE(w.f->RunLockstep(SimTime::Seconds(2)).ok());
+  EXPECT_EQ(w.f->exchange_stats().windows, 100);
+  // A different seed gives other telemetry.
+  Wired a = Build(1, 1, Timing::kGlobal);
+  ASSERT_TRUE(a.f->RunLockstep(SimTime::Seconds(1)).ok());
+  auto o = Options(0, Timing::kGlobal);
+  o.seed = 8;
+  Formation f;
+  ASSERT_TRUE(f.Add(Make(o)).ok());
+  devices::ImuParams ip;
+  ip.config = {"imu", "imu", 1, 0, 8, {10, 0}};
+  ip.gyro.noise.arw_deg_per_rth = 0.01;
+  auto imu = f.at(0).AddDevice(*devices::Imu::Create(Bus(), ip));
+  ASSERT_TRUE(f.Start().ok());
+  ASSERT_TRUE(f.RunLockstep(SimTime::Seconds(1)).ok());
+  EXPECT_NE(imu->sample().rate_rad_s[0], 0.0);
+}
+
+TEST(Realtime, PacesTicksByTheWallClockAndCountsThem) {
+  for (Timing timing : {Timing::kGlobal, Timing::kLocal}) {
+    FormationOptions fo;
+    fo.threads = 2;
+    fo.fifo = false;  // tests stay polite to the machine
+    fo.lock_memory = false;
+    Formation f(fo);
+    for (int i = 0; i < 3; ++i) {
+      auto o = Options(static_cast<std::uint32_t>(i), timing, (i - 1) * 5000.0);
+      o.telemetry_divider = 1;
+      ASSERT_TRUE(f.Add(Make(o)).ok());
+    }
+    ASSERT_TRUE(f.Start().ok());
+    RealtimeReport rep;
+    ASSERT_TRUE(f.RunRealtime(SimTime::Milliseconds(300), &rep).ok());
+    // Pacing: the run cannot end before 300 ms of wall time; every tick ran.
+    EXPECT_GE(rep.wall_s, 0.3);
+    std::int64_t ticks = 0;
+    for (int i = 0; i < 3; ++i) {
+      const auto& sc = f.at(i);
+      ticks += sc.next_tick();
+      // Each tick happened no earlier than its own true time after the first (wall pacing).
+      const Telemetry& t = sc.telemetry();
+      const std::int64_t w0 = t.times[4] - t.times[1];
+      for (std::size_t r = 0; r < t.rows(); ++r)
+        ASSERT_GE(t.times[r * 5 + 4] - w0, t.times[r * 5 + 1] - 100000);
+    }
+    EXPECT_EQ(rep.ticks, ticks);
+    EXPECT_EQ(rep.lateness.count, ticks);
+    if (timing == Timing::kLocal) {
+      // Each clock ticked on its own time: +5000 ppm ticks 0..301 before 300 ms, -5000 ppm 0..298.
+      EXPECT_EQ(f.at(2).next_tick(), 302);
+      EXPECT_EQ(f.at(0).next_tick(), 299);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace fast::spacecraft
