@@ -37,7 +37,7 @@ endfunction()
 # Packages FASTConfig.cmake finds for its users (keep in step with cmake/FASTConfig.cmake.in). A layer
 # that links an imported target of any other package, or one of our targets that is not an installed
 # layer, is left out of the package with a message, so the export never refers to what it lacks.
-set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt spdlog)
+set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt spdlog Threads)
 
 # Installs every installable layer into the export set FASTTargets with FASTConfig.cmake and
 # FASTConfigVersion.cmake under lib/cmake/FAST. Called once, after every layer is defined.
