@@ -246,6 +246,15 @@ int main() {
   Check(log_ok, Format("fault log: %.0f events (dropout 2.000 s to 3.000 s, bias step at 5.000 s)",
                        static_cast<double>(log.size())));
 
+  std::vector<std::string> columns;
+  sun->TelemetryNames(columns);
+  double row[3];
+  sun->Telemetry(row);
+  Check(static_cast<int>(columns.size()) == sun->telemetry_width() && columns[1] == "alpha_rad" &&
+            row[0] == 0.0,
+        "telemetry columns " + columns[0] + ", " + columns[1] + ", " + columns[2] +
+            Format(" (last sample: %.0f, %.0f, %.0f: the Sun has left the view)", row[0], row[1], row[2]));
+
   const double n_gyro = static_cast<double>(gyro_y.size());
   double mean_y = 0;
   for (double y : gyro_y) mean_y += y / n_gyro;

@@ -65,4 +65,14 @@ bool SunSensor::Sample(const fast::integrate::MultibodySystem& sys, std::int64_t
   return true;
 }
 
+void SunSensor::TelemetryNames(std::vector<std::string>& names) const {
+  names.insert(names.end(), {"sun_in_fov", "alpha_rad", "beta_rad"});
+}
+
+void SunSensor::Telemetry(double* out) const {
+  out[0] = sample_.sun_in_fov ? 1.0 : 0.0;
+  out[1] = sample_.alpha_rad;
+  out[2] = sample_.beta_rad;
+}
+
 }  // namespace example

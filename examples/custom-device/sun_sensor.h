@@ -9,12 +9,14 @@
 // stream (sample index = tick, block 0), and the unit vector they describe. Outside the field of view
 // it still answers, with sun_in_fov = false (a real sensor's "no Sun" flag).
 // Faults: kDropout (no output), kNoiseIncrease (noise * factor), kBiasStep (value[0], value[1]: rad
-// added to alpha and beta).
+// added to alpha and beta). Telemetry: the last sample's flag and angles.
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "fast/devices/device.h"
 
@@ -44,6 +46,10 @@ class SunSensor final : public fast::devices::Device {
   bool Sample(const fast::integrate::MultibodySystem& sys, std::int64_t tick) override;
   fast::core::Status ScheduleFault(const fast::devices::Fault& f) override;
   const SunSensorSample& sample() const { return sample_; }
+  // Telemetry columns of the last sample: sun_in_fov (0 or 1), alpha_rad, beta_rad.
+  int telemetry_width() const override { return 3; }
+  void TelemetryNames(std::vector<std::string>& names) const override;
+  void Telemetry(double* out) const override;
 
  private:
   SunSensor(const SunSensorParams& p, int node);
