@@ -17,8 +17,9 @@
 //   eval/<type>       AddLoads + Derivatives of a continuous device for one derivative evaluation.
 //   step/bare         MultibodySystem::Advance (RK4, 1 ms) of the robot with nothing attached.
 //   step/<type>       the same with one wheel or one (open) thruster attached; step_ns in the JSON is
-//                     the difference to step/bare. It includes the one extra ForwardKinematics per
-//                     evaluation that the system makes as soon as any continuous model is attached.
+//                     the difference to step/bare. It includes what the system pays per evaluation
+//                     as soon as any continuous model is attached (an extra ForwardKinematics, a copy
+//                     of the Loads), which step/null_model (a model that does nothing) isolates.
 //   fct/bare_tick     one 1 ms tick of the robot without devices (= step/bare on the same loop).
 //   fct/full_tick     one tick with the device set: DeviceSet::Sample, the stand-in's commands,
 //                     DeviceSet::PrepareStep (with its derivative refreshes) and Advance.
@@ -35,6 +36,7 @@
 #include <map>
 #include <memory>
 #include <numbers>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -340,9 +342,22 @@ struct Restart {
   std::vector<double> x0;
 };
 
-// One RK4 1 ms step of the robot with nothing or one continuous device attached.
-void Step(benchmark::State& st, const Kind* kind) {
+// A continuous model that does nothing: what the system pays for having any continuous model.
+class NullModel final : public integrate::ContinuousModel {
+ public:
+  std::string name() const override { return "null"; }
+  int num_states() const override { return 1; }
+  void InitialState(std::span<double> x) const override { x[0] = 0; }
+  void Derivatives(const integrate::ModelContext& ctx, std::span<double> xdot) const override {
+    (void)ctx;
+    xdot[0] = 0;
+  }
+};
+
+// One RK4 1 ms step of the robot with nothing, one continuous device or the null model attached.
+void Step(benchmark::State& st, const Kind* kind, bool null_model) {
   OneDevice f(kind ? *kind : Kind::kGyro);  // a gyro attaches nothing: the bare robot
+  if (null_model) f.sys.AddContinuousModel(std::make_shared<NullModel>());
   if (f.wheel) f.wheel->SetTorqueCommand(0.02);
   if (f.jet) f.jet->CommandOn(1);
   f.device->PrepareStep(f.sys, 1);
@@ -482,9 +497,10 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kNanosecond);
   benchmark::RegisterBenchmark("eval/reaction_wheel", DeviceEval, Kind::kWheel)->Unit(benchmark::kNanosecond);
   benchmark::RegisterBenchmark("eval/thruster", DeviceEval, Kind::kThruster)->Unit(benchmark::kNanosecond);
-  benchmark::RegisterBenchmark("step/bare", Step, nullptr)->Unit(benchmark::kNanosecond);
-  benchmark::RegisterBenchmark("step/reaction_wheel", Step, &kWheelKind)->Unit(benchmark::kNanosecond);
-  benchmark::RegisterBenchmark("step/thruster", Step, &kJetKind)->Unit(benchmark::kNanosecond);
+  benchmark::RegisterBenchmark("step/bare", Step, nullptr, false)->Unit(benchmark::kNanosecond);
+  benchmark::RegisterBenchmark("step/null_model", Step, nullptr, true)->Unit(benchmark::kNanosecond);
+  benchmark::RegisterBenchmark("step/reaction_wheel", Step, &kWheelKind, false)->Unit(benchmark::kNanosecond);
+  benchmark::RegisterBenchmark("step/thruster", Step, &kJetKind, false)->Unit(benchmark::kNanosecond);
   benchmark::RegisterBenchmark("fct/bare_tick", FctTick, false, true)->Unit(benchmark::kNanosecond);
   benchmark::RegisterBenchmark("fct/full_tick", FctTick, true, true)->Unit(benchmark::kNanosecond);
   benchmark::RegisterBenchmark("fct/devices_only", FctTick, true, false)->Unit(benchmark::kNanosecond);
@@ -519,6 +535,14 @@ int main(int argc, char** argv) {
       std::printf("%-18s %14.1f %14s %14s\n", k.name, ns, "-", "-");
       std::snprintf(buf, sizeof buf, "{\"device\": \"%s\", \"ns_per_sample\": %.1f}", k.name, ns);
     }
+    row(buf);
+  }
+  const double null_step = rep.Get("step/null_model");
+  if (null_step >= 0 && bare_step >= 0) {
+    std::printf("%-18s %14s %14s %14.1f  (any continuous model: the system's own overhead)\n", "null_model",
+                "-", "-", null_step - bare_step);
+    std::snprintf(buf, sizeof buf, "{\"overhead\": \"null_continuous_model\", \"step_ns\": %.1f}",
+                  null_step - bare_step);
     row(buf);
   }
   const double bare = rep.Get("fct/bare_tick"), full = rep.Get("fct/full_tick"),
