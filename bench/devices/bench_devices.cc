@@ -3,7 +3,7 @@
 //
 // Robot (assumed figures: /work/shared/reference/parameters.md publishes none): a 300 kg translation
 // platform on a planar joint over a 1 g floor carrying, on a spherical joint at a bearing 0.6 m up, a
-// 100 kg attitude platform balanced about the bearing; 5 degrees of freedom, RK4 at 1 ms. On the
+// 100 kg attitude platform balanced about the bearing; 6 degrees of freedom, RK4 at 1 ms. On the
 // attitude platform: 16 cold-gas thrusters (0.5 N, Isp 60 s, valve delays 2 ms / 1 ms) in four
 // clusters of four at 0.6 m, 3 reaction wheels on the body axes, a gyro triad at 1 kHz, a star
 // tracker at 10 Hz; wheel and thruster telemetry at 100 Hz. A flight-software stand-in at 100 Hz
