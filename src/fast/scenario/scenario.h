@@ -1,0 +1,190 @@
+// Scenario files (scenarios/*.yaml): the formation, its environment, timing, links, faults and
+// telemetry, read into plain structs with every reference resolved. Units are in the member names
+// (and the YAML keys, which are the same words); defaults are the member initialisers. The schema
+// with examples is in the README ("Scenarios").
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/devices/faults.h"
+#include "fast/dynamics/model.h"
+#include "fast/scenario/reader.h"
+#include "fast/scenario/vehicle.h"
+#include "fast/sclk/sclk.h"
+
+namespace fast::scenario {
+
+// ---- Environment ----
+struct EnvironmentSpec {
+  enum class Kind { kNone, kUniform, kCentralBody };
+  Kind kind = Kind::kNone;             // `kind: none | uniform | central_body`
+  Vec3 g_m_s2 = Vec3(0, 0, -9.80665);  // uniform: gravitational acceleration, inertial frame
+  double mu_m3_s2 = 3.986004418e14;    // central_body: gravitational parameter (Earth)
+  double j2 = 0.0;                     // central_body: J2, pole along inertial z
+  double r_eq_m = 6378137.0;           // central_body: equatorial radius
+  dynamics::Environment ToEnvironment() const;
+  bool operator==(const EnvironmentSpec&) const = default;
+};
+
+// ---- Timing ----
+struct TimingSpec {
+  enum class Mode { kLockstep, kRealtime };
+  enum class Timing { kGlobal, kLocal };
+  Mode mode = Mode::kLockstep;      // `mode: lockstep | realtime`
+  Timing timing = Timing::kGlobal;  // `timing: global | local` (one time signal, or each SCLK)
+  int tick_ms = 1;                  // fixed: the base tick of every clock and scheduler
+  int rti_divider = 1;              // flight-software interrupt every rti_divider ticks (`rti_rate_hz`)
+  bool pps = true;                  // `pps.enabled`: PPS discipline of integrator time
+  double pps_period_s = 1.0;        // `pps.period_s`: true time between pulses (whole ms)
+  bool operator==(const TimingSpec&) const = default;
+};
+
+// A spacecraft's clock (sclk::SclkParams in user units).
+struct ClockStepSpec {
+  double at_s = 0;      // true time of the jump
+  double delta_ms = 0;  // the register reads this much more from then on
+  bool operator==(const ClockStepSpec&) const = default;
+};
+struct ClockSpec {
+  double offset_ms = 0;  // register at tick 0
+  double drift_ppm = 0;  // oscillator rate error
+  double jitter_us = 0;  // rms timing error of each tick
+  std::vector<ClockStepSpec> steps;
+  sclk::SclkParams ToSclkParams() const;
+  bool operator==(const ClockSpec&) const = default;
+};
+
+// ---- Flight software ----
+struct FswSpec {
+  enum class Arch { kNative, kPpc };
+  std::string program;                       // "" : no flight software
+  Arch arch = Arch::kNative;                 // `arch: native | ppc`
+  std::map<std::string, int> rate_dividers;  // task -> ticks (`rates_hz: {task: hz}`)
+  Tree parameters;                           // free-form, kept as written
+  bool operator==(const FswSpec&) const = default;
+};
+
+// ---- Spacecraft ----
+struct JointStateSpec {
+  std::string joint;  // a joint of the vehicle
+  Eigen::VectorXd q;  // its coordinates (model.h layout; SI: m, rad)
+  Eigen::VectorXd u;  // its speeds
+};
+bool operator==(const JointStateSpec& a, const JointStateSpec& b);
+
+// Initial state of the root joint (free, planar, translation or ball), and of any joint by name.
+struct InitialStateSpec {
+  Vec3 position_m = Vec3::Zero();          // root M origin in the root's F (ground) frame
+  Vec4 attitude = Vec4(1, 0, 0, 0);        // R_FM as [w, x, y, z] (or `attitude_euler_deg`)
+  Vec3 velocity_m_s = Vec3::Zero();        // of the root M origin, F axes
+  Vec3 angular_rate_rad_s = Vec3::Zero();  // of the root body, body (M) axes
+  std::vector<JointStateSpec> joints;      // `joints: {name: {q: [...], u: [...]}}`
+  bool operator==(const InitialStateSpec&) const = default;
+};
+
+struct SpacecraftSpec {
+  std::string name;
+  std::uint32_t id = 0;                        // position in the list, from 0 (keys random streams, messages)
+  std::string vehicle_file;                    // absolute, normalised (written relative to the scenario file)
+  std::shared_ptr<const VehicleSpec> vehicle;  // shared by spacecraft of one vehicle file
+  std::shared_ptr<const dynamics::Model> model;  // the vehicle in the scenario's environment
+  InitialStateSpec initial;
+  Eigen::VectorXd q0, u0;           // the initial state resolved onto the model
+  std::vector<DeviceSpec> devices;  // the vehicle's, with this spacecraft's overrides and targets
+  ClockSpec clock;
+  FswSpec fsw;
+  const DeviceSpec* FindDevice(const std::string& name) const;
+};
+// Everything read from the files (not the shared pointers, which are derived).
+bool operator==(const SpacecraftSpec& a, const SpacecraftSpec& b);
+
+// ---- Inter-spacecraft links ----
+struct WindowSpec {
+  double from_s = 0, to_s = 0;  // [from, to) of true time
+  bool operator==(const WindowSpec&) const = default;
+};
+struct GilbertElliottSpec {  // two-state burst loss; inert with the defaults
+  double p_good_bad = 0;     // per message, good -> bad
+  double p_bad_good = 1;     // per message, bad -> good
+  double loss_good = 0;      // loss probability in the good state
+  double loss_bad = 1;       // loss probability in the bad state
+  bool operator==(const GilbertElliottSpec&) const = default;
+};
+struct IscLinkSpec {
+  std::string from;                  // a spacecraft, or "all"
+  std::string to;                    // a spacecraft, or "all" (every other one)
+  double delay_ms = 0;               // fixed delay
+  double jitter_ms = 0;              // 1 sigma, added to the delay (never before the send)
+  bool light_time = false;           // add range / c
+  std::vector<WindowSpec> dropouts;  // no delivery inside
+  double drop_probability = 0;       // independent loss per message
+  GilbertElliottSpec gilbert_elliott;
+  int max_bytes = 512;     // larger messages are refused (spacecraft::kMaxMessageBytes)
+  double max_rate_hz = 0;  // messages per second above this are dropped; 0: unlimited
+  bool Covers(const std::string& a, const std::string& b) const;
+  bool operator==(const IscLinkSpec&) const = default;
+};
+
+// ---- Faults ----
+struct FaultSpec {
+  double at_s = 0;                // start (true time)
+  std::optional<double> until_s;  // end; none: forever
+  std::string spacecraft;         // a spacecraft's name
+  std::string device;             // one of its devices
+  devices::FaultKind kind = devices::FaultKind::kDropout;
+  Vec3 value = Vec3::Zero();  // SI units of the output (a scalar fills value[0])
+  double factor = 1.0;
+  bool accelerometer = false;  // IMU: on the accelerometer triad (`triad: accelerometer`)
+  int spacecraft_index = -1;   // resolved
+  int device_index = -1;       // resolved: index in the spacecraft's devices
+  devices::Fault ToFault() const;
+  bool operator==(const FaultSpec&) const = default;
+};
+
+// ---- Telemetry ----
+struct TelemetrySpec {
+  int rate_divider = 10;             // a row per spacecraft every this many ticks (`rate_hz`, 100 Hz)
+  int formation_rate_divider = 100;  // formation-error rows (`formation_rate_hz`, 10 Hz)
+  bool operator==(const TelemetrySpec&) const = default;
+};
+
+// ---- The scenario ----
+struct FormationSpec {
+  std::string name;
+  std::string description;
+  std::string file;       // the scenario file (absolute, normalised)
+  double duration_s = 0;  // required; a whole number of ticks
+  std::uint64_t seed = 1;
+  EnvironmentSpec environment;
+  TimingSpec timing;
+  std::vector<SpacecraftSpec> spacecraft;
+  std::vector<IscLinkSpec> isc;
+  std::vector<FaultSpec> faults;
+  TelemetrySpec telemetry;
+  int FindSpacecraft(const std::string& name) const;  // index or -1
+  bool operator==(const FormationSpec&) const;
+};
+
+// Reads a scenario and the vehicle files it names; every error of the files in one Error, one
+// per line, "FILE:LINE:COL: key 'a.b': ...".
+core::Result<FormationSpec> LoadScenario(const std::string& path);
+// The same from text; `name` stands for the file (vehicle paths are relative to its directory).
+core::Result<FormationSpec> ParseScenario(const std::string& text, const std::string& name);
+
+// A YAML document of the spec with every default filled in (the seed included; vehicle files by
+// absolute path; each spacecraft's devices with every parameter), which LoadScenario/ParseScenario
+// reads back to an equal spec.
+std::string WriteResolved(const FormationSpec& spec);
+
+// Schedules the scenario's faults on one spacecraft's devices; `created` is what CreateDevices
+// returned for that spacecraft's SpacecraftSpec::devices (the enabled ones, in order).
+core::Status ScheduleFaults(const FormationSpec& spec, int spacecraft_index,
+                            const std::vector<std::shared_ptr<devices::Device>>& created);
+
+}  // namespace fast::scenario
