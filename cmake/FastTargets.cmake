@@ -14,7 +14,9 @@ function(fast_layer name)
   set_target_properties(fast_${name} PROPERTIES EXPORT_NAME ${name})
   target_include_directories(fast_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-  target_compile_features(fast_${name} PUBLIC cxx_std_20)
+  # Consumers of the installed package need C++20; inside the build CMAKE_CXX_STANDARD sets it, and
+  # the Simbody mirror (tests/simbody) must stay free to compile as C++17.
+  target_compile_features(fast_${name} PRIVATE cxx_std_20 INTERFACE $<INSTALL_INTERFACE:cxx_std_20>)
   # The warning set is for our own sources: BUILD_INTERFACE keeps it out of the installed package.
   target_link_libraries(fast_${name} PUBLIC ${L_DEPS} PRIVATE $<BUILD_INTERFACE:fast_warnings>)
   if(NOT L_NO_INSTALL)

@@ -140,6 +140,7 @@ class Thruster final : public Device,
   std::string name() const override { return config_.name; }
   int num_states() const override { return 1; }
   void InitialState(std::span<double> x) const override { x[0] = p_.propellant_kg; }
+  bool HasLoads() const override { return duty_ > 0; }
   void AddLoads(const integrate::ModelContext& ctx, dynamics::Loads& loads) const override;
   void Derivatives(const integrate::ModelContext& ctx, std::span<double> xdot) const override;
 

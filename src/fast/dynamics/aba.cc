@@ -94,6 +94,10 @@ void SolveJoint(BodyScratch& w, const Vec6& a_in, double* udot) {
 
 void ForwardDynamics(const Model& m, const State& s, const Loads& loads, Workspace& ws) {
   ForwardKinematics(m, s, ws);
+  ForwardDynamicsAfterKinematics(m, s, loads, ws);
+}
+
+void ForwardDynamicsAfterKinematics(const Model& m, const State& s, const Loads& loads, Workspace& ws) {
   ApplyLoads(m, s, loads, ws);
   const int n = m.num_bodies();
 
@@ -139,6 +143,12 @@ void ForwardDynamics(const Model& m, const State& s, const Loads& loads, Workspa
       pa = w.pb + w.P * acc;
     } else if (b.s_axis >= 0) {
       EliminateAxis(w, b.s_axis, tau[0], Ia, pa, need_ia);
+    } else if (b.rigid_free_leaf) {
+      w.uu = Eigen::Map<const Vec6>(tau) - w.pb;  // w.P is b.I_B: nothing outboard adds to it
+      if (need_ia) {
+        Ia.setZero();
+        pa = w.uu + w.pb;
+      }
     } else if (b.s_identity) {
       EliminateIdentity(w, tau, Ia, pa, need_ia);
     } else {
@@ -192,6 +202,11 @@ void ForwardDynamics(const Model& m, const State& s, const Loads& loads, Workspa
       for (int j = 0; j < b.nu_joint; ++j) ws.tau[b.u_index + j] = w.S.col(j).dot(f);
     } else if (b.s_axis >= 0) {
       SolveAxis(w, b.s_axis, a_in, udot);
+    } else if (b.rigid_free_leaf) {
+      const Vec6 ud = b.I_B_inv * (w.uu - b.I_B * a_in);
+      Eigen::Map<Vec6> out(udot);
+      out = ud;
+      w.a = a_in + ud;
     } else if (b.s_identity) {
       SolveIdentity(w, a_in, udot);
     } else {

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -323,6 +324,13 @@ core::Result<Model> ModelBuilder::Compile() const {
   }
   m.nq_ = qi;
   m.nu_ = ui;
+  for (Body& b : m.bodies_) {
+    // A rigid free body with nothing outboard: its articulated inertia is its own, constant.
+    const Eigen::LLT<Mat6> llt(b.I_B);
+    b.rigid_free_leaf =
+        b.s_identity && b.children.empty() && b.n_modes == 0 && !b.prescribed && llt.info() == Eigen::Success;
+    if (b.rigid_free_leaf) b.I_B_inv = llt.solve(Mat6::Identity());
+  }
 
   // Nodes: user nodes first, then one inboard node per joint given by a pose.
   for (const NodeSpec& s : nodes_) {

@@ -115,6 +115,8 @@ struct Body {
   Vec3 com = Vec3::Zero();
   Mat3 inertia_com = Mat3::Zero();
   Mat6 I_B = Mat6::Zero();       // spatial inertia about the body origin
+  bool rigid_free_leaf = false;  // s_identity, rigid, no children: ABA inverts I_B, precomputed
+  Mat6 I_B_inv = Mat6::Zero();   // its inverse then
   Eigen::MatrixXd L, Mee, K, D;  // flexible: 6 x nm participation, nm x nm mass/stiffness/damping
   std::vector<int> children;
 };

@@ -79,6 +79,8 @@ void CoordinateRates(const Model& m, const State& s, Workspace& ws);
 // Articulated-body forward dynamics, O(n): ws.udot (and ws.tau for prescribed joints). Calls
 // ForwardKinematics and ApplyLoads first. loads.tau acts on the free joint and modal coordinates.
 void ForwardDynamics(const Model& m, const State& s, const Loads& loads, Workspace& ws);
+// The same when ForwardKinematics(m, s, ws) has already run for this state (saves recomputing it).
+void ForwardDynamicsAfterKinematics(const Model& m, const State& s, const Loads& loads, Workspace& ws);
 // Recursive Newton-Euler inverse dynamics: the generalised forces tau that, applied with the node
 // wrenches and gravity of `loads` (loads.tau is ignored), give udot. Into ws.tau.
 void InverseDynamics(const Model& m, const State& s, const Loads& loads, const Eigen::VectorXd& udot,

@@ -79,17 +79,20 @@ void MultibodySystem::Evaluate(double t, const double* x, double* xdot) {
   eval_.q = Eigen::Map<const Eigen::VectorXd>(x, nq);
   eval_.u = Eigen::Map<const Eigen::VectorXd>(x + nq, nu);
   dynamics::NormalizeQuaternions(model_, eval_.q);
-  const Loads* loads = &inputs_;
-  if (!models_.empty()) {
+  bool model_loads = false;
+  for (const Entry& e : models_) model_loads = model_loads || e.model->HasLoads();
+  if (model_loads) {
     dynamics::ForwardKinematics(model_, eval_, ws_);
     eval_loads_ = inputs_;
     for (const Entry& e : models_) {
+      if (!e.model->HasLoads()) continue;
       const ModelContext ctx{t, model_, eval_, ws_, {x + e.offset, size_t(e.n)}};
       e.model->AddLoads(ctx, eval_loads_);
     }
-    loads = &eval_loads_;
+    dynamics::ForwardDynamicsAfterKinematics(model_, eval_, eval_loads_, ws_);
+  } else {
+    dynamics::ForwardDynamics(model_, eval_, inputs_, ws_);
   }
-  dynamics::ForwardDynamics(model_, eval_, *loads, ws_);
   dynamics::CoordinateRates(model_, eval_, ws_);
   // q rates from the unnormalised coordinates, so the quaternion-norm stabilisation sees them.
   Eigen::Map<Eigen::VectorXd>(xdot, nq) = ws_.qdot;

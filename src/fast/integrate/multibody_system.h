@@ -29,6 +29,9 @@ class ContinuousModel {
   virtual std::string name() const = 0;
   virtual int num_states() const = 0;
   virtual void InitialState(std::span<double> x) const = 0;
+  // Whether AddLoads may add anything over the coming step (a closed valve adds nothing); when no
+  // model does, evaluations skip copying the loads. Constant between steps.
+  virtual bool HasLoads() const { return true; }
   // Before the dynamics: add the loads that depend on the own state (a wheel's reaction torque).
   virtual void AddLoads(const ModelContext& ctx, dynamics::Loads& loads) const {
     (void)ctx;

@@ -214,6 +214,7 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
   if (o_.lock_memory) rep.setup = LockMemory();
   const int workers = std::max(1, std::min(o_.threads, size()));
   const std::int64_t wall0 = MonotonicNs() + 20000000 - now_.ns;  // 20 ms to get going
+  wall_origin_ns_ = wall0;
   std::vector<std::vector<std::int64_t>> lateness(static_cast<std::size_t>(workers));
   std::vector<std::int64_t> overruns(static_cast<std::size_t>(workers), 0), ticks(overruns);
   std::vector<std::string> fifo_msg(static_cast<std::size_t>(workers));

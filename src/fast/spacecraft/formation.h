@@ -130,6 +130,8 @@ class Formation {
   // Real time to `until`, paced from now.
   core::Status RunRealtime(SimTime until, RealtimeReport* report);
   const ExchangeStats& exchange_stats() const { return xs_; }
+  // CLOCK_MONOTONIC ns of true time 0 in the last real-time run: tick deadlines are this + true time.
+  std::int64_t wall_origin_ns() const { return wall_origin_ns_; }
 
  private:
   void Exchange(int i);  // route i's outbox, publish i's board slot
@@ -144,6 +146,7 @@ class Formation {
   std::vector<SimTime> couplings_;
   SimTime window_;
   SimTime now_;
+  std::int64_t wall_origin_ns_ = 0;
   bool started_ = false;
   ExchangeStats xs_;
   // Real-time message hand-over

@@ -314,11 +314,10 @@ TEST(Realtime, PacesTicksByTheWallClockAndCountsThem) {
     for (int i = 0; i < 3; ++i) {
       const auto& sc = f.at(i);
       ticks += sc.next_tick();
-      // Each tick happened no earlier than its own true time after the first (wall pacing).
+      // No tick ran before its deadline: the wall origin plus its true time (its own SCLK's in local).
       const Telemetry& t = sc.telemetry();
-      const std::int64_t w0 = t.times[4] - t.times[1];
       for (std::size_t r = 0; r < t.rows(); ++r)
-        ASSERT_GE(t.times[r * 5 + 4] - w0, t.times[r * 5 + 1] - 100000);
+        ASSERT_GE(t.times[r * 5 + 4] - f.wall_origin_ns(), t.times[r * 5 + 1]) << r;
     }
     EXPECT_EQ(rep.ticks, ticks);
     EXPECT_EQ(rep.lateness.count, ticks);

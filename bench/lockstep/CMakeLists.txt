@@ -1,0 +1,4 @@
+# Lockstep speed (issue 4): `bench_lockstep --json bench/results/lockstep.json`.
+add_executable(bench_lockstep bench_lockstep.cc)
+target_include_directories(bench_lockstep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(bench_lockstep PRIVATE FAST::spacecraft fast_warnings)
