@@ -5,7 +5,7 @@ add_subdirectory(dynamics)
 add_subdirectory(integrate)
 add_subdirectory(devices)
 # Layers added as they are built (issue 4 onwards); each guarded so a partial tree configures.
-foreach(_layer sclk spacecraft scenario)
+foreach(_layer sclk isc rmem spacecraft scenario telemetry run)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_layer}/CMakeLists.txt)
     add_subdirectory(${_layer})
   endif()
