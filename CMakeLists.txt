@@ -43,6 +43,7 @@ endif()
 include(cmake/FastTargets.cmake)
 
 add_subdirectory(src/fast)
+add_subdirectory(fsw)
 add_subdirectory(apps)
 if(FAST_BUILD_TESTS)
   add_subdirectory(tests)

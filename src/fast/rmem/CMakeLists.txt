@@ -1,0 +1,35 @@
+# Reflective memory (issue 6): the simulator's side of the flight-software interface, the
+# interface-file reader, the header generator and the host that starts flight software.
+find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
+
+fast_layer(rmem SOURCES layout.cc interface_file.cc memory.cc fsw_host.cc DEPS FAST::core fmt::fmt Threads::Threads)
+target_link_libraries(fast_rmem PRIVATE yaml-cpp)
+
+# The generator: interfaces/<name>.yaml -> <name>_rmem.h, the flight software's register header.
+add_executable(fast_rmem_gen rmem_gen.cc)
+target_link_libraries(fast_rmem_gen PRIVATE FAST::rmem fmt::fmt fast_warnings)
+
+# One generated header per interface file, in a folder holding nothing else, and an INTERFACE
+# target fsw_iface_<name> that puts it on the include path (fsw/ links these).
+set(FAST_RMEM_GENERATED_DIR ${PROJECT_BINARY_DIR}/fsw/include CACHE INTERNAL "")
+file(MAKE_DIRECTORY ${FAST_RMEM_GENERATED_DIR})
+file(GLOB _fast_interfaces CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/interfaces/*.yaml)
+foreach(_yaml IN LISTS _fast_interfaces)
+  get_filename_component(_iface ${_yaml} NAME_WE)
+  set(_h ${FAST_RMEM_GENERATED_DIR}/${_iface}_rmem.h)
+  add_custom_command(OUTPUT ${_h}
+                     COMMAND fast_rmem_gen ${_yaml} --header ${_h}
+                     DEPENDS fast_rmem_gen ${_yaml}
+                     COMMENT "Generating ${_iface}_rmem.h from interfaces/${_iface}.yaml" VERBATIM)
+  add_custom_target(fsw_iface_${_iface}_header DEPENDS ${_h})
+  add_library(fsw_iface_${_iface} INTERFACE)
+  target_include_directories(fsw_iface_${_iface} INTERFACE ${FAST_RMEM_GENERATED_DIR})
+  add_dependencies(fsw_iface_${_iface} fsw_iface_${_iface}_header)
+endforeach()
+
+# The tests drive the HAL (fsw/hal) as the flight software's side of the block.
+fast_test(rmem_test SOURCES rmem_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig LABELS rmem)
+if(TARGET rmem_test)
+  target_compile_definitions(rmem_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
