@@ -1,0 +1,530 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <vector>
+
+#include "fast/isc/link.h"
+
+namespace fast::isc {
+namespace {
+
+Link Make(const LinkParams& p, std::uint64_t seed = 42, std::uint32_t from = 1, std::uint32_t to = 2) {
+  auto l = Link::Create(p, {seed, from, to});
+  EXPECT_TRUE(l.ok()) << l.error().message;
+  return *l;
+}
+
+// N messages, one every `spacing` from t = 0, `bytes` each; the decisions.
+std::vector<Decision> Feed(Link& l, int n, SimTime spacing = core::kTick, std::size_t bytes = 64,
+                           PositionSource* pos = nullptr) {
+  std::vector<Decision> out;
+  out.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) out.push_back(l.Route(static_cast<std::uint64_t>(i), spacing * i, bytes, pos));
+  return out;
+}
+
+double Fraction(const std::vector<Decision>& d, Fate f) {
+  return static_cast<double>(
+             std::count_if(d.begin(), d.end(), [f](const Decision& x) { return x.fate == f; })) /
+         static_cast<double>(d.size());
+}
+
+// ---- probabilistic loss ----
+
+TEST(IscLoss, IndependentDropoutOfTenPercentOver100000Messages) {
+  LinkParams p;
+  p.drop_probability = 0.1;
+  Link l = Make(p);
+  const int n = 100000;
+  const auto d = Feed(l, n);
+  const double f = Fraction(d, Fate::kRandom);
+  const double bound = 4 * std::sqrt(0.1 * 0.9 / n);  // 4 sigma of the binomial: 0.0038
+  std::printf("[measured] independent loss %.5f over %d messages (p 0.1, 4-sigma bound %.5f)\n", f, n, bound);
+  EXPECT_NEAR(f, 0.1, bound);
+  EXPECT_EQ(l.stats().sent, n);
+  EXPECT_EQ(l.stats().dropped_random, std::llround(f * n));
+  EXPECT_EQ(l.stats().delivered + l.stats().dropped(), n);
+  EXPECT_EQ(l.stats().dropped(), l.stats().dropped_random);
+  // Losses are independent: P(loss | previous lost) is p as well.
+  int both = 0, prev = 0;
+  for (int i = 1; i < n; ++i)
+    if (d[static_cast<std::size_t>(i - 1)].fate == Fate::kRandom) {
+      ++prev;
+      both += d[static_cast<std::size_t>(i)].fate == Fate::kRandom;
+    }
+  const double cond = static_cast<double>(both) / prev;
+  EXPECT_NEAR(cond, 0.1, 4 * std::sqrt(0.09 / prev));
+  // p = 0 and p = 1 are exact.
+  p.drop_probability = 0;
+  Link none = Make(p);
+  EXPECT_EQ(Fraction(Feed(none, 1000), Fate::kDelivered), 1.0);
+  p.drop_probability = 1;
+  Link all = Make(p);
+  EXPECT_EQ(Fraction(Feed(all, 1000), Fate::kRandom), 1.0);
+}
+
+// Asymptotic variance per message of the mean of a Gilbert-Elliott loss indicator: the Bernoulli
+// variance plus the chain's correlation, 2 (lb - lg)^2 pi_b pi_g lambda / (1 - lambda), with
+// lambda = 1 - p_gb - p_bg the chain's second eigenvalue.
+double GeVariance(const GilbertElliott& g) {
+  const double mu = g.StationaryLoss(), pb = g.StationaryBad(), lambda = 1 - g.p_good_bad - g.p_bad_good;
+  const double dl = g.loss_bad - g.loss_good;
+  return mu * (1 - mu) + 2 * dl * dl * pb * (1 - pb) * lambda / (1 - lambda);
+}
+
+TEST(IscLoss, GilbertElliottLossIsTheChainsStationaryLoss) {
+  LinkParams p;
+  p.gilbert_elliott = {.p_good_bad = 0.01, .p_bad_good = 0.2, .loss_good = 0.01, .loss_bad = 0.8};
+  const auto& g = p.gilbert_elliott;
+  Link l = Make(p);
+  const int n = 1000000;
+  const auto d = Feed(l, n);
+  const double f = Fraction(d, Fate::kBurst);
+  const double bound = 4 * std::sqrt(GeVariance(g) / n);
+  const double bad =
+      static_cast<double>(std::count_if(d.begin(), d.end(), [](const Decision& x) { return x.bad; })) / n;
+  const double pb = g.StationaryBad(), lambda = 1 - g.p_good_bad - g.p_bad_good;
+  const double bad_bound = 4 * std::sqrt(pb * (1 - pb) * (1 + lambda) / (1 - lambda) / n);
+  std::printf(
+      "[measured] Gilbert-Elliott loss %.5f, stationary %.5f, 4-sigma correlated bound %.5f; "
+      "bad-state fraction %.5f, pi_bad %.5f +- %.5f\n",
+      f, g.StationaryLoss(), bound, bad, pb, bad_bound);
+  EXPECT_NEAR(f, g.StationaryLoss(), bound);
+  EXPECT_NEAR(bad, pb, bad_bound);
+  EXPECT_EQ(l.stats().dropped_burst, std::llround(f * n));
+  // Loss given the state is the state's loss probability.
+  std::int64_t in_bad = 0, lost_bad = 0;
+  for (const Decision& x : d)
+    if (x.bad) {
+      ++in_bad;
+      lost_bad += x.fate == Fate::kBurst;
+    }
+  EXPECT_NEAR(static_cast<double>(lost_bad) / static_cast<double>(in_bad), 0.8,
+              4 * std::sqrt(0.16 / static_cast<double>(in_bad)));
+}
+
+TEST(IscLoss, GilbertElliottMeanBurstLengthIsOneOverPBadGood) {
+  LinkParams p;
+  p.gilbert_elliott = {.p_good_bad = 0.02, .p_bad_good = 0.25, .loss_good = 0, .loss_bad = 1};
+  Link l = Make(p);
+  const int n = 1000000;
+  const auto d = Feed(l, n);
+  // Bursts: runs of consecutive lost messages (each loss is a bad-state message here).
+  std::vector<int> bursts;
+  int run = 0;
+  for (const Decision& x : d) {
+    ASSERT_EQ(x.fate == Fate::kBurst, x.bad);
+    if (x.fate == Fate::kBurst) {
+      ++run;
+    } else if (run > 0) {
+      bursts.push_back(run);
+      run = 0;
+    }
+  }
+  double mean = 0;
+  for (int b : bursts) mean += b;
+  mean /= static_cast<double>(bursts.size());
+  // Burst length is geometric: mean 1/q, variance (1 - q)/q^2.
+  const double q = 0.25;
+  const double bound = 4 * std::sqrt((1 - q) / (q * q) / static_cast<double>(bursts.size()));
+  std::printf("[measured] %zu bursts, mean length %.4f (1/p_bad_good = %.1f, 4-sigma bound %.4f)\n",
+              bursts.size(), mean, 1 / q, bound);
+  EXPECT_NEAR(mean, p.gilbert_elliott.MeanBadRun(), bound);
+  // And the share of length-1 bursts is q (geometric), within its binomial bound.
+  const double ones =
+      static_cast<double>(std::count(bursts.begin(), bursts.end(), 1)) / static_cast<double>(bursts.size());
+  EXPECT_NEAR(ones, q, 4 * std::sqrt(q * (1 - q) / static_cast<double>(bursts.size())));
+}
+
+// ---- timed windows ----
+
+TEST(IscWindows, DropoutWindowsDropExactlyTheMessagesSentInsideThem) {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(3);
+  p.dropouts = {{SimTime::Seconds(2), SimTime::Seconds(3)},
+                {SimTime::FromSeconds(5.55), SimTime::FromSeconds(5.7)},  // overlaps the next
+                {SimTime::FromSeconds(5.5), SimTime::FromSeconds(5.6)}};
+  Link l = Make(p);
+  const auto d = Feed(l, 10000);
+  for (int i = 0; i < 10000; ++i) {
+    const SimTime t = core::kTick * i;
+    const bool inside = (t >= SimTime::Seconds(2) && t < SimTime::Seconds(3)) ||
+                        (t >= SimTime::FromSeconds(5.5) && t < SimTime::FromSeconds(5.7));
+    ASSERT_EQ(d[static_cast<std::size_t>(i)].fate, inside ? Fate::kWindow : Fate::kDelivered) << i;
+  }
+  EXPECT_EQ(l.stats().dropped_window, 1000 + 200);
+  EXPECT_EQ(l.stats().delivered, 10000 - 1200);
+  // Edges: the window's first instant is inside, its end is not.
+  EXPECT_EQ(d[2000].fate, Fate::kWindow);
+  EXPECT_EQ(d[1999].fate, Fate::kDelivered);
+  EXPECT_EQ(d[3000].fate, Fate::kDelivered);
+  EXPECT_EQ(d[3000].deliver.ns, SimTime::Milliseconds(3003).ns);
+}
+
+// ---- delay and jitter ----
+
+TEST(IscDelay, FixedDelayIsExact) {
+  LinkParams p;
+  p.delay = SimTime::Microseconds(1234) + SimTime{5};
+  Link l = Make(p);
+  const auto d = Feed(l, 5000, SimTime::Microseconds(333));
+  for (int i = 0; i < 5000; ++i)
+    ASSERT_EQ(d[static_cast<std::size_t>(i)].deliver.ns, 333000LL * i + 1234005) << i;
+  EXPECT_EQ(l.stats().latency_min.ns, 1234005);
+  EXPECT_EQ(l.stats().latency_max.ns, 1234005);
+  EXPECT_EQ(l.MinDelay().ns, 1234005);
+}
+
+// rms of a standard normal truncated to [-k, k].
+double TruncatedRms(double k) {
+  const double phi = std::exp(-k * k / 2) / std::sqrt(2 * std::numbers::pi);
+  return std::sqrt(1 - 2 * k * phi / std::erf(k / std::sqrt(2.0)));
+}
+
+TEST(IscDelay, GaussianJitterHasTheConfiguredMeanRmsAndBound) {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(1);
+  p.jitter = SimTime::Microseconds(100);
+  Link l = Make(p);
+  const int n = 100000;
+  const auto d = Feed(l, n);  // 1 ms apart > 8 sigma: FIFO never binds
+  double sum = 0, sq = 0, maxabs = 0;
+  int beyond2 = 0;
+  for (const Decision& x : d) {
+    ASSERT_EQ(x.fate, Fate::kDelivered);
+    ASSERT_FALSE(x.held);
+    const double j = static_cast<double>(x.jitter.ns);
+    sum += j;
+    sq += j * j;
+    maxabs = std::max(maxabs, std::abs(j));
+    beyond2 += std::abs(j) > 200000;
+  }
+  const double sigma = 100000, mean = sum / n, rms = std::sqrt(sq / n - mean * mean);
+  const double expect_rms = sigma * TruncatedRms(4);  // 0.99946 sigma
+  std::printf(
+      "[measured] Gaussian jitter over %d messages: mean %.1f ns (bound %.0f), rms %.1f ns "
+      "(expected %.1f, bound %.0f), max |j| %.0f ns (bound %.0f)\n",
+      n, mean, 4 * sigma / std::sqrt(n), rms, expect_rms, 4 * sigma / std::sqrt(2.0 * n), maxabs, 4 * sigma);
+  EXPECT_NEAR(mean, 0, 4 * sigma / std::sqrt(n));
+  EXPECT_NEAR(rms, expect_rms, 4 * sigma / std::sqrt(2.0 * n));
+  EXPECT_LE(maxabs, 4 * sigma);
+  EXPECT_GT(maxabs, 3.5 * sigma);  // the tails are there
+  // The shape: P(|z| > 2) = 4.55% for a normal.
+  const double p2 = std::erfc(2 / std::sqrt(2.0));
+  EXPECT_NEAR(static_cast<double>(beyond2) / n, p2, 4 * std::sqrt(p2 * (1 - p2) / n));
+  // The link's statistics agree, and latency = delay + jitter to the ns.
+  EXPECT_NEAR(l.stats().latency_mean_s(), 1e-3 + mean * 1e-9, 1e-12);
+  EXPECT_NEAR(l.stats().latency_rms_about_mean_s(), rms * 1e-9, 1e-12);
+  for (int i = 0; i < n; ++i)
+    ASSERT_EQ(d[static_cast<std::size_t>(i)].deliver.ns,
+              1000000LL * i + 1000000 + d[static_cast<std::size_t>(i)].jitter.ns);
+  EXPECT_EQ(l.MinDelay().ns, 1000000 - 400000);
+  EXPECT_GE(l.stats().latency_min, l.MinDelay());
+}
+
+TEST(IscDelay, UniformJitterHasTheConfiguredMeanRmsAndBound) {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(2);
+  p.jitter_shape = JitterShape::kUniform;
+  p.jitter = SimTime::Microseconds(300);
+  Link l = Make(p);
+  const int n = 100000;
+  const auto d = Feed(l, n);
+  double sum = 0, sq = 0, lo = 0, hi = 0;
+  for (const Decision& x : d) {
+    const double j = static_cast<double>(x.jitter.ns);
+    sum += j;
+    sq += j * j;
+    lo = std::min(lo, j);
+    hi = std::max(hi, j);
+  }
+  const double b = 300000, mean = sum / n, rms = std::sqrt(sq / n - mean * mean), s = b / std::sqrt(3.0);
+  // var(j^2) = 4 b^4 / 45; the rms's sd is sd(j^2) / (2 s sqrt(n)).
+  const double rms_bound = 4 * std::sqrt(4.0 / 45) * b * b / (2 * s * std::sqrt(n));
+  std::printf(
+      "[measured] uniform jitter: mean %.1f ns (bound %.0f), rms %.1f ns (b/sqrt3 %.1f, bound %.0f), "
+      "range [%.0f, %.0f]\n",
+      mean, 4 * s / std::sqrt(n), rms, s, rms_bound, lo, hi);
+  EXPECT_NEAR(mean, 0, 4 * s / std::sqrt(n));
+  EXPECT_NEAR(rms, s, rms_bound);
+  EXPECT_GE(lo, -b);
+  EXPECT_LE(hi, b);
+  EXPECT_LT(lo, -0.999 * b);
+  EXPECT_GT(hi, 0.999 * b);
+  EXPECT_EQ(l.MinDelay().ns, 2000000 - 300000);
+}
+
+TEST(IscDelay, JitterLargerThanTheDelayNeverDeliversBeforeTheSend) {
+  LinkParams p;
+  p.delay = SimTime::Microseconds(100);
+  p.jitter = SimTime::Microseconds(100);  // bound 400 us > delay
+  Link l = Make(p);
+  const auto d = Feed(l, 20000);
+  for (const Decision& x : d) ASSERT_GE(x.jitter.ns, -100000);
+  EXPECT_EQ(l.MinDelay().ns, 0);
+  EXPECT_GE(l.stats().latency_min.ns, 0);
+  EXPECT_LE(l.stats().latency_max.ns, 500000);
+}
+
+TEST(IscDelay, FifoHoldsOnALinkUnlessReorderIsAllowed) {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(1);
+  p.jitter = SimTime::Microseconds(200);
+  Link fifo = Make(p);
+  const auto d = Feed(fifo, 20000, SimTime::Microseconds(10));  // 10 us apart, jitter 200 us
+  for (std::size_t i = 1; i < d.size(); ++i) ASSERT_LE(d[i - 1].deliver, d[i].deliver) << i;
+  EXPECT_GT(fifo.stats().held, 1000);
+  EXPECT_GE(fifo.stats().latency_min, fifo.MinDelay());
+  std::printf("[measured] FIFO: %lld of 20000 messages held behind an earlier one\n",
+              static_cast<long long>(fifo.stats().held));
+  p.allow_reorder = true;
+  Link any = Make(p);
+  const auto e = Feed(any, 20000, SimTime::Microseconds(10));
+  int inversions = 0;
+  for (std::size_t i = 1; i < e.size(); ++i) inversions += e[i].deliver < e[i - 1].deliver;
+  EXPECT_GT(inversions, 1000);
+  EXPECT_EQ(any.stats().held, 0);
+  // Same draws: without holds the two links agree.
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    ASSERT_EQ(d[i].jitter, e[i].jitter);
+    if (!d[i].held) {
+      ASSERT_EQ(d[i].deliver, e[i].deliver);
+    }
+  }
+}
+
+TEST(IscDelay, LateCountsDeliveriesSlowerThanLateAfter) {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(1);
+  p.jitter = SimTime::Microseconds(100);
+  p.late_after = SimTime::Microseconds(1150);
+  Link l = Make(p);
+  const auto d = Feed(l, 50000);
+  // 1 ms apart: no holds, so latency > 1.15 ms is jitter > 150 us.
+  const auto late = std::count_if(d.begin(), d.end(),
+                                  [](const Decision& x) { return x.jitter > SimTime::Microseconds(150); });
+  EXPECT_EQ(l.stats().late, late);
+  EXPECT_EQ(std::count_if(d.begin(), d.end(), [](const Decision& x) { return x.late; }), late);
+  const double p15 = std::erfc(1.5 / std::sqrt(2.0)) / 2;
+  EXPECT_NEAR(static_cast<double>(late) / 50000, p15, 4 * std::sqrt(p15 * (1 - p15) / 50000));
+}
+
+// ---- light time ----
+
+struct Positions final : PositionSource {
+  bool Position(std::uint32_t id, SimTime t, Eigen::Vector3d* p) override {
+    if (id == 9) return false;
+    if (id == 1) *p = Eigen::Vector3d(0, 0, 0);
+    if (id == 2) *p = Eigen::Vector3d(1000.0 + 7.0 * t.seconds(), 250.0, -30.0);
+    if (id == 3) *p = Eigen::Vector3d(0, 299792.458, 0);
+    return true;
+  }
+};
+
+TEST(IscDelay, LightTimeIsRangeOverCToTheNanosecond) {
+  Positions pos;
+  LinkParams p;
+  p.delay = SimTime::Microseconds(50);
+  p.light_time = true;
+  p.min_range_m = 900;
+  Link l = Make(p, 42, 1, 2);
+  const auto d = Feed(l, 2000, SimTime::Milliseconds(5), 64, &pos);
+  for (int i = 0; i < 2000; ++i) {
+    const double t = 0.005 * i;
+    const double range = std::sqrt(std::pow(1000.0 + 7.0 * t, 2) + 250.0 * 250.0 + 30.0 * 30.0);
+    const std::int64_t lt = std::llround(range / 299792458.0 * 1e9);
+    ASSERT_EQ(d[static_cast<std::size_t>(i)].light_time.ns, lt) << i;
+    ASSERT_EQ(d[static_cast<std::size_t>(i)].deliver.ns, 5000000LL * i + 50000 + lt) << i;
+  }
+  EXPECT_EQ(d[0].light_time.ns, 3440);  // 1031.21 m
+  // MinDelay: delay + floor(900 m / c) = 50 us + 3002 ns.
+  EXPECT_EQ(l.MinDelay().ns, 50000 + 3002);
+  // 299 792.458 m is exactly 1 ms.
+  Link one = Make(p, 42, 1, 3);
+  EXPECT_EQ(one.Route(0, SimTime::Seconds(1), 8, &pos).deliver.ns, SimTime::Seconds(1).ns + 1050000);
+  // No position: the lower bound, counted.
+  Link unknown = Make(p, 42, 1, 9);
+  EXPECT_EQ(unknown.Route(0, {}, 8, &pos).light_time.ns, 3002);
+  EXPECT_EQ(unknown.Route(1, {}, 8, nullptr).light_time.ns, 3002);
+  EXPECT_EQ(unknown.stats().light_time_unknown, 2);
+}
+
+// ---- limits ----
+
+TEST(IscLimits, SizeLimitIsExact) {
+  LinkParams p;
+  p.max_bytes = 100;
+  Link l = Make(p);
+  EXPECT_EQ(l.Route(0, {}, 100, nullptr).fate, Fate::kDelivered);
+  EXPECT_EQ(l.Route(1, {}, 101, nullptr).fate, Fate::kSize);
+  EXPECT_EQ(l.Route(2, {}, 1, nullptr).fate, Fate::kDelivered);
+  EXPECT_EQ(l.Route(3, {}, 512, nullptr).fate, Fate::kSize);
+  EXPECT_EQ(l.stats().dropped_size, 2);
+  EXPECT_EQ(l.stats().delivered, 2);
+}
+
+TEST(IscLimits, RateLimitIsASlidingWindowAndExact) {
+  LinkParams p;
+  p.max_rate_hz = 10;
+  {
+    Link l = Make(p);
+    const auto d = Feed(l, 3500);  // 1 kHz for 3.5 s: 10 in each second pass
+    for (int i = 0; i < 3500; ++i)
+      ASSERT_EQ(d[static_cast<std::size_t>(i)].fate, i % 1000 < 10 ? Fate::kDelivered : Fate::kRate) << i;
+    EXPECT_EQ(l.stats().delivered, 40);
+    EXPECT_EQ(l.stats().dropped_rate, 3460);
+  }
+  {
+    // Sliding, not per calendar second: 10 at 0.500..0.509 s; at 1.2 s the window (0.2, 1.2] is
+    // full; at 1.500 s the first of them has left it.
+    Link l = Make(p);
+    std::uint64_t seq = 0;
+    for (int i = 0; i < 10; ++i)
+      EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(500 + i), 8, nullptr).fate, Fate::kDelivered);
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1200), 8, nullptr).fate, Fate::kRate);
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1500) - SimTime{1}, 8, nullptr).fate, Fate::kRate);
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1500), 8, nullptr).fate, Fate::kDelivered);
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1500), 8, nullptr).fate, Fate::kRate);
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1501), 8, nullptr).fate, Fate::kDelivered);
+    // A refused (too large) message does not use the rate.
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1502), 100000, nullptr).fate, Fate::kSize);
+    EXPECT_EQ(l.Route(seq++, SimTime::Milliseconds(1502), 8, nullptr).fate, Fate::kDelivered);
+  }
+  {
+    // A fractional rate: 2.5 Hz is 2 messages in any 0.8 s.
+    p.max_rate_hz = 2.5;
+    Link l = Make(p);
+    const auto d = Feed(l, 2000);
+    std::vector<int> passed;
+    for (int i = 0; i < 2000; ++i)
+      if (d[static_cast<std::size_t>(i)].fate == Fate::kDelivered) passed.push_back(i);
+    EXPECT_EQ(passed, (std::vector<int>{0, 1, 800, 801, 1600, 1601}));
+  }
+}
+
+// ---- determinism ----
+
+LinkParams Busy() {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(10);
+  p.jitter = SimTime::Microseconds(500);
+  p.drop_probability = 0.05;
+  p.gilbert_elliott = {.p_good_bad = 0.05, .p_bad_good = 0.3, .loss_good = 0.01, .loss_bad = 0.7};
+  return p;
+}
+
+bool Same(const std::vector<Decision>& a, const std::vector<Decision>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].fate != b[i].fate || a[i].deliver != b[i].deliver || a[i].bad != b[i].bad) return false;
+  return true;
+}
+
+TEST(IscDeterminism, SameSeedSameDecisionsOtherSeedOtherDecisions) {
+  Link a = Make(Busy(), 7), b = Make(Busy(), 7), c = Make(Busy(), 8), other_link = Make(Busy(), 7, 2, 1);
+  const auto da = Feed(a, 20000), db = Feed(b, 20000), dc = Feed(c, 20000), dl = Feed(other_link, 20000);
+  EXPECT_TRUE(Same(da, db));
+  EXPECT_FALSE(Same(da, dc));
+  EXPECT_FALSE(Same(da, dl));  // the reverse link has its own stream
+  int differ = 0;
+  for (std::size_t i = 0; i < da.size(); ++i)
+    differ += da[i].fate != dc[i].fate || da[i].deliver != dc[i].deliver;
+  EXPECT_GT(differ, 15000);  // jitter differs on nearly every message
+}
+
+TEST(IscDeterminism, ALinksDecisionsDependOnItsOwnMessagesNotOnOtherTraffic) {
+  // Sender 0 talks to 1 and 2, interleaved two ways; the sender's sequence numbers of the messages
+  // to 1 are the same in both. Link 0 -> 1 decides them identically.
+  Network x(3, 5), y(3, 5);
+  for (Network* n : {&x, &y}) {
+    ASSERT_TRUE(n->Add(0, 1, Busy()).ok());
+    ASSERT_TRUE(n->Add(0, 2, Busy()).ok());
+  }
+  std::vector<Decision> to1_x, to1_y;
+  for (std::uint64_t s = 0; s < 30000; ++s) {
+    const SimTime t = core::kTick * static_cast<std::int64_t>(s);
+    if (s % 3 == 0)
+      to1_x.push_back(x.Route(0, 1, s, t, 8));
+    else
+      x.Route(0, 2, s, t, 8);
+  }
+  for (std::uint64_t s = 0; s < 30000; ++s) {
+    const SimTime t = core::kTick * static_cast<std::int64_t>(s);
+    if (s % 3 == 0)
+      to1_y.push_back(y.Route(0, 1, s, t, 8));
+    else if (s % 3 == 1)
+      y.Route(0, 2, s, t, 8);  // a third of the other traffic is never sent
+  }
+  EXPECT_TRUE(Same(to1_x, to1_y));
+  EXPECT_EQ(x.Find(0, 1)->stats().sent, 10000);
+}
+
+TEST(IscDeterminism, RestoredStateContinuesIdentically) {
+  Link a = Make(Busy());
+  const auto first = Feed(a, 5000);
+  const LinkState saved = a.state();
+  std::vector<Decision> cont, again;
+  for (std::uint64_t s = 5000; s < 10000; ++s)
+    cont.push_back(a.Route(s, core::kTick * static_cast<std::int64_t>(s), 8, nullptr));
+  a.set_state(saved);
+  for (std::uint64_t s = 5000; s < 10000; ++s)
+    again.push_back(a.Route(s, core::kTick * static_cast<std::int64_t>(s), 8, nullptr));
+  EXPECT_TRUE(Same(cont, again));
+  EXPECT_EQ(a.stats().sent, 10000);
+}
+
+// ---- network and validation ----
+
+TEST(IscNetwork, LinksPerOrderedPairMinDelayAndTotals) {
+  Network n(3, 1);
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(20);
+  p.jitter = SimTime::Milliseconds(2);  // bound 8 ms
+  ASSERT_TRUE(n.Add(0, 1, p).ok());
+  p.delay = SimTime::Milliseconds(5);
+  p.jitter = {};
+  ASSERT_TRUE(n.Add(1, 0, p).ok());
+  EXPECT_EQ(n.MinDelay(0, 1).ns, SimTime::Milliseconds(12).ns);
+  EXPECT_EQ(n.MinDelay(1, 0).ns, SimTime::Milliseconds(5).ns);
+  EXPECT_EQ(n.MinDelay(0, 2), kNever);
+  EXPECT_EQ(n.Route(0, 2, 0, {}, 8).fate, Fate::kNoLink);
+  EXPECT_EQ(n.Route(0, 1, 1, {}, 8).fate, Fate::kDelivered);
+  EXPECT_EQ(n.Route(1, 0, 0, {}, 8).fate, Fate::kDelivered);
+  EXPECT_EQ(n.unlinked(), 1);
+  EXPECT_EQ(n.Total().delivered, 2);
+  EXPECT_EQ(n.Add(0, 1, p).message(), "isc link 0 -> 1: given twice");
+  EXPECT_EQ(n.Add(0, 3, p).message(), "isc link 0 -> 3: spacecraft ids must be below 3");
+}
+
+TEST(IscNetwork, BadParametersAreRefusedNamingTheKey) {
+  auto err = [](LinkParams p, std::uint32_t to = 1) {
+    auto l = Link::Create(p, {1, 0, to});
+    return l.ok() ? std::string("ok") : l.error().message;
+  };
+  LinkParams p;
+  EXPECT_EQ(err(p), "ok");
+  EXPECT_EQ(err(p, 0), "isc link 0 -> 0: a link joins two different spacecraft");
+  p.drop_probability = 1.5;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: drop_probability must be in [0, 1] (got 1.5)");
+  p = {};
+  p.gilbert_elliott.loss_bad = -0.1;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: gilbert_elliott.loss_bad must be in [0, 1] (got -0.1)");
+  p = {};
+  p.delay = SimTime{-1};
+  EXPECT_EQ(err(p), "isc link 0 -> 1: delay must be >= 0 (got -1 ns)");
+  p = {};
+  p.max_bytes = 0;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: max_bytes must be >= 1 (got 0)");
+  p = {};
+  p.max_rate_hz = -2;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: max_rate_hz must be in [0, 1e5] (got -2)");
+  p = {};
+  p.dropouts = {{SimTime::Seconds(2), SimTime::Seconds(1)}};
+  EXPECT_EQ(err(p), "isc link 0 -> 1: dropouts[0] ends before it starts (1000000000 ns < 2000000000 ns)");
+}
+
+}  // namespace
+}  // namespace fast::isc

@@ -1,0 +1,304 @@
+#include "fast/isc/link.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "fast/devices/random.h"
+
+namespace fast::isc {
+
+namespace {
+
+// High half of the Philox block word: keeps link streams apart from device streams of the same run
+// seed (devices use small block indices there; devices/random.h).
+constexpr std::uint32_t kStreamTag = 0x15C00000u;
+// Stream blocks of one message: 0 loss and chain, 1 burst loss and uniform jitter, 2.. Gaussian.
+constexpr std::uint32_t kFirstNormalBlock = 2;
+constexpr int kNormalBlocks = 32;  // 64 candidates; every one is rejected with p < 2^-64
+
+bool Probability(double p) {
+  return p >= 0 && p <= 1;  // false for NaN
+}
+
+}  // namespace
+
+double GilbertElliott::StationaryBad() const {
+  const double s = p_good_bad + p_bad_good;
+  return s > 0 ? p_good_bad / s : 0.0;
+}
+
+double GilbertElliott::StationaryLoss() const {
+  const double b = StationaryBad();
+  return b * loss_bad + (1 - b) * loss_good;
+}
+
+SimTime LinkParams::JitterBound() const {
+  if (jitter_shape == JitterShape::kUniform) return jitter;
+  return SimTime{
+      static_cast<std::int64_t>(std::floor(static_cast<double>(jitter.ns) * jitter_truncation_sigma))};
+}
+
+const char* FateName(Fate f) {
+  switch (f) {
+    case Fate::kDelivered:
+      return "delivered";
+    case Fate::kWindow:
+      return "window";
+    case Fate::kRandom:
+      return "random";
+    case Fate::kBurst:
+      return "burst";
+    case Fate::kSize:
+      return "size";
+    case Fate::kRate:
+      return "rate";
+    case Fate::kNoLink:
+      return "no_link";
+  }
+  return "?";
+}
+
+double LinkStats::latency_mean_s() const {
+  return delivered > 0 ? latency_sum_ns / static_cast<double>(delivered) * 1e-9 : 0.0;
+}
+
+double LinkStats::latency_rms_about_mean_s() const {
+  if (delivered == 0) return 0.0;
+  const double n = static_cast<double>(delivered);
+  const double m = latency_sum_ns / n;
+  return std::sqrt(std::max(0.0, latency_sum_sq_ns2 / n - m * m)) * 1e-9;
+}
+
+void LinkStats::Add(const LinkStats& o) {
+  sent += o.sent;
+  delivered += o.delivered;
+  dropped_window += o.dropped_window;
+  dropped_random += o.dropped_random;
+  dropped_burst += o.dropped_burst;
+  dropped_size += o.dropped_size;
+  dropped_rate += o.dropped_rate;
+  late += o.late;
+  held += o.held;
+  light_time_unknown += o.light_time_unknown;
+  latency_min = std::min(latency_min, o.latency_min);
+  latency_max = std::max(latency_max, o.latency_max);
+  latency_sum_ns += o.latency_sum_ns;
+  latency_sum_sq_ns2 += o.latency_sum_sq_ns2;
+}
+
+// ---- Link ----
+
+core::Result<Link> Link::Create(const LinkParams& p, const LinkKey& key) {
+  const std::string at = fmt::format("isc link {} -> {}", key.from, key.to);
+  auto bad = [&](const std::string& what) { return core::Error{fmt::format("{}: {}", at, what)}; };
+  if (key.from >= 65536 || key.to >= 65536) return bad("spacecraft ids must be below 65536");
+  if (key.from == key.to) return bad("a link joins two different spacecraft");
+  if (p.delay.ns < 0) return bad(fmt::format("delay must be >= 0 (got {} ns)", p.delay.ns));
+  if (p.jitter.ns < 0) return bad(fmt::format("jitter must be >= 0 (got {} ns)", p.jitter.ns));
+  if (!(p.jitter_truncation_sigma > 0 && p.jitter_truncation_sigma <= 10))
+    return bad(fmt::format("jitter_truncation_sigma must be in (0, 10] (got {})", p.jitter_truncation_sigma));
+  if (!(p.min_range_m >= 0 && std::isfinite(p.min_range_m)))
+    return bad(fmt::format("min_range_m must be >= 0 (got {})", p.min_range_m));
+  for (std::size_t i = 0; i < p.dropouts.size(); ++i)
+    if (p.dropouts[i].to < p.dropouts[i].from)
+      return bad(fmt::format("dropouts[{}] ends before it starts ({} ns < {} ns)", i, p.dropouts[i].to.ns,
+                             p.dropouts[i].from.ns));
+  const auto& ge = p.gilbert_elliott;
+  for (auto [name, v] : {std::pair{"drop_probability", p.drop_probability},
+                         std::pair{"gilbert_elliott.p_good_bad", ge.p_good_bad},
+                         std::pair{"gilbert_elliott.p_bad_good", ge.p_bad_good},
+                         std::pair{"gilbert_elliott.loss_good", ge.loss_good},
+                         std::pair{"gilbert_elliott.loss_bad", ge.loss_bad}})
+    if (!Probability(v)) return bad(fmt::format("{} must be in [0, 1] (got {})", name, v));
+  if (p.max_bytes < 1) return bad(fmt::format("max_bytes must be >= 1 (got {})", p.max_bytes));
+  if (!(p.max_rate_hz >= 0 && p.max_rate_hz <= 1e5))
+    return bad(fmt::format("max_rate_hz must be in [0, 1e5] (got {})", p.max_rate_hz));
+  if (p.late_after.ns < 0) return bad(fmt::format("late_after must be >= 0 (got {} ns)", p.late_after.ns));
+  return Link(p, key);
+}
+
+Link::Link(const LinkParams& p, const LinkKey& key) : p_(p), key_(key) {
+  word3_ = (key.from << 16) | key.to;
+  bound_ns_ = p_.JitterBound().ns;
+  lower_ns_ = std::min(bound_ns_, p_.delay.ns);
+  if (p_.max_rate_hz > 0) {
+    rate_k_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(p_.max_rate_hz)));
+    rate_w_ = SimTime{std::llround(static_cast<double>(rate_k_) * 1e9 / p_.max_rate_hz)};
+    s_.recent.assign(static_cast<std::size_t>(rate_k_), SimTime{});
+  }
+}
+
+void Link::set_state(const LinkState& s) {
+  FAST_CHECK(s.recent.size() == s_.recent.size(), "isc: link state from a link with another rate limit");
+  s_ = s;
+}
+
+SimTime Link::MinDelay() const {
+  SimTime d{p_.delay.ns - lower_ns_};
+  if (p_.light_time)
+    d += SimTime{static_cast<std::int64_t>(std::floor(p_.min_range_m / kSpeedOfLight_m_s * 1e9))};
+  return d;
+}
+
+std::array<double, 2> Link::Uniforms(std::uint64_t seq, std::uint32_t block) const {
+  const devices::Philox4x32 r = devices::Philox4x32_10(
+      {kStreamTag | block, static_cast<std::uint32_t>(seq), static_cast<std::uint32_t>(seq >> 32), word3_},
+      {static_cast<std::uint32_t>(key_.run_seed), static_cast<std::uint32_t>(key_.run_seed >> 32)});
+  return {devices::UniformFrom64((static_cast<std::uint64_t>(r[0]) << 32) | r[1]),
+          devices::UniformFrom64((static_cast<std::uint64_t>(r[2]) << 32) | r[3])};
+}
+
+std::array<double, 2> Link::Normals(std::uint64_t seq, std::uint32_t block) const {
+  const auto u = Uniforms(seq, block);
+  const double radius = std::sqrt(-2.0 * std::log(1.0 - u[0]));  // 1 - u in (0, 1]
+  const double angle = 2.0 * std::numbers::pi * u[1];
+  return {radius * std::cos(angle), radius * std::sin(angle)};
+}
+
+SimTime Link::DrawJitter(std::uint64_t seq) const {
+  if (p_.jitter.ns == 0) return {};
+  if (p_.jitter_shape == JitterShape::kUniform) {
+    // An integer uniform on [-lower, bound].
+    const double n = static_cast<double>(bound_ns_ + lower_ns_ + 1);
+    const auto k = static_cast<std::int64_t>(std::floor(Uniforms(seq, 1)[1] * n));
+    return SimTime{std::min(bound_ns_, k - lower_ns_)};
+  }
+  const double sigma = static_cast<double>(p_.jitter.ns);
+  for (int b = 0; b < kNormalBlocks; ++b) {
+    for (double z : Normals(seq, kFirstNormalBlock + static_cast<std::uint32_t>(b))) {
+      const std::int64_t j = std::llround(sigma * z);
+      if (j >= -lower_ns_ && j <= bound_ns_) return SimTime{j};
+    }
+  }
+  return {};
+}
+
+bool Link::RateAllows(SimTime sent) const {
+  if (rate_k_ == 0 || s_.recent_count < static_cast<std::size_t>(rate_k_)) return true;
+  return sent - s_.recent[s_.recent_next] >= rate_w_;  // the oldest of the last K left the window
+}
+
+void Link::RateAccept(SimTime sent) {
+  if (rate_k_ == 0) return;
+  s_.recent[s_.recent_next] = sent;
+  s_.recent_next = (s_.recent_next + 1) % static_cast<std::size_t>(rate_k_);
+  s_.recent_count = std::min(s_.recent_count + 1, static_cast<std::size_t>(rate_k_));
+}
+
+bool Link::InWindow(SimTime sent) const {
+  for (const Window& w : p_.dropouts)
+    if (sent >= w.from && sent < w.to) return true;
+  return false;
+}
+
+Decision Link::Route(std::uint64_t seq, SimTime sent, std::size_t bytes, PositionSource* positions) {
+  FAST_CHECK(!s_.any || seq > s_.last_seq, "isc: messages on a link must be presented in sequence order");
+  s_.any = true;
+  s_.last_seq = seq;
+  LinkStats& st = s_.stats;
+  ++st.sent;
+  Decision d;
+  // The chain moves once per message presented, whatever becomes of the message.
+  const auto u0 = Uniforms(seq, 0);  // [0] independent loss, [1] chain transition
+  const GilbertElliott& ge = p_.gilbert_elliott;
+  s_.bad = s_.bad ? !(u0[1] < ge.p_bad_good) : u0[1] < ge.p_good_bad;
+  d.bad = s_.bad;
+  auto drop = [&](Fate f, std::int64_t& counter) {
+    d.fate = f;
+    ++counter;
+    return d;
+  };
+  if (bytes > static_cast<std::size_t>(p_.max_bytes)) return drop(Fate::kSize, st.dropped_size);
+  if (!RateAllows(sent)) return drop(Fate::kRate, st.dropped_rate);
+  RateAccept(sent);
+  if (InWindow(sent)) return drop(Fate::kWindow, st.dropped_window);
+  if (u0[0] < p_.drop_probability) return drop(Fate::kRandom, st.dropped_random);
+  if (Uniforms(seq, 1)[0] < (s_.bad ? ge.loss_bad : ge.loss_good))
+    return drop(Fate::kBurst, st.dropped_burst);
+
+  const SimTime lt_min{static_cast<std::int64_t>(std::floor(p_.min_range_m / kSpeedOfLight_m_s * 1e9))};
+  if (p_.light_time) {
+    Eigen::Vector3d a, b;
+    if (positions && positions->Position(key_.from, sent, &a) && positions->Position(key_.to, sent, &b)) {
+      d.light_time = std::max(lt_min, SimTime{std::llround((a - b).norm() / kSpeedOfLight_m_s * 1e9)});
+    } else {
+      d.light_time = lt_min;
+      ++st.light_time_unknown;
+    }
+  }
+  d.jitter = DrawJitter(seq);
+  d.deliver = sent + p_.delay + d.light_time + d.jitter;
+  if (!p_.allow_reorder && d.deliver < s_.last_deliver) {
+    d.deliver = s_.last_deliver;
+    d.held = true;
+    ++st.held;
+  }
+  s_.last_deliver = std::max(s_.last_deliver, d.deliver);
+  const SimTime latency = d.deliver - sent;
+  d.late = p_.late_after.ns > 0 && latency > p_.late_after;
+  if (d.late) ++st.late;
+  ++st.delivered;
+  st.latency_min = std::min(st.latency_min, latency);
+  st.latency_max = std::max(st.latency_max, latency);
+  const double l = static_cast<double>(latency.ns);
+  st.latency_sum_ns += l;
+  st.latency_sum_sq_ns2 += l * l;
+  return d;
+}
+
+// ---- Network ----
+
+Network::Network(std::uint32_t n, std::uint64_t run_seed) : n_(n), seed_(run_seed) {
+  FAST_CHECK(n <= 4096, "isc: a network has at most 4096 spacecraft");
+  index_.assign(static_cast<std::size_t>(n) * n, -1);
+}
+
+core::Status Network::Add(std::uint32_t from, std::uint32_t to, const LinkParams& p) {
+  if (from >= n_ || to >= n_)
+    return core::Error{fmt::format("isc link {} -> {}: spacecraft ids must be below {}", from, to, n_)};
+  int& slot = index_[static_cast<std::size_t>(from) * n_ + to];
+  if (slot >= 0) return core::Error{fmt::format("isc link {} -> {}: given twice", from, to)};
+  auto link = Link::Create(p, {seed_, from, to});
+  if (!link.ok()) return link.error();
+  slot = static_cast<int>(links_.size());
+  links_.push_back(std::move(*link));
+  return {};
+}
+
+Link* Network::Find(std::uint32_t from, std::uint32_t to) {
+  if (from >= n_ || to >= n_) return nullptr;
+  const int k = index_[static_cast<std::size_t>(from) * n_ + to];
+  return k < 0 ? nullptr : &links_[static_cast<std::size_t>(k)];
+}
+
+const Link* Network::Find(std::uint32_t from, std::uint32_t to) const {
+  return const_cast<Network*>(this)->Find(from, to);
+}
+
+Decision Network::Route(std::uint32_t from, std::uint32_t to, std::uint64_t seq, SimTime sent,
+                        std::size_t bytes) {
+  Link* l = Find(from, to);
+  if (!l) {
+    ++unlinked_;
+    Decision d;
+    d.fate = Fate::kNoLink;
+    return d;
+  }
+  return l->Route(seq, sent, bytes, positions_);
+}
+
+SimTime Network::MinDelay(std::uint32_t from, std::uint32_t to) const {
+  const Link* l = Find(from, to);
+  return l ? l->MinDelay() : kNever;
+}
+
+LinkStats Network::Total() const {
+  LinkStats t;
+  for (const Link& l : links_) t.Add(l.stats());
+  return t;
+}
+
+}  // namespace fast::isc
