@@ -22,6 +22,12 @@ function(fast_layer name)
   if(NOT L_NO_INSTALL)
     set_property(GLOBAL APPEND PROPERTY FAST_PACKAGE_LAYERS ${name})
     set_property(TARGET fast_${name} PROPERTY FAST_HEADER_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+  else()
+    # Its headers (X.h of each source X.cc) stay out of an installed layer of the same directory.
+    foreach(src IN LISTS L_SOURCES)
+      get_filename_component(stem ${src} NAME_WE)
+      set_property(GLOBAL APPEND PROPERTY FAST_UNINSTALLED_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/${stem}.h)
+    endforeach()
   endif()
 endfunction()
 
@@ -36,10 +42,25 @@ function(fast_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
-# Packages FASTConfig.cmake finds for its users (keep in step with cmake/FASTConfig.cmake.in). A layer
-# that links an imported target of any other package, or one of our targets that is not an installed
-# layer, is left out of the package with a message, so the export never refers to what it lacks.
-set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt spdlog Threads)
+# Packages FASTConfig.cmake can find for its users (keep in step with cmake/FASTConfig.cmake.in): a
+# layer may link imported targets named <package>::... or <package> (yaml-cpp 0.7 names its target
+# `yaml-cpp`). A layer that links an imported target of any other package, or one of our targets
+# that is not an installed layer, is left out of the package with a message, so the export never
+# refers to what it lacks. The config finds only the packages the installed layers link.
+set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt spdlog Threads yaml-cpp)
+
+# The imported targets visible in a directory: its own and those of the directories above it (a
+# find_package in a layer's directory makes targets the top level, where the package is decided,
+# cannot see).
+function(_fast_visible_imported_targets dir out)
+  set(all "")
+  while(dir)
+    get_property(here DIRECTORY ${dir} PROPERTY IMPORTED_TARGETS)
+    list(APPEND all ${here})
+    get_property(dir DIRECTORY ${dir} PROPERTY PARENT_DIRECTORY)
+  endwhile()
+  set(${out} ${all} PARENT_SCOPE)
+endfunction()
 
 # Installs every installable layer into the export set FASTTargets with FASTConfig.cmake and
 # FASTConfigVersion.cmake under lib/cmake/FAST. Called once, after every layer is defined.
@@ -48,26 +69,42 @@ function(fast_install_package)
     return()
   endif()
   get_property(layers GLOBAL PROPERTY FAST_PACKAGE_LAYERS)
+  get_property(uninstalled_headers GLOBAL PROPERTY FAST_UNINSTALLED_HEADERS)
   list(JOIN FAST_PACKAGE_DEPENDENCIES "|" known)
   set(installed "")
   set(skipped "")
   set(sundials_components "")
+  set(packages "")
+  set(package_targets "")
   foreach(layer IN LISTS layers)  # defined in dependency order
     get_target_property(libs fast_${layer} LINK_LIBRARIES)
     get_target_property(ilibs fast_${layer} INTERFACE_LINK_LIBRARIES)
+    get_target_property(src fast_${layer} SOURCE_DIR)
+    _fast_visible_imported_targets(${src} visible)
     set(why "")
     set(components "")
+    set(layer_packages "")
+    set(layer_targets "")
     foreach(lib IN LISTS libs ilibs)
-      if(lib MATCHES "^\\$<" OR lib MATCHES "^::@" OR lib MATCHES "-NOTFOUND$" OR NOT TARGET ${lib})
-        continue()  # generator expressions (the warning set), directory markers, plain flags
+      if(lib MATCHES "^\\$<" OR lib MATCHES "^::@" OR lib MATCHES "-NOTFOUND$")
+        continue()  # generator expressions (the warning set, PRIVATE items of the export), markers
       endif()
-      get_target_property(imported ${lib} IMPORTED)
-      get_target_property(aliased ${lib} ALIASED_TARGET)
+      if(lib IN_LIST visible)
+        set(imported TRUE)
+        set(aliased FALSE)
+      elseif(TARGET ${lib})
+        get_target_property(imported ${lib} IMPORTED)
+        get_target_property(aliased ${lib} ALIASED_TARGET)
+      else()
+        continue()  # plain flags and library names
+      endif()
       if(imported)
-        if(NOT lib MATCHES "^(${known})::")
+        if(NOT lib MATCHES "^(${known})(::|$)")
           set(why "links ${lib}, from a package FASTConfig.cmake does not find")
           break()
         endif()
+        list(APPEND layer_packages ${CMAKE_MATCH_1})
+        list(APPEND layer_targets ${lib})
         if(lib MATCHES "^SUNDIALS::(.+)$")
           list(APPEND components ${CMAKE_MATCH_1})
         endif()
@@ -87,6 +124,8 @@ function(fast_install_package)
     endif()
     list(APPEND installed ${layer})
     list(APPEND sundials_components ${components})
+    list(APPEND packages ${layer_packages})
+    list(APPEND package_targets ${layer_targets})
     if(FAST_SANITIZE)  # the libraries are instrumented: their users must link the runtime
       string(REPLACE ";" "," san "${FAST_SANITIZE}")
       target_link_options(fast_${layer} INTERFACE $<INSTALL_INTERFACE:-fsanitize=${san}>)
@@ -96,15 +135,30 @@ function(fast_install_package)
             LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
             RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
     get_target_property(dir fast_${layer} FAST_HEADER_DIR)
+    # Test helpers, the layers' internal headers (*internal.h) and the headers of NO_INSTALL layers
+    # in the same directory stay out.
+    set(excluded "")
+    foreach(h IN LISTS uninstalled_headers)
+      get_filename_component(hdir ${h} DIRECTORY)
+      if(hdir STREQUAL dir)
+        get_filename_component(hname ${h} NAME)
+        list(APPEND excluded PATTERN ${hname} EXCLUDE)
+      endif()
+    endforeach()
     install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fast/${layer}
             FILES_MATCHING PATTERN "*.h"
-            PATTERN "*_test.h" EXCLUDE PATTERN "test_*.h" EXCLUDE PATTERN "testing" EXCLUDE)
+            PATTERN "*_test.h" EXCLUDE PATTERN "test_*.h" EXCLUDE PATTERN "*internal.h" EXCLUDE
+            PATTERN "testing" EXCLUDE PATTERN "testdata" EXCLUDE ${excluded})
   endforeach()
   if(NOT installed)
     return()
   endif()
   list(REMOVE_DUPLICATES sundials_components)
   list(JOIN sundials_components " " FAST_SUNDIALS_COMPONENTS)
+  list(REMOVE_DUPLICATES packages)
+  list(REMOVE_DUPLICATES package_targets)
+  set(FAST_PACKAGES ${packages})
+  set(FAST_PACKAGE_TARGETS ${package_targets})
   set(FAST_INSTALLED_LAYERS ${installed})
   set(cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/FAST)
   install(EXPORT FASTTargets NAMESPACE FAST:: DESTINATION ${cmake_dir})

@@ -1,6 +1,8 @@
 # Run by the CTest test package_custom_device (tests/package/CMakeLists.txt) as cmake -P, with
 # FAST_BUILD_DIR, WORK_DIR, EXAMPLE_DIR, GENERATOR, MAKE_PROGRAM, CXX_COMPILER and BUILD_TYPE.
-# Every step must succeed; the first that fails fails the test with its output.
+# Every step must succeed; the first that fails fails the test with its output. The steps: install,
+# check what was installed, configure the example out of tree, build it, run it (its own checks must
+# pass).
 cmake_minimum_required(VERSION 3.25)
 
 set(prefix ${WORK_DIR}/prefix)
@@ -27,19 +29,27 @@ if(BUILD_TYPE)
 endif()
 step("install" ${CMAKE_COMMAND} --install ${FAST_BUILD_DIR} --prefix ${prefix} ${config_args})
 foreach(f lib/cmake/FAST/FASTConfig.cmake lib/cmake/FAST/FASTConfigVersion.cmake
-          lib/cmake/FAST/FASTTargets.cmake include/fast/devices/device.h include/fast/core/error.h)
+          lib/cmake/FAST/FASTTargets.cmake include/fast/devices/device.h include/fast/core/error.h
+          include/fast/scenario/scenario.h include/fast/scenario/device_spec.h
+          include/fast/spacecraft/formation.h)
   if(NOT EXISTS ${prefix}/${f})
     message(FATAL_ERROR "package test: the install has no ${f}")
   endif()
 endforeach()
-foreach(f include/fast/dynamics/test_models.h include/fast/core/testing/alloc_counter.h)
+file(GLOB_RECURSE private_files RELATIVE ${prefix} ${prefix}/include/*internal.h ${prefix}/include/*test*)
+list(APPEND private_files include/fast/dynamics/test_models.h include/fast/core/testing/alloc_counter.h)
+foreach(f IN LISTS private_files)
   if(EXISTS ${prefix}/${f})
-    message(FATAL_ERROR "package test: the install has a test file ${f}")
+    message(FATAL_ERROR "package test: the install has a test or internal file ${f}")
   endif()
 endforeach()
 file(READ ${prefix}/lib/cmake/FAST/FASTTargets.cmake targets)
 if(targets MATCHES "fast_warnings|${FAST_BUILD_DIR}")
   message(FATAL_ERROR "package test: FASTTargets.cmake refers to the build tree or fast_warnings")
+endif()
+file(READ ${prefix}/lib/cmake/FAST/FASTConfig.cmake config)
+if(NOT config MATCHES "set\\(_fast_packages [^)]*yaml-cpp" OR NOT config MATCHES "find_dependency\\(yaml-cpp\\)")
+  message(FATAL_ERROR "package test: FASTConfig.cmake does not find yaml-cpp for FAST::scenario")
 endif()
 
 # Out of tree: only the prefix on the search path, no package registry, warnings are errors.
