@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <limits>
 
 namespace fast::spacecraft {
@@ -17,6 +18,15 @@ void RelativeBoard::Add(std::uint32_t id, const integrate::MultibodySystem* sys)
   auto s = std::make_unique<Slot>();
   s->id = id;
   s->sys = sys;
+  s->model = &sys->model();
+  slots_.push_back(std::move(s));
+}
+
+void RelativeBoard::AddRemote(std::uint32_t id, const dynamics::Model* model) {
+  auto s = std::make_unique<Slot>();
+  s->id = id;
+  s->sys = nullptr;
+  s->model = model;
   slots_.push_back(std::move(s));
 }
 
@@ -29,7 +39,7 @@ RelativeBoard::Slot* RelativeBoard::Find(std::uint32_t id) const {
 core::Result<int> RelativeBoard::ResolveNode(std::uint32_t spacecraft, const std::string& node) const {
   Slot* s = Find(spacecraft);
   if (!s) return core::Error{fmt::format("spacecraft {} is not in the formation", spacecraft)};
-  const int k = s->sys->model().FindNode(node);
+  const int k = s->model->FindNode(node);
   if (k < 0) return core::Error{fmt::format("'{}' is not a node of spacecraft {}", node, spacecraft)};
   std::lock_guard lock(s->mu);
   if (std::find(s->nodes.begin(), s->nodes.end(), k) == s->nodes.end()) s->nodes.push_back(k);
@@ -38,7 +48,7 @@ core::Result<int> RelativeBoard::ResolveNode(std::uint32_t spacecraft, const std
 
 void RelativeBoard::Publish(std::uint32_t id) {
   Slot* s = Find(id);
-  if (!s) return;
+  if (!s || !s->sys) return;
   std::lock_guard lock(s->mu);
   if (s->nodes.empty()) return;
   const auto& sys = *s->sys;
@@ -59,7 +69,7 @@ bool RelativeBoard::Query(std::uint32_t spacecraft, int node, core::SimTime t,
   Slot* s = Find(spacecraft);
   if (!s) return false;
   std::lock_guard lock(s->mu);
-  if (s->time.ns < 0 || static_cast<std::size_t>(node) >= s->states.size()) return false;
+  if (s->gone || s->time.ns < 0 || static_cast<std::size_t>(node) >= s->states.size()) return false;
   const SimTime gap = t - s->time;
   if (std::abs(gap.ns) > max_extrapolation_.ns) return false;
   *out = s->states[static_cast<std::size_t>(node)];
@@ -67,11 +77,65 @@ bool RelativeBoard::Query(std::uint32_t spacecraft, int node, core::SimTime t,
   return true;
 }
 
+std::vector<int> RelativeBoard::Resolved(std::uint32_t id) const {
+  Slot* s = Find(id);
+  if (!s) return {};
+  std::lock_guard lock(s->mu);
+  return s->nodes;
+}
+
+void RelativeBoard::Request(std::uint32_t id, int k) {
+  Slot* s = Find(id);
+  if (!s || k < 0 || k >= static_cast<int>(s->model->nodes().size())) return;
+  std::lock_guard lock(s->mu);
+  if (std::find(s->nodes.begin(), s->nodes.end(), k) == s->nodes.end()) s->nodes.push_back(k);
+}
+
+bool RelativeBoard::Read(std::uint32_t id, int k, devices::RemoteNodeState* out, SimTime* time) const {
+  Slot* s = Find(id);
+  if (!s) return false;
+  std::lock_guard lock(s->mu);
+  if (s->time.ns < 0 || k < 0 || static_cast<std::size_t>(k) >= s->states.size()) return false;
+  *out = s->states[static_cast<std::size_t>(k)];
+  *time = s->time;
+  return true;
+}
+
+bool RelativeBoard::Apply(std::uint32_t id, int k, SimTime time, const devices::RemoteNodeState& state) {
+  Slot* s = Find(id);
+  if (!s || k < 0 || k >= static_cast<int>(s->model->nodes().size())) return false;
+  std::lock_guard lock(s->mu);
+  if (s->states.size() < s->model->nodes().size()) s->states.resize(s->model->nodes().size());
+  s->states[static_cast<std::size_t>(k)] = state;
+  s->time = time;
+  return true;
+}
+
+void RelativeBoard::SetGone(std::uint32_t id) {
+  Slot* s = Find(id);
+  if (!s) return;
+  std::lock_guard lock(s->mu);
+  s->gone = true;
+}
+
+void WindowPacket::Clear() {
+  window = 0;
+  end = SimTime{};
+  formation_size = 0;
+  lookahead = SimTime{};
+  local.clear();
+  local_names.clear();
+  requests.clear();
+  messages.clear();
+  nodes.clear();
+}
+
 // ---- Formation ----
 
 Formation::Formation(FormationOptions o) : o_(o) {}
 
 Formation::~Formation() {
+  if (link_ && started_) (void)Finish();
   {
     std::lock_guard lock(mu_);
     quit_ = true;
@@ -86,16 +150,37 @@ core::Status Formation::Add(std::unique_ptr<Spacecraft> sc) {
     return core::Error{
         fmt::format("formation: spacecraft '{}' has id {}, expected {}", sc->name(), sc->id(), sc_.size())};
   board_.Add(sc->id(), &sc->system());
+  local_.push_back(static_cast<int>(sc_.size()));
+  names_.push_back(sc->name());
+  gone_.push_back(0);
   sc_.push_back(std::move(sc));
+  return {};
+}
+
+core::Status Formation::AddRemote(std::uint32_t id, std::string name, const dynamics::Model& model) {
+  if (started_) return core::Error{"formation: AddRemote after Start"};
+  if (id != sc_.size())
+    return core::Error{
+        fmt::format("formation: remote spacecraft '{}' has id {}, expected {}", name, id, sc_.size())};
+  board_.AddRemote(id, &model);
+  names_.push_back(std::move(name));
+  gone_.push_back(0);
+  sc_.push_back(nullptr);
   return {};
 }
 
 core::Status Formation::Start() {
   if (started_) return core::Error{"formation: Start called twice"};
   if (o_.threads < 1) return core::Error{fmt::format("formation: threads must be >= 1 (got {})", o_.threads)};
+  if (!link_ && local_.size() != sc_.size()) {
+    for (std::size_t i = 0; i < sc_.size(); ++i)
+      if (!sc_[i])
+        return core::Error{fmt::format(
+            "formation: spacecraft {} '{}' is remote but no peer link is set (SetPeerLink)", i, names_[i])};
+  }
   started_ = true;
-  for (auto& sc : sc_) {
-    auto s = sc->Start();
+  for (int i : local_) {
+    auto s = sc_[static_cast<std::size_t>(i)]->Start();
     if (!s.ok()) return s;
   }
   // The lookahead: the smallest coupling, a whole number of ticks, at least one.
@@ -107,11 +192,17 @@ core::Status Formation::Start() {
         if (a != b)
           w = std::min(w, links_->MinDelay(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b)));
   window_ = core::kTick * std::max<std::int64_t>(1, w.ns / core::kTick.ns);
-  board_.set_max_extrapolation(window_ + core::kTick);
-  for (std::size_t i = 0; i < sc_.size(); ++i) board_.Publish(static_cast<std::uint32_t>(i));
   pending_.assign(sc_.size(), {});
   has_pending_ = std::vector<std::atomic<bool>>(sc_.size());
   errors_.assign(sc_.size(), core::Status{});
+  if (link_) {
+    // Every process takes the smallest lookahead any of them allows: the window of one process.
+    auto s = StartPeers(&window_);
+    if (!s.ok()) return s;
+  }
+  board_.set_max_extrapolation(window_ + core::kTick);
+  for (int i : local_) board_.Publish(static_cast<std::uint32_t>(i));
+  if (link_) return PeerExchange(0, SimTime{});
   return {};
 }
 
@@ -122,10 +213,22 @@ void Formation::Exchange(int i) {
       ++xs_.dropped;
       continue;
     }
+    Spacecraft* dst = sc_[m.to].get();
+    if (!dst) {  // run by a peer: into its packet for this window, unless it is gone
+      const int p = owner_[m.to];
+      if (p < 0 || peers_[static_cast<std::size_t>(p)].lost) {
+        ++xs_.dropped;
+        continue;
+      }
+      ++xs_.routed;
+      ++xs_.remote_sent;
+      if (m.deliver_true < window_end_) ++xs_.late;
+      peers_[static_cast<std::size_t>(p)].out.messages.push_back(m);
+      continue;
+    }
     ++xs_.routed;
-    Spacecraft& dst = *sc_[m.to];
     if (m.deliver_true < window_end_) ++xs_.late;  // due in a window already run: the lookahead was too long
-    dst.Receive(m);
+    dst->Receive(m);
   }
   sc.outbox().clear();
   board_.Publish(sc.id());
@@ -135,9 +238,11 @@ void Formation::Exchange(int i) {
 
 void Formation::Work(int worker) {
   (void)worker;
+  const int n = static_cast<int>(local_.size());
   for (;;) {
-    const int i = next_.fetch_add(1);
-    if (i >= size()) return;
+    const int k = next_.fetch_add(1);
+    if (k >= n) return;
+    const int i = local_[static_cast<std::size_t>(k)];
     Spacecraft& sc = *sc_[static_cast<std::size_t>(i)];
     while (sc.next_true_time() < window_end_) {
       auto s = sc.Tick(0);
@@ -152,7 +257,7 @@ void Formation::Work(int worker) {
 void Formation::RunWindow(SimTime end) {
   window_end_ = end;
   next_.store(0);
-  const int helpers = std::min(o_.threads, size()) - 1;
+  const int helpers = std::min(o_.threads, static_cast<int>(local_.size())) - 1;
   if (helpers > 0) {
     while (static_cast<int>(pool_.size()) < o_.threads - 1) {
       const int w = static_cast<int>(pool_.size()) + 1;
@@ -186,16 +291,291 @@ void Formation::RunWindow(SimTime end) {
 
 core::Status Formation::RunLockstep(SimTime until) {
   if (!started_) return core::Error{"formation: RunLockstep before Start"};
+  if (finished_) return core::Error{"formation: RunLockstep after Finish"};
   while (now_ < until) {
     const SimTime end = std::min(until, now_ + window_);
     RunWindow(end);
     for (const auto& e : errors_)
       if (!e.ok()) return e;
-    for (int i = 0; i < size(); ++i) Exchange(i);
+    for (int i : local_) Exchange(i);
     ++xs_.windows;
+    if (link_) {
+      auto s = PeerExchange(xs_.windows, end);
+      if (!s.ok()) return s;
+    }
     now_ = end;
   }
   return {};
+}
+
+// ---- split formations ----
+
+std::string Formation::Who(int p) const {
+  const Peer& peer = peers_[static_cast<std::size_t>(p)];
+  std::string sc;
+  for (std::uint32_t id : peer.spacecraft)
+    sc += fmt::format("{}{} '{}'", sc.empty() ? "" : ", ", id, names_[id]);
+  return sc.empty() ? fmt::format("process '{}'", peer.name)
+                    : fmt::format("process '{}' (spacecraft {})", peer.name, sc);
+}
+
+core::Status Formation::SendTo(int p) {
+  Peer& peer = peers_[static_cast<std::size_t>(p)];
+  auto s = link_->Send(p, peer.out);
+  if (!s.ok())
+    return core::Error{
+        fmt::format("lockstep window {}: sending to {}: {}", peer.out.window, Who(p), s.message())};
+  ++xs_.packets_sent;
+  if (peer.out.window == WindowPacket::kDone) peer.sent_done = true;
+  return {};
+}
+
+void Formation::Lose(int p, std::int64_t window, const std::string& reason) {
+  Peer& peer = peers_[static_cast<std::size_t>(p)];
+  if (peer.lost) return;
+  peer.lost = true;
+  PeerReport r;
+  r.peer = p;
+  r.process = peer.name;
+  r.spacecraft = peer.spacecraft;
+  r.window = window;
+  r.reason = reason;
+  std::string sc;
+  for (std::uint32_t id : peer.spacecraft) {
+    gone_[id] = 1;
+    board_.SetGone(id);
+    sc += fmt::format("{}{} '{}'", sc.empty() ? "" : ", ", id, names_[id]);
+  }
+  r.message = fmt::format(
+      "lockstep: process '{}' lost at window {} ({}); its spacecraft {} are gone, the "
+      "formation runs on without them",
+      peer.name, window, reason, sc.empty() ? "(none)" : sc);
+  // Tell it we have stopped listening (a hung peer that wakes up then leaves instead of waiting).
+  if (!peer.sent_done) {
+    peer.out.Clear();
+    peer.out.window = WindowPacket::kDone;
+    (void)SendTo(p);
+  }
+  reports_.push_back(r);
+  if (on_lost_)
+    on_lost_(reports_.back());
+  else
+    std::fprintf(stderr, "%s\n", r.message.c_str());
+}
+
+bool Formation::Await(int p, std::int64_t window, SimTime end, std::int64_t deadline_ns,
+                      core::Status* error) {
+  const std::string what = window == WindowPacket::kHello  ? std::string("the hello")
+                           : window == WindowPacket::kDone ? std::string("done")
+                                                           : fmt::format("window {}", window);
+  for (;;) {
+    // Look at least once, however late: its packet may be waiting while another peer was awaited.
+    const auto got = link_->Receive(p, in_, std::max<std::int64_t>(0, deadline_ns - MonotonicNs()));
+    if (got.outcome == WindowPeerLink::Outcome::kTimeout && MonotonicNs() >= deadline_ns) {
+      if (window == WindowPacket::kHello) {
+        *error = core::Error{fmt::format("lockstep start: no hello from {} in {:.1f} s", Who(p),
+                                         static_cast<double>(o_.peer_timeout_ns) * 1e-9)};
+      } else {
+        Lose(p, window,
+             fmt::format("sent nothing for {} in {:.1f} s", what,
+                         static_cast<double>(o_.peer_timeout_ns) * 1e-9));
+      }
+      return false;
+    }
+    switch (got.outcome) {
+      case WindowPeerLink::Outcome::kTimeout:
+        continue;
+      case WindowPeerLink::Outcome::kLost:
+        if (window == WindowPacket::kHello)
+          *error = core::Error{fmt::format("lockstep start: {} was lost ({})", Who(p), got.why)};
+        else if (window == WindowPacket::kDone)
+          peers_[static_cast<std::size_t>(p)].lost = true;  // it had our done and left: not news
+        else
+          Lose(p, window, got.why);
+        return false;
+      case WindowPeerLink::Outcome::kRejected:
+        *error = core::Error{
+            fmt::format("lockstep {}: the packet from {} was rejected ({})", what, Who(p), got.why)};
+        return false;
+      case WindowPeerLink::Outcome::kPacket:
+        break;
+    }
+    ++xs_.packets_received;
+    if (in_.window == window) {
+      if (window >= 0 && in_.end != end) {
+        *error =
+            core::Error{fmt::format("lockstep window {}: {} ended it at {} ns, this process at {} ns: the "
+                                    "processes run different scenarios or durations",
+                                    window, Who(p), in_.end.ns, end.ns)};
+        return false;
+      }
+      return true;
+    }
+    if (in_.window == WindowPacket::kDone) {
+      Peer& peer = peers_[static_cast<std::size_t>(p)];
+      peer.done = true;
+      if (window == WindowPacket::kHello) {
+        *error = core::Error{fmt::format("lockstep start: {} left before the start", Who(p))};
+        return false;
+      }
+      Lose(p, window, "it finished or stopped its run");
+      return false;
+    }
+    if (window == WindowPacket::kDone && in_.window >= 0) continue;  // its last window; we are leaving
+    *error = core::Error{fmt::format("lockstep {}: {} sent window {} instead", what, Who(p), in_.window)};
+    return false;
+  }
+}
+
+core::Status Formation::StartPeers(SimTime* lookahead) {
+  const int n = link_->peers();
+  peers_.assign(static_cast<std::size_t>(n), Peer{});
+  for (int p = 0; p < n; ++p) peers_[static_cast<std::size_t>(p)].name = link_->PeerName(p);
+  owner_.assign(sc_.size(), -1);
+  // Hello: who we are, what we run, what we need of the others.
+  WindowPacket hello;
+  hello.window = WindowPacket::kHello;
+  hello.formation_size = static_cast<std::uint32_t>(sc_.size());
+  hello.lookahead = *lookahead;
+  for (int i : local_) {
+    hello.local.push_back(static_cast<std::uint32_t>(i));
+    hello.local_names.push_back(names_[static_cast<std::size_t>(i)]);
+  }
+  for (std::size_t i = 0; i < sc_.size(); ++i)
+    if (!sc_[i])
+      for (int k : board_.Resolved(static_cast<std::uint32_t>(i)))
+        hello.requests.push_back(NodeRequest{static_cast<std::uint32_t>(i), k});
+  for (int p = 0; p < n; ++p) {
+    peers_[static_cast<std::size_t>(p)].out = hello;
+    auto s = SendTo(p);
+    if (!s.ok()) return s;
+  }
+  const std::int64_t deadline = MonotonicNs() + o_.peer_timeout_ns;
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    core::Status error;
+    if (!Await(p, WindowPacket::kHello, SimTime{}, deadline, &error)) return error;
+    if (in_.formation_size != sc_.size())
+      return core::Error{
+          fmt::format("lockstep start: process '{}' has {} spacecraft in its formation, this "
+                      "process {}",
+                      peer.name, in_.formation_size, sc_.size())};
+    if (in_.local.size() != in_.local_names.size())
+      return core::Error{fmt::format("lockstep start: process '{}' sent a malformed hello", peer.name)};
+    for (std::size_t k = 0; k < in_.local.size(); ++k) {
+      const std::uint32_t id = in_.local[k];
+      if (id >= sc_.size())
+        return core::Error{
+            fmt::format("lockstep start: process '{}' runs spacecraft {}, which this formation "
+                        "does not have",
+                        peer.name, id)};
+      if (sc_[id])
+        return core::Error{
+            fmt::format("lockstep start: spacecraft {} '{}' is run both here and by process '{}'", id,
+                        names_[id], peer.name)};
+      if (owner_[id] >= 0)
+        return core::Error{
+            fmt::format("lockstep start: spacecraft {} '{}' is run by both process '{}' and "
+                        "process '{}'",
+                        id, names_[id], peers_[static_cast<std::size_t>(owner_[id])].name, peer.name)};
+      if (in_.local_names[k] != names_[id])
+        return core::Error{fmt::format("lockstep start: spacecraft {} is '{}' here but '{}' in process '{}'",
+                                       id, names_[id], in_.local_names[k], peer.name)};
+      owner_[id] = p;
+      peer.spacecraft.push_back(id);
+    }
+    for (const NodeRequest& r : in_.requests) {
+      if (r.spacecraft >= sc_.size() || !sc_[r.spacecraft]) continue;  // not ours
+      const int nodes = static_cast<int>(sc_[r.spacecraft]->system().model().nodes().size());
+      if (r.node < 0 || r.node >= nodes)
+        return core::Error{
+            fmt::format("lockstep start: process '{}' asks for node {} of spacecraft {} '{}', "
+                        "which has {} nodes",
+                        peer.name, r.node, r.spacecraft, names_[r.spacecraft], nodes)};
+      board_.Request(r.spacecraft, r.node);
+      peer.wants.push_back(r);
+    }
+    *lookahead = std::min(*lookahead, in_.lookahead);
+  }
+  for (std::size_t i = 0; i < sc_.size(); ++i)
+    if (!sc_[i] && owner_[i] < 0)
+      return core::Error{
+          fmt::format("lockstep start: no process runs spacecraft {} '{}' (remote here)", i, names_[i])};
+  *lookahead = core::kTick * std::max<std::int64_t>(1, lookahead->ns / core::kTick.ns);
+  return {};
+}
+
+core::Status Formation::PeerExchange(std::int64_t window, SimTime end) {
+  const int n = static_cast<int>(peers_.size());
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost) continue;
+    peer.out.window = window;
+    peer.out.end = end;
+    peer.out.nodes.clear();
+    for (const NodeRequest& r : peer.wants) {
+      NodeSnapshot ns;
+      ns.spacecraft = r.spacecraft;
+      ns.node = r.node;
+      if (board_.Read(r.spacecraft, r.node, &ns.state, &ns.time)) peer.out.nodes.push_back(ns);
+    }
+    auto s = SendTo(p);
+    peer.out.messages.clear();
+    if (!s.ok()) return s;
+  }
+  const std::int64_t deadline = MonotonicNs() + o_.peer_timeout_ns;
+  incoming_.clear();
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost) continue;
+    core::Status error;
+    if (!Await(p, window, end, deadline, &error)) {
+      if (!error.ok()) return error;
+      continue;  // lost: reported
+    }
+    for (const NodeSnapshot& ns : in_.nodes)
+      if (ns.spacecraft < owner_.size() && owner_[ns.spacecraft] == p)
+        board_.Apply(ns.spacecraft, ns.node, ns.time, ns.state);
+    for (const Message& m : in_.messages)
+      if (m.to < sc_.size() && sc_[m.to] && m.from < owner_.size() && owner_[m.from] == p)
+        incoming_.push_back(m);
+  }
+  // A fixed order (delivery order is already fixed by the inbox's (time, sender, sequence) key).
+  std::sort(incoming_.begin(), incoming_.end(), [](const Message& a, const Message& b) {
+    return a.from != b.from ? a.from < b.from : a.seq < b.seq;
+  });
+  for (const Message& m : incoming_) {
+    ++xs_.remote_received;
+    sc_[m.to]->Receive(m);
+  }
+  return {};
+}
+
+core::Status Formation::Finish() {
+  if (!link_ || !started_ || finished_) return {};
+  finished_ = true;
+  const int n = static_cast<int>(peers_.size());
+  core::Status first;
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.sent_done) continue;
+    peer.out.Clear();
+    peer.out.window = WindowPacket::kDone;
+    if (auto s = SendTo(p); !s.ok() && first.ok()) first = s;
+  }
+  const std::int64_t deadline = MonotonicNs() + o_.peer_timeout_ns;
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost || peer.done) continue;
+    core::Status error;
+    if (Await(p, WindowPacket::kDone, SimTime{}, deadline, &error)) {
+      peer.done = true;
+      peer.lost = true;  // nothing more from it
+    } else if (!error.ok() && first.ok()) {
+      first = error;
+    }
+  }
+  return first;
 }
 
 // ---- real time ----
@@ -210,6 +590,7 @@ void Formation::Deliver(int i) {
 
 core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
   if (!started_) return core::Error{"formation: RunRealtime before Start"};
+  if (link_) return core::Error{"formation: real time across processes is not supported (lockstep only)"};
   RealtimeReport rep;
   if (o_.lock_memory) rep.setup = LockMemory();
   const int workers = std::max(1, std::min(o_.threads, size()));

@@ -10,42 +10,18 @@
 #include "fast/devices/star_tracker.h"
 #include "fast/devices/test_support.h"
 #include "fast/spacecraft/formation.h"
+#include "fast/spacecraft/test_formation.h"
 
 namespace fast::spacecraft {
 namespace {
 
-using dynamics::Transform;
 using dynamics::Vec3;
-
-const dynamics::Model& Bus() {
-  static const dynamics::Model m =
-      devices::testing::FreeBody(100, Vec3(10, 12, 14),
-                                 {{"center", Transform::Identity()},
-                                  {"imu", Transform{dynamics::Mat3::Identity(), Vec3(0.3, 0.1, 0)}},
-                                  {"px", Transform{dynamics::Mat3::Identity(), Vec3(0.5, 0, 0)}},
-                                  {"py", Transform{dynamics::Mat3::Identity(), Vec3(0, 0.5, 0)}}});
-  return m;
-}
-
-SpacecraftOptions Options(std::uint32_t id, Timing timing, double drift_ppm = 0) {
-  SpacecraftOptions o;
-  o.name = "sc" + std::to_string(id);
-  o.id = id;
-  o.seed = 7;
-  o.timing = timing;
-  o.clock.drift_ppm = drift_ppm;
-  o.integrator.method = "rk4";
-  return o;
-}
-
-std::unique_ptr<Spacecraft> Make(const SpacecraftOptions& o, Vec3 p = Vec3::Zero()) {
-  auto sc = Spacecraft::Create(Bus(), o);
-  EXPECT_TRUE(sc.ok()) << sc.error().message;
-  dynamics::State s = dynamics::State::Zero(Bus());
-  s.q.segment<3>(4) = p;
-  (*sc)->system().SetState(s);
-  return std::move(*sc);
-}
+using testing::Build;
+using testing::Bus;
+using testing::ExpectSame;
+using testing::Make;
+using testing::Options;
+using testing::Wired;
 
 // ---- clocks through the executive ----
 
@@ -154,97 +130,6 @@ TEST(Executive, EventsAtEqualTimesFollowTheDocumentedOrder) {
                                            "2 advanced to 3000000 ns"};
   EXPECT_EQ(log, expect);
   EXPECT_EQ(sc->telemetry().rows(), 3u);
-}
-
-// ---- a coupled formation: sensors, thrusters, relative sensing, messages ----
-
-struct Wired {
-  std::unique_ptr<Formation> f;
-  std::vector<std::vector<std::uint64_t>> received;  // per spacecraft: (from, seq, sclk tag) hashes
-};
-
-Wired Build(int n, int threads, Timing timing) {
-  Wired w;
-  FormationOptions fo;
-  fo.threads = threads;
-  w.f = std::make_unique<Formation>(fo);
-  w.received.resize(static_cast<std::size_t>(n));
-  w.f->SetLinks(std::make_unique<FixedDelayLinks>(SimTime::Milliseconds(20)));
-  for (int i = 0; i < n; ++i) {
-    auto o = Options(static_cast<std::uint32_t>(i), timing, (i - 1) * 50.0);
-    o.rti_divider = 10;
-    o.telemetry_divider = 10;
-    EXPECT_TRUE(w.f->Add(Make(o, Vec3(10.0 * i, 0.2 * i, 0))).ok());
-  }
-  for (int i = 0; i < n; ++i) {
-    Spacecraft& sc = w.f->at(i);
-    const auto id = static_cast<std::uint32_t>(i);
-    devices::ImuParams ip;
-    ip.config = {"imu", "imu", 1, id, 7, {10, 0}};
-    ip.gyro.noise.arw_deg_per_rth = 0.01;
-    ip.accelerometer.noise.vrw_m_s2_per_rhz = 1e-4;
-    auto imu = sc.AddDevice(*devices::Imu::Create(Bus(), ip));
-    devices::StarTrackerParams sp;
-    sp.config = {"st", "center", 2, id, 7, {100, 0}};
-    sp.cross_boresight_noise_arcsec = 5;
-    sp.about_boresight_noise_arcsec = 30;
-    sc.AddDevice(*devices::StarTracker::Create(Bus(), sp));
-    devices::RelativeSensorParams rp;
-    rp.config = {"rel", "px", 3, id, 7, {100, 0}};
-    rp.target_spacecraft = static_cast<std::uint32_t>((i + 1) % n);
-    rp.target_node = "center";
-    rp.range_noise_m = 0.01;
-    auto rel = sc.AddDevice(*devices::RelativeSensor::Create(Bus(), rp, &w.f->board()));
-    w.f->AddCoupling(SimTime::Milliseconds(100));
-    std::vector<std::shared_ptr<devices::Thruster>> thr;
-    for (int k = 0; k < 2; ++k) {
-      devices::ThrusterParams tp;
-      tp.config = {fmt::format("thr{}", k), "center", static_cast<std::uint32_t>(10 + k), id, 7, {1, 0}};
-      tp.thrust_N = 2;
-      tp.isp_s = 60;
-      tp.direction = k == 0 ? Vec3(Vec3::UnitX()) : Vec3(-Vec3::UnitX());
-      tp.propellant_kg = 3;
-      tp.opening_delay_s = 0.002;
-      tp.minimum_impulse_bit_N_s = 0.002;
-      thr.push_back(sc.AddDevice(*devices::Thruster::Create(Bus(), tp)));
-    }
-    // Flight software stand-in: keep 10 m from the next spacecraft along x; tell it our range.
-    sc.On(Phase::kInterrupt, [rel, thr, imu](TickContext& c) {
-      const auto& s = rel->sample();
-      if (s.tick < 0) return;
-      const double err = s.range_m - 10.0 + 0.05 * imu->sample().rate_rad_s[2];
-      const double width = std::min(0.009, std::abs(err) * 0.05);
-      if (width > 0.001) thr[err > 0 ? 0 : 1]->CommandPulse(c.tick, width);
-      double payload[2] = {s.range_m, static_cast<double>(c.tick)};
-      c.sc.Send((c.sc.id() + 1) % 3, payload, sizeof payload);
-    });
-    auto& rec = w.received[static_cast<std::size_t>(i)];
-    sc.On(Phase::kDeliver, [&rec](TickContext& c) {
-      const Message& m = c.sc.delivering();
-      double payload[2];
-      std::memcpy(payload, m.data.data(), sizeof payload);
-      std::uint64_t bits;
-      std::memcpy(&bits, &payload[0], 8);
-      rec.push_back(bits ^ (static_cast<std::uint64_t>(m.sent_sclk.ns) * 31) ^ (m.seq << 48) ^
-                    static_cast<std::uint64_t>(c.tick));
-    });
-  }
-  EXPECT_TRUE(w.f->Start().ok());
-  return w;
-}
-
-void ExpectSame(const Wired& a, const Wired& b) {
-  ASSERT_EQ(a.f->size(), b.f->size());
-  for (int i = 0; i < a.f->size(); ++i) {
-    const Telemetry& x = a.f->at(i).telemetry();
-    const Telemetry& y = b.f->at(i).telemetry();
-    ASSERT_EQ(x.rows(), y.rows());
-    ASSERT_EQ(x.values.size(), y.values.size());
-    EXPECT_EQ(std::memcmp(x.values.data(), y.values.data(), x.values.size() * sizeof(double)), 0) << i;
-    for (std::size_t r = 0; r < x.rows(); ++r)
-      for (int c = 0; c < 4; ++c) ASSERT_EQ(x.times[r * 5 + c], y.times[r * 5 + c]);  // wall_ns aside
-    EXPECT_EQ(a.received[static_cast<std::size_t>(i)], b.received[static_cast<std::size_t>(i)]) << i;
-  }
 }
 
 TEST(Lockstep, BitIdenticalOnOneAndTwoThreadsAndAcrossRuns) {
