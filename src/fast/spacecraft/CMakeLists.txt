@@ -1,3 +1,12 @@
 find_package(Threads REQUIRED)
 fast_layer(spacecraft SOURCES spacecraft.cc formation.cc realtime.cc DEPS FAST::sclk FAST::devices Threads::Threads fmt::fmt)
 fast_test(spacecraft_test SOURCES spacecraft_test.cc DEPS FAST::spacecraft)
+
+# Split formations over HYDRA (hydra_peers.h). In the build tree only: HYDRA is not in the package.
+fast_layer(spacecraft_hydra NO_INSTALL SOURCES hydra_peers.cc DEPS FAST::spacecraft FAST::hydra fmt::fmt)
+if(FAST_BUILD_TESTS)
+  # Its own main: the binary is also the spacecraft process the tests start (--xproc-child).
+  add_executable(spacecraft_xproc_test xproc_test.cc)
+  target_link_libraries(spacecraft_xproc_test PRIVATE FAST::spacecraft_hydra FAST::hydra GTest::gtest fast_warnings)
+  gtest_discover_tests(spacecraft_xproc_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "xproc;integration" TIMEOUT 120)
+endif()
