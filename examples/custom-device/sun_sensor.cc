@@ -29,6 +29,7 @@ fast::core::Result<std::shared_ptr<SunSensor>> SunSensor::Create(const fast::dyn
 
 SunSensor::SunSensor(const SunSensorParams& p, int node)
     : Device(p.config, node),
+      params_(p),
       sun_W_(p.sun_direction_W.normalized()),
       cos_fov_(std::cos(p.fov_half_angle_deg * kDeg)),
       sigma_rad_(p.noise_deg * kDeg),

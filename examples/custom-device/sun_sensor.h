@@ -46,6 +46,7 @@ class SunSensor final : public fast::devices::Device {
   bool Sample(const fast::integrate::MultibodySystem& sys, std::int64_t tick) override;
   fast::core::Status ScheduleFault(const fast::devices::Fault& f) override;
   const SunSensorSample& sample() const { return sample_; }
+  const SunSensorParams& params() const { return params_; }  // as validated
   // Telemetry columns of the last sample: sun_in_fov (0 or 1), alpha_rad, beta_rad.
   int telemetry_width() const override { return 3; }
   void TelemetryNames(std::vector<std::string>& names) const override;
@@ -53,6 +54,7 @@ class SunSensor final : public fast::devices::Device {
 
  private:
   SunSensor(const SunSensorParams& p, int node);
+  SunSensorParams params_;
   fast::devices::Vec3 sun_W_;
   double cos_fov_, sigma_rad_;
   std::array<double, 2> bias_rad_;
