@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "demo_dynamics.h"
+#include "run_command.h"
 #include "server_command.h"
 
 int main(int argc, char** argv) {
@@ -13,6 +14,7 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     fast::apps::AddDemoCommand(app);
     fast::apps::AddServerCommands(app);
+    fast::apps::AddRunCommand(app);
     CLI11_PARSE(app, argc, argv);
     return 0;
   } catch (const std::exception& e) {

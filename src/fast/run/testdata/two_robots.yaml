@@ -1,0 +1,29 @@
+# The run layer's test scenario: two FCT robots with their devices, relative sensing between them,
+# clocks that drift, a gyro fault; no flight software (the robots coast on their initial rates).
+name: two-robots
+duration_s: 4
+seed: 11
+environment: {kind: uniform}
+timing:
+  mode: lockstep
+  timing: local
+  rti_rate_hz: 100
+  pps: {enabled: true, period_s: 1}
+spacecraft:
+  - name: robot1
+    vehicle: ../../../../vehicles/fct_robot.yaml
+    initial:
+      position_m: [-2, 0, 0]
+      velocity_m_s: [0.01, 0, 0]
+      joints:
+        bearing: {q: [0, 0, 0], u: [0.002, -0.001, 0.01]}
+    devices:
+      relative_sensor: {enabled: true, target_spacecraft: robot2, rate_hz: 10}
+    clock: {offset_ms: 3, drift_ppm: 80, jitter_us: 2}
+  - name: robot2
+    vehicle: ../../../../vehicles/fct_robot.yaml
+    initial: {position_m: [2, 0.5, 0]}
+    clock: {drift_ppm: -60}
+faults:
+  - {at_s: 1.5, spacecraft: robot1, device: gyro, kind: bias_step, value: [1.0e-4, 0, 0], until_s: 3}
+telemetry: {rate_hz: 100}
