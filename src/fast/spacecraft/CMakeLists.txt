@@ -1,6 +1,7 @@
 find_package(Threads REQUIRED)
-fast_layer(spacecraft SOURCES spacecraft.cc formation.cc realtime.cc DEPS FAST::sclk FAST::devices Threads::Threads fmt::fmt)
+fast_layer(spacecraft SOURCES spacecraft.cc formation.cc realtime.cc isc_links.cc DEPS FAST::sclk FAST::isc FAST::devices Threads::Threads fmt::fmt)
 fast_test(spacecraft_test SOURCES spacecraft_test.cc DEPS FAST::spacecraft)
+fast_test(isc_links_test SOURCES isc_links_test.cc DEPS FAST::spacecraft FAST::scenario)
 
 # Split formations over HYDRA (hydra_peers.h). In the build tree only: HYDRA is not in the package.
 fast_layer(spacecraft_hydra NO_INSTALL SOURCES hydra_peers.cc DEPS FAST::spacecraft FAST::hydra fmt::fmt)
