@@ -1,6 +1,6 @@
 # A small interface for the reflective-memory tests (src/fast/rmem): a rigid body with a gyro,
 # three reaction wheels and two thrusters, a block for the torn-read stress test and one for the
-# byte-order test. Format as in interfaces/fct_robot.yaml.
+# byte-order test (those three optional: no device fills them). Format as in interfaces/fct_robot.yaml.
 interface: test_rig
 version: 1
 byte_order: big
@@ -43,6 +43,7 @@ blocks:
   # Torn-read test: every field derived from one counter.
   - name: stress
     kind: sensor
+    optional: true
     device: counter
     offset: 0x0200
     size: 128
@@ -65,6 +66,7 @@ blocks:
   # Byte-order test: one register written from each side.
   - name: regs
     kind: sensor
+    optional: true
     device: none
     offset: 0x0280
     size: 16
@@ -72,6 +74,7 @@ blocks:
       - {name: word, offset: 8, type: u32, map: test}
   - name: regs_fsw
     kind: command
+    optional: true
     device: none
     offset: 0x02c0
     size: 16

@@ -33,3 +33,12 @@ fast_test(rmem_test SOURCES rmem_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_
 if(TARGET rmem_test)
   target_compile_definitions(rmem_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# The closed loop (issue 6): fsw/apps/rate_damping as a process and as a thread, through the
+# spacecraft's bridge (src/fast/spacecraft/rmem_bridge.h).
+fast_test(fsw_closed_loop_test SOURCES closed_loop_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS rmem)
+if(TARGET fsw_closed_loop_test)
+  target_compile_definitions(fsw_closed_loop_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                          FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
+  add_dependencies(fsw_closed_loop_test rate_damping)
+endif()
