@@ -3,17 +3,129 @@
 // against the same run on one thread and with a barrier on every tick (window = 1 tick). Medians of
 // --repeats runs.
 //   bench_lockstep [--json PATH] [--repeats N] [--scale X]   (X scales the simulated durations)
+// Across processes: the same formation split over P processes (spacecraft i in process i % P), one
+// HYDRA server in this process, the processes started as `bench_lockstep --xproc-child ...` on this
+// host (shm links), against the formation in one process on one thread and on every thread:
+//   bench_lockstep --processes P [--spacecraft N] [--window-ms W] [--seconds S] [--repeats R] [--json PATH]
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <thread>
 #include <vector>
 
 #include "common/rigid_formation.h"
+#include "fast/hydra/server.h"
+#include "fast/spacecraft/hydra_peers.h"
+
+extern char** environ;
 
 namespace {
 
 using fast::core::SimTime;
+
+struct SplitArgs {
+  int processes = 3, spacecraft = 3, process = 0;
+  std::int64_t window_ms = 20;
+  double seconds = 20;
+  std::string server;
+};
+
+// One spacecraft process: runs its share and prints "result <wall s> <windows>".
+int XprocChild(const SplitArgs& a) {
+  fast::spacecraft::HydraPeerOptions ho;
+  ho.server = a.server;
+  ho.run = "bench";
+  ho.process = a.process;
+  ho.processes = a.processes;
+  auto link = fast::spacecraft::ConnectHydraPeers(ho);
+  if (!link.ok()) {
+    std::cerr << link.error().message << '\n';
+    return 3;
+  }
+  fast::spacecraft::FormationOptions fo;
+  fo.max_window = SimTime::Milliseconds(a.window_ms);
+  fast::spacecraft::Formation f(fo);
+  for (int i = 0; i < a.spacecraft; ++i) {
+    const auto id = static_cast<std::uint32_t>(i);
+    if (i % a.processes == a.process) {
+      FAST_CHECK(fast::bench::AddRigidSpacecraft(f, id, fast::spacecraft::Timing::kGlobal, 1).ok(),
+                 "bench spacecraft");
+    } else {
+      FAST_CHECK(f.AddRemote(id, fmt::format("sc{}", id), fast::bench::RigidBus()).ok(), "remote");
+    }
+  }
+  f.SetPeerLink(std::move(link).value());
+  if (auto s = f.Start(); !s.ok()) {
+    std::cerr << s.message() << '\n';
+    return 3;
+  }
+  const std::int64_t t0 = fast::spacecraft::MonotonicNs();
+  if (auto s = f.RunLockstep(SimTime::FromSeconds(a.seconds)); !s.ok()) {
+    std::cerr << s.message() << '\n';
+    return 4;
+  }
+  const double wall = static_cast<double>(fast::spacecraft::MonotonicNs() - t0) * 1e-9;
+  (void)f.Finish();
+  std::cout << fmt::format("result {:.9f} {}\n", wall, f.exchange_stats().windows);
+  return 0;
+}
+
+// The split run: the slowest process's wall time from its first window to its last, and windows.
+std::pair<double, std::int64_t> RunSplit(const SplitArgs& a) {
+  fast::hydra::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.pps_period_ns = 0;
+  auto server = fast::hydra::Server::Start(so);
+  FAST_CHECK(server.ok(), "HYDRA server");
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  char dir[] = "/tmp/fast_bench_lockstep_XXXXXX";
+  FAST_CHECK(mkdtemp(dir) != nullptr, "mkdtemp");
+  std::vector<pid_t> pids;
+  std::vector<std::string> outs;
+  for (int p = 0; p < a.processes; ++p) {
+    outs.push_back(fmt::format("{}/out{}", dir, p));
+    std::vector<std::string> args = {self,           "--xproc-child",
+                                     "--server",     (*server)->address(),
+                                     "--process",    std::to_string(p),
+                                     "--processes",  std::to_string(a.processes),
+                                     "--spacecraft", std::to_string(a.spacecraft),
+                                     "--window-ms",  std::to_string(a.window_ms),
+                                     "--seconds",    fmt::format("{}", a.seconds)};
+    std::vector<char*> argv;
+    for (auto& s : args) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, outs.back().c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    pid_t pid = -1;
+    FAST_CHECK(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) == 0, "posix_spawn");
+    posix_spawn_file_actions_destroy(&fa);
+    pids.push_back(pid);
+  }
+  double wall = 0;
+  std::int64_t windows = 0;
+  for (int p = 0; p < a.processes; ++p) {
+    int status = 0;
+    waitpid(pids[static_cast<std::size_t>(p)], &status, 0);
+    FAST_CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0, "a spacecraft process failed");
+    std::ifstream f(outs[static_cast<std::size_t>(p)]);
+    std::string word;
+    double w = 0;
+    std::int64_t n = 0;
+    FAST_CHECK(f >> word >> w >> n && word == "result", "a spacecraft process printed no result");
+    wall = std::max(wall, w);
+    windows = n;
+  }
+  std::filesystem::remove_all(dir);
+  return {wall, windows};
+}
 
 double RunOnce(int n, int threads, SimTime window, SimTime duration) {
   fast::spacecraft::FormationOptions fo;
@@ -39,23 +151,79 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
+int SplitMain(const SplitArgs& a, int repeats, const std::string& json) {
+  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const SimTime window = SimTime::Milliseconds(a.window_ms), dur = SimTime::FromSeconds(a.seconds);
+  std::vector<double> split, one, all, wps;
+  for (int r = 0; r < repeats; ++r) {
+    const auto [wall, windows] = RunSplit(a);
+    split.push_back(a.seconds / wall);
+    wps.push_back(static_cast<double>(windows) / wall);
+    one.push_back(RunOnce(a.spacecraft, 1, window, dur));
+    all.push_back(RunOnce(a.spacecraft, threads, window, dur));
+  }
+  const double rtf = Median(split), rtf1 = Median(one), rtfn = Median(all), w = Median(wps);
+  std::cout << fmt::format(
+      "lockstep across processes: {} spacecraft, {} ms window, {} s, 1 kHz, RK4; medians of {} runs\n",
+      a.spacecraft, a.window_ms, a.seconds, repeats);
+  std::cout << fmt::format("{:>10} {:>11} {:>10} {:>12} {:>16} {:>18}\n", "processes", "spacecraft", "RTF",
+                           "windows/s", "RTF 1 process", "RTF 1 process/1 thr");
+  std::cout << fmt::format("{:>10} {:>11} {:>10.1f} {:>12.0f} {:>16.1f} {:>18.1f}\n", a.processes,
+                           a.spacecraft, rtf, w, rtfn, rtf1);
+  if (!json.empty()) {
+    std::ofstream f(json);
+    f << fmt::format(
+        "[\n  {{\"spacecraft\": {}, \"realtime_factor\": {:.3f}, \"processes\": {}, \"window_ms\": {}, "
+        "\"windows_per_s\": {:.1f}, \"realtime_factor_one_process\": {:.3f}, \"threads_one_process\": {}, "
+        "\"realtime_factor_one_process_one_thread\": {:.3f}}}\n]\n",
+        a.spacecraft, rtf, a.processes, a.window_ms, w, rtfn, threads, rtf1);
+    if (!f) {
+      std::cerr << "cannot write " << json << '\n';
+      return 1;
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   std::string json;
   int repeats = 3;
   double scale = 1.0;
+  SplitArgs split;
+  bool child = false, processes = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--json" && i + 1 < argc) {
+    const bool more = i + 1 < argc;
+    if (a == "--json" && more) {
       json = argv[++i];
-    } else if (a == "--repeats" && i + 1 < argc) {
+    } else if (a == "--repeats" && more) {
       repeats = std::max(1, std::stoi(argv[++i]));
-    } else if (a == "--scale" && i + 1 < argc) {
+    } else if (a == "--scale" && more) {
       scale = std::stod(argv[++i]);
+    } else if (a == "--processes" && more) {
+      processes = true;
+      split.processes = std::max(1, std::stoi(argv[++i]));
+    } else if (a == "--spacecraft" && more) {
+      split.spacecraft = std::max(1, std::stoi(argv[++i]));
+    } else if (a == "--window-ms" && more) {
+      split.window_ms = std::max(1, std::stoi(argv[++i]));
+    } else if (a == "--seconds" && more) {
+      split.seconds = std::stod(argv[++i]);
+    } else if (a == "--xproc-child") {
+      child = true;
+    } else if (a == "--server" && more) {
+      split.server = argv[++i];
+    } else if (a == "--process" && more) {
+      split.process = std::stoi(argv[++i]);
     } else {
-      std::cerr << "usage: bench_lockstep [--json PATH] [--repeats N] [--scale X]\n";
+      std::cerr << "usage: bench_lockstep [--json PATH] [--repeats N] [--scale X]\n"
+                   "       bench_lockstep --processes P [--spacecraft N] [--window-ms W] [--seconds S] "
+                   "[--repeats R] [--json PATH]\n";
       return 2;
     }
   }
+  if (child) return XprocChild(split);
+  if (processes) return SplitMain(split, repeats, json);
   const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   struct Row {
     int n;

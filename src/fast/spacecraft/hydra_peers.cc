@@ -99,6 +99,9 @@ core::Status DecodeWindowPayload(std::span<const std::byte> payload, WindowPacke
 
 namespace {
 
+// Waits on a link in slices this long, to notice a lost peer (HYDRA reports it on another thread).
+constexpr std::int64_t kSliceNs = 5'000'000;
+
 struct LostBook {
   std::mutex mu;
   std::map<std::string, std::string> why;  // client name -> how its loss was noticed
@@ -136,7 +139,7 @@ class HydraPeers final : public WindowPeerLink {
     const std::int64_t deadline = MonotonicNs() + timeout_ns;
     for (;;) {
       const std::int64_t left = std::max<std::int64_t>(0, deadline - MonotonicNs());
-      auto m = q.sub->Wait(std::min<std::int64_t>(left, 20'000'000));
+      auto m = q.sub->Wait(std::min<std::int64_t>(left, kSliceNs));
       // HYDRA skips (and counts) a packet it rejects; one rejected here is a window that never comes.
       const hydra::PacketCounters c = q.sub->counters();
       if (c.rejected_total() > q.seen.rejected_total()) {

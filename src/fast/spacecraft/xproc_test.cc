@@ -87,7 +87,7 @@ int ChildMain(const ChildArgs& a) {
     return 3;
   }
   w.f->OnPeerLost([](const PeerReport& r) {
-    std::printf("lost %s\n", r.message.c_str());
+    std::printf("lost %s\nlost_at_ns %lld\n", r.message.c_str(), static_cast<long long>(MonotonicNs()));
     std::fflush(stdout);
   });
   const std::int64_t t0 = MonotonicNs();
@@ -392,10 +392,12 @@ TEST(Xproc, AKilledPeerIsReportedAndTheOtherFinishesItsRun) {
   Child& survivor = *kids[0];
   Child& victim = *kids[1];
   ASSERT_TRUE(victim.WaitLine("stalled", 15000)) << victim.Dump();
-  const auto t_kill = std::chrono::steady_clock::now();
+  const std::int64_t t_kill = MonotonicNs();  // CLOCK_MONOTONIC: one clock for every process
   victim.Kill();
   ASSERT_EQ(survivor.Wait(), 0) << survivor.Dump();
-  const double after = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kill).count();
+  const double after = static_cast<double>(MonotonicNs() - t_kill) * 1e-9;
+  const double noticed = static_cast<double>(Stat(survivor.Line("lost_at_ns"), "lost_at_ns") - t_kill) * 1e-9;
+  EXPECT_LT(noticed, 1.0) << survivor.Dump();  // HYDRA sees a killed client over shm in a few ms
   // 2 s at 20 ms windows: windows 1..100 ran together; the survivor awaited 101 when the peer died.
   const std::string lost = survivor.Line("lost");
   EXPECT_EQ(lost.rfind("lost lockstep: process 'kill-1' lost at window 101 (", 0), 0u) << survivor.Dump();
@@ -409,7 +411,9 @@ TEST(Xproc, AKilledPeerIsReportedAndTheOtherFinishesItsRun) {
   EXPECT_LT(Stat(sc0, "rel_tick"), 2100) << sc0;
   EXPECT_GE(Stat(sc0, "rel_tick"), 1900) << sc0;
   EXPECT_EQ(Stat(survivor.Line("stats"), "windows"), 300);
-  std::printf("[measured] kill -9: %s; the survivor finished %.3f s after the kill\n", lost.c_str(), after);
+  std::printf(
+      "[measured] kill -9: %s; reported %.1f ms after the kill, the survivor finished %.3f s after it\n",
+      lost.c_str(), noticed * 1e3, after);
 }
 
 // A peer whose simulation hangs while its HYDRA client stays alive is reported after the timeout.
