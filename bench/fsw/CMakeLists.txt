@@ -1,0 +1,6 @@
+# Flight-software interface benchmark (issue 6): `bench_fsw --json bench/results/fsw.json`.
+add_executable(bench_fsw bench_fsw.cc)
+target_link_libraries(bench_fsw PRIVATE FAST::rmem fsw_app_rate_damping fast_warnings)
+target_compile_definitions(bench_fsw PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
+add_dependencies(bench_fsw rate_damping)
