@@ -10,6 +10,7 @@
 
 #include <atomic>
 #include <bit>
+#include <chrono>
 #include <cstring>
 #include <thread>
 
@@ -368,7 +369,8 @@ TEST(Memory, AReaderNeverSeesATornBlockWhileAnotherProcessWritesAtFullSpeed) {
     while ((*w)->ReadU32(go) == 0) {
     }
     std::vector<std::uint8_t> img(b.size, 0);
-    for (std::uint64_t c = 1; c <= kUpdates; ++c) {
+    // At least kUpdates updates, then on until the reader has seen them race (it says when).
+    for (std::uint64_t c = 1; c <= kUpdates || (*w)->ReadU32(go) != 2; ++c) {
       FillStress(b, img.data(), c);
       (*w)->Write(b, img.data());
     }
@@ -381,7 +383,8 @@ TEST(Memory, AReaderNeverSeesATornBlockWhileAnotherProcessWritesAtFullSpeed) {
   std::vector<std::uint8_t> expect(b.size, 0);
   long reads = 0, torn = 0, retries = 0, distinct = 0;
   std::uint64_t last = 0;
-  while (last < kUpdates) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (last < kUpdates || retries == 0) {
     retries += fsw_read_block(&h, TEST_RIG_STRESS_OFFSET, TEST_RIG_STRESS_SIZE, img);
     ++reads;
     if (LoadBe32(img) == 0) continue;  // not written yet
@@ -394,15 +397,16 @@ TEST(Memory, AReaderNeverSeesATornBlockWhileAnotherProcessWritesAtFullSpeed) {
       ++torn;
     if (c != last) ++distinct;
     last = c;
-    if (reads > 200'000'000) break;
+    if ((reads & 0xfff) == 0 && std::chrono::steady_clock::now() > deadline) break;
   }
+  m->WriteU32(go, 2);
   int st = 0;
   ASSERT_EQ(waitpid(writer, &st, 0), writer);
   EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
-  EXPECT_EQ(last, kUpdates);
+  EXPECT_GE(last, kUpdates);
   EXPECT_EQ(torn, 0);
   EXPECT_GT(retries, 0) << "the reader raced the writer";
-  EXPECT_EQ(LoadBe32(img), 2 * kUpdates) << "sequence word: two steps per update";
+  EXPECT_EQ(LoadBe32(img), 2 * last) << "sequence word: two steps per update";
   RecordProperty("reads", std::to_string(reads));
   RecordProperty("retries", std::to_string(retries));
   std::printf("torn-read test: %ld reads, %ld distinct samples, %ld retries, %ld torn\n", reads, distinct,
