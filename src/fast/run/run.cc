@@ -9,6 +9,7 @@
 
 #include "fast/devices/actuators.h"
 #include "fast/spacecraft/formation.h"
+#include "fast/spacecraft/isc_links.h"
 #include "fast/telemetry/telemetry.h"
 
 namespace fast::run {
@@ -38,9 +39,6 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
   const SimTime duration = SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
-  if (!spec.isc.empty())
-    return core::Error{
-        fmt::format("{}: isc links are not run yet (the ISC link model is issue 6)", spec.file)};
   for (const auto& s : spec.spacecraft)
     if (!s.fsw.program.empty())
       return core::Error{fmt::format("spacecraft '{}': flight software '{}' cannot be hosted yet (issue 6)",
@@ -69,6 +67,20 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
     (*sc)->system().SetState(st);
     auto added = f.Add(std::move(*sc));
     if (!added.ok()) return added.error();
+  }
+  // ISC links (light time from each spacecraft's first node as published at exchanges).
+  spacecraft::IscLinks* links = nullptr;
+  std::unique_ptr<spacecraft::BoardPositions> positions;
+  if (!spec.isc.empty()) {
+    std::vector<std::string> nodes;
+    for (const auto& s : spec.spacecraft) nodes.push_back(s.model->node(0).name);
+    auto pos = spacecraft::BoardPositions::Create(f.board(), nodes);
+    if (!pos.ok()) return pos.error();
+    positions = std::move(*pos);
+    auto l = spacecraft::IscLinks::FromScenario(spec, positions.get());
+    if (!l.ok()) return core::Error{fmt::format("{}: {}", spec.file, l.error().message)};
+    links = l->get();
+    f.SetLinks(std::move(*l));
   }
   // Devices after every spacecraft is in the formation, so relative sensors resolve their targets.
   std::vector<std::vector<std::shared_ptr<devices::Device>>> created(spec.spacecraft.size());
@@ -142,11 +154,20 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
                     fmt::format("{{\"device\": {}, \"fault\": {}}}", telemetry::JsonString(d->name()),
                                 telemetry::JsonString(devices::FaultKindName(e.kind)))});
     }
-    sum.isc_sent += ss.messages_sent;
-    sum.isc_delivered += ss.messages_delivered;
     sum.spacecraft.push_back(ss);
   }
   sum.telemetry_sha256 = digest.HexDigest();
+  // ISC: what the links decided; without links every message is dropped at the exchange.
+  for (int a = 0; a < f.size(); ++a)
+    for (int b = 0; b < f.size(); ++b)
+      if (a != b && links) {
+        const auto st = links->stats(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b));
+        sum.isc_sent += st.sent;
+        sum.isc_delivered += st.delivered;
+        sum.isc_dropped += st.dropped();
+      }
+  if (!links)
+    for (const auto& x : sum.spacecraft) sum.isc_sent += x.messages_sent;
   // Time frames: every spacecraft's rows are at the same tick indices.
   const std::size_t rows = f.size() ? f.at(0).telemetry().rows() : 0;
   for (std::size_t r = 0; r < rows; ++r) {

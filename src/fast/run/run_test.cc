@@ -74,8 +74,9 @@ TEST(Run, WritesTheRunDirectory) {
   // PPS keeps both time frames within the first second's uncorrected drift plus jitter.
   EXPECT_LT(r->max_offset_estimate_error_s, 80e-6 + 8e-6 + 1e-9);
   EXPECT_GT(r->max_offset_estimate_error_s, 0.0);
-  // Relative sensing at 10 Hz bounds the lockstep window: 100 ms, so 40 exchanges.
-  EXPECT_EQ(r->windows, 40);
+  // The 50 ms link (less its 4-sigma jitter bound of 8 ms: 42 ms) bounds the lockstep window below
+  // the 100 ms relative-sensing period: 4 s / 42 ms = 95.2, so 96 exchanges.
+  EXPECT_EQ(r->windows, 96);
   // The fault's start and end, at its times, in the event log.
   EXPECT_EQ(Slurp(o.out_dir / "events.jsonl"),
             "{\"t_s\": 1.5, \"true_ns\": 1500000000, \"spacecraft\": \"robot1\", \"kind\": \"fault_start\", "

@@ -24,6 +24,8 @@ spacecraft:
     vehicle: ../../../../vehicles/fct_robot.yaml
     initial: {position_m: [2, 0.5, 0]}
     clock: {drift_ppm: -60}
+isc:
+  - {from: all, to: all, delay_ms: 50, jitter_ms: 2, light_time: true, drop_probability: 0.1}
 faults:
   - {at_s: 1.5, spacecraft: robot1, device: gyro, kind: bias_step, value: [1.0e-4, 0, 0], until_s: 3}
 telemetry: {rate_hz: 100}
