@@ -29,10 +29,13 @@
 #include "fast/rmem/interface_file.h"
 #include "fast/spacecraft/rmem_bridge.h"
 #include "fsw_app.h"
+#include "fsw_hal.h"
+#include "test_rig_rmem.h"
 
 namespace fast::rmem {
 namespace {
 
+using core::SimTime;
 using dynamics::Transform;
 using dynamics::Vec3;
 using spacecraft::FswLossPolicy;
@@ -240,6 +243,64 @@ TEST(ClosedLoop, AHungFlightSoftwareIsDetectedAndTheLastCommandsHeld) {
   const double r = 1 - kGain * kPeriod / kInertia;
   const Vec3 w29 = std::pow(r, 29.0) * kW0;
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.last_torque[i], kGain * w29[i], 1e-12);
+}
+
+// A flight-software program written in the test: echoes every ISC message to its sender.
+int EchoMain(int argc, char** argv) {
+  if (argc < 2) return 2;
+  fsw_hal h;
+  char err[256];
+  if (fsw_open(&h, argv[1], TEST_RIG_RMEM_LAYOUT_HASH, TEST_RIG_RMEM_SIZE, err, sizeof err) != FSW_OK)
+    return 1;
+  std::uint32_t irq = 0;
+  while (fsw_wait_interrupt(&h, 5'000'000'000, &irq) != FSW_STOP) {
+    std::uint32_t from = 0, size = 0;
+    std::int64_t tag = 0;
+    std::uint8_t buf[TEST_RIG_RMEM_MBOX_SLOT_BYTES];
+    while (fsw_isc_receive(&h, &from, &tag, buf, sizeof buf, &size) == FSW_OK) {
+      if (tag == 1234) fsw_isc_send(&h, from, buf, size);  // the sender's time tag came through
+    }
+    fsw_ack(&h);
+  }
+  fsw_close(&h);
+  return 0;
+}
+
+TEST(ClosedLoop, IscMessagesPassThroughTheMailboxesBothWays) {
+  TestCraft rig = MakeRig();
+  const std::string name = fmt::format("/fast.loop{}.echo.rmem", getpid());
+  auto mem = ReflectiveMemory::Create(Rig(), name);
+  ASSERT_TRUE(mem.ok()) << mem.error().message;
+  FswLaunch launch;
+  launch.name = "echo";
+  launch.entry = &EchoMain;
+  launch.args = {name};
+  auto fsw = FswInstance::Start(launch);
+  ASSERT_TRUE(fsw.ok());
+  auto bridge = RmemBridge::Attach(*rig.sc, **mem);
+  ASSERT_TRUE(bridge.ok()) << bridge.error().message;
+  ASSERT_TRUE(rig.sc->Start().ok());
+  spacecraft::Message m;
+  m.from = 7;
+  m.to = 0;
+  m.sent_sclk = SimTime::Nanoseconds(1234);
+  m.deliver_true = SimTime::Milliseconds(5);
+  m.size = 5;
+  std::memcpy(m.data.data(), "hello", 5);
+  rig.sc->Receive(m);
+  while (rig.sc->next_tick() <= 20) ASSERT_TRUE(rig.sc->Tick().ok());
+  (*bridge)->Stop();
+  ASSERT_TRUE((*fsw)->Wait(5'000'000'000));
+  EXPECT_EQ((*bridge)->isc_to_fsw(), 1);
+  EXPECT_EQ((*bridge)->isc_from_fsw(), 1);
+  ASSERT_EQ(rig.sc->outbox().size(), 1u);
+  const spacecraft::Message& echo = rig.sc->outbox()[0];
+  EXPECT_EQ(echo.to, 7u);
+  EXPECT_EQ(echo.from, 0u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(echo.data.data()), echo.size), "hello");
+  EXPECT_EQ(echo.sent_true, SimTime::Milliseconds(10))
+      << "delivered at tick 5, answered at the RTI of tick 10";
+  EXPECT_EQ((*bridge)->fsw_missed_interrupts(), 0);
 }
 
 }  // namespace
