@@ -2,7 +2,7 @@
 // and with 5 spacecraft (global timing), and 5 with local timing (each on its own drifting SCLK).
 // Reports the wake lateness p50/p99/p99.9/max over every tick and the overruns (ticks whose work ended
 // after the next tick was due), and whether mlockall and SCHED_FIFO were granted.
-//   bench_realtime [--json PATH] [--seconds S]
+//   bench_realtime [--json PATH] [--seconds S] [--spin-us U]   (U >= 1000: never sleep, spin only)
 #include <fstream>
 #include <iostream>
 #include <thread>
@@ -14,14 +14,17 @@ int main(int argc, char** argv) {
   using fast::core::SimTime;
   std::string json;
   double seconds = 60;
+  long spin_us = 200;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc) {
       json = argv[++i];
     } else if (a == "--seconds" && i + 1 < argc) {
       seconds = std::stod(argv[++i]);
+    } else if (a == "--spin-us" && i + 1 < argc) {
+      spin_us = std::stol(argv[++i]);
     } else {
-      std::cerr << "usage: bench_realtime [--json PATH] [--seconds S]\n";
+      std::cerr << "usage: bench_realtime [--json PATH] [--seconds S] [--spin-us U]\n";
       return 2;
     }
   }
@@ -32,7 +35,9 @@ int main(int argc, char** argv) {
     fast::spacecraft::RealtimeReport rep;
   };
   std::vector<Row> rows;
-  std::cout << fmt::format("real time, 1 kHz, {} s per row, {} worker threads\n", seconds, threads);
+  std::cout << fmt::format(
+      "real time, 1 kHz, {} s per row, {} worker threads, spin {} us before each deadline\n", seconds,
+      threads, spin_us);
   std::cout << fmt::format("{:>11} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}\n", "spacecraft", "timing",
                            "p50 us", "p99 us", "p99.9 us", "max us", "overruns", "ticks");
   for (auto [n, timing] :
@@ -40,6 +45,7 @@ int main(int argc, char** argv) {
         std::pair{5, fast::spacecraft::Timing::kLocal}}) {
     fast::spacecraft::FormationOptions fo;
     fo.threads = threads;
+    fo.spin_ns = spin_us * 1000;
     fast::spacecraft::Formation f(fo);
     for (int i = 0; i < n; ++i)
       FAST_CHECK(fast::bench::AddRigidSpacecraft(f, static_cast<std::uint32_t>(i), timing, 1).ok(), "sc");
