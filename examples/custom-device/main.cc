@@ -31,6 +31,7 @@
 
 #include "fast/devices/inertial.h"
 #include "fast/scenario/scenario.h"
+#include "fast/scenario/wiring.h"
 #include "fast/spacecraft/formation.h"
 #include "sun_sensor.h"
 #include "sun_sensor_kind.h"
@@ -449,26 +450,12 @@ int main(int argc, char** argv) {
   std::vector<std::unique_ptr<Probe>> probes;
   for (size_t i = 0; i < spec.spacecraft.size(); ++i) {
     const fsn::SpacecraftSpec& s = spec.spacecraft[i];
-    fsc::SpacecraftOptions o;
-    o.name = s.name;
-    o.id = s.id;
-    o.seed = spec.seed;
-    o.timing =
-        spec.timing.timing == fsn::TimingSpec::Timing::kLocal ? fsc::Timing::kLocal : fsc::Timing::kGlobal;
-    o.clock = s.clock.ToSclkParams();
-    o.pps = spec.timing.pps;
-    o.pps_period = SimTime::FromSeconds(spec.timing.pps_period_s);
-    o.rti_divider = spec.timing.rti_divider;
-    o.telemetry_divider = spec.telemetry.rate_divider;
-    o.integrator.method = "rk4";
-    auto made_sc = fsc::Spacecraft::Create(*s.model, o);  // the model lives in `spec`
+    auto made_sc = fsn::MakeSpacecraft(spec, s);  // the model lives in `spec`
     if (!made_sc.ok()) {
       std::fprintf(stderr, "%s\n", made_sc.error().message.c_str());
       return 2;
     }
     fsc::Spacecraft& sc = **made_sc;
-    fast::dynamics::State x0{s.q0, s.u0};
-    sc.system().SetState(x0);
     auto made = fsn::CreateDevices(s.devices, sc.system(), spec.seed, s.id, sc.devices(), &formation.board());
     if (!made.ok()) {
       std::fprintf(stderr, "%s\n", made.error().message.c_str());

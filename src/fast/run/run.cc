@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "fast/devices/actuators.h"
+#include "fast/scenario/wiring.h"
 #include "fast/spacecraft/formation.h"
 #include "fast/spacecraft/isc_links.h"
 #include "fast/telemetry/telemetry.h"
@@ -17,11 +18,6 @@ namespace {
 
 using core::SimTime;
 namespace fs = std::filesystem;
-
-spacecraft::Timing ToTiming(scenario::TimingSpec::Timing t) {
-  return t == scenario::TimingSpec::Timing::kGlobal ? spacecraft::Timing::kGlobal
-                                                    : spacecraft::Timing::kLocal;
-}
 
 }  // namespace
 
@@ -50,21 +46,8 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
   fo.fifo = o.realtime_fifo;
   spacecraft::Formation f(fo);
   for (const auto& s : spec.spacecraft) {
-    spacecraft::SpacecraftOptions so;
-    so.name = s.name;
-    so.id = s.id;
-    so.seed = spec.seed;
-    so.timing = ToTiming(spec.timing.timing);
-    so.clock = s.clock.ToSclkParams();
-    so.pps = spec.timing.pps;
-    so.pps_period = SimTime::FromSeconds(spec.timing.pps_period_s);
-    so.rti_divider = spec.timing.rti_divider;
-    so.telemetry_divider = spec.telemetry.rate_divider;
-    so.integrator.method = "rk4";
-    auto sc = spacecraft::Spacecraft::Create(*s.model, so);
+    auto sc = scenario::MakeSpacecraft(spec, s);
     if (!sc.ok()) return sc.error();
-    dynamics::State st{s.q0, s.u0};
-    (*sc)->system().SetState(st);
     auto added = f.Add(std::move(*sc));
     if (!added.ok()) return added.error();
   }
@@ -108,7 +91,7 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
   sum.scenario = spec.name;
   sum.seed = spec.seed;
   sum.duration_s = spec.duration_s;
-  sum.timing = spacecraft::TimingName(ToTiming(spec.timing.timing));
+  sum.timing = spacecraft::TimingName(scenario::ToSpacecraftTiming(spec.timing.timing));
   const std::int64_t t0 = spacecraft::MonotonicNs();
   if (spec.timing.mode == scenario::TimingSpec::Mode::kLockstep) {
     sum.mode = "lockstep";

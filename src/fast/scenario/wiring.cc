@@ -1,0 +1,32 @@
+#include "fast/scenario/wiring.h"
+
+namespace fast::scenario {
+
+spacecraft::Timing ToSpacecraftTiming(TimingSpec::Timing t) {
+  return t == TimingSpec::Timing::kLocal ? spacecraft::Timing::kLocal : spacecraft::Timing::kGlobal;
+}
+
+spacecraft::SpacecraftOptions SpacecraftOptionsFor(const FormationSpec& spec, const SpacecraftSpec& s) {
+  spacecraft::SpacecraftOptions o;
+  o.name = s.name;
+  o.id = s.id;
+  o.seed = spec.seed;
+  o.timing = ToSpacecraftTiming(spec.timing.timing);
+  o.clock = s.clock.ToSclkParams();
+  o.pps = spec.timing.pps;
+  o.pps_period = core::SimTime::FromSeconds(spec.timing.pps_period_s);
+  o.rti_divider = spec.timing.rti_divider;
+  o.telemetry_divider = spec.telemetry.rate_divider;
+  o.integrator.method = "rk4";
+  return o;
+}
+
+core::Result<std::unique_ptr<spacecraft::Spacecraft>> MakeSpacecraft(const FormationSpec& spec,
+                                                                     const SpacecraftSpec& s) {
+  auto sc = spacecraft::Spacecraft::Create(*s.model, SpacecraftOptionsFor(spec, s));
+  if (!sc.ok()) return sc.error();
+  (*sc)->system().SetState(dynamics::State{s.q0, s.u0});
+  return sc;
+}
+
+}  // namespace fast::scenario
