@@ -1,3 +1,4 @@
 # Cross-layer and integration tests.
 add_subdirectory(simbody)
 add_subdirectory(package)
+add_subdirectory(scenarios)  # broken scenario files: fast run refuses each with its message

@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -105,7 +106,6 @@ std::shared_ptr<MapKeys> Context::Intern(const std::vector<Layer>& layers) {
 
 void Context::CheckUnknownKeys() {
   for (auto& [id, mk] : maps) {
-    if (mk->any) continue;
     for (const Layer& l : mk->layers) {
       if (!l.node.IsMap()) continue;
       std::vector<std::string> seen;
@@ -119,6 +119,7 @@ void Context::CheckUnknownKeys() {
           continue;
         }
         seen.push_back(key);
+        if (mk->any) continue;  // free-form: any key, but still once
         if (std::find(mk->asked.begin(), mk->asked.end(), key) != mk->asked.end()) continue;
         const std::string s = Suggest(key, mk->asked);
         if (!s.empty()) {
@@ -761,6 +762,10 @@ bool View::ReadRate(std::string_view prefix, devices::Rate& out, bool with_phase
 // ---- Document ----
 
 core::Result<Document> Document::Load(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return core::Error{fmt::format("{}: is a directory (expected a YAML file)", path)};
+  }
   std::ifstream f(path);
   if (!f) return core::Error{fmt::format("{}: cannot open the file", path)};
   std::stringstream ss;
@@ -786,6 +791,7 @@ core::Result<Document> Document::Parse(const std::string& text, const std::strin
   l.file = std::make_shared<const std::string>(name);
   l.line = 1;
   l.column = 1;
+  if (root.IsMap()) detail::SetMark(l, root);  // its first key, after any leading comments
   Layer at = l;
   at.node.reset();
   std::vector<Layer> layers;

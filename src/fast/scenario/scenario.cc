@@ -595,6 +595,11 @@ struct Loader {
         ok &= ResolveSpacecraft(l.Get("from"), link.from, true) != -1;
         ok &= ResolveSpacecraft(l.Get("to"), link.to, true) != -1;
       }
+      if (ok && link.from == link.to && link.from != "all") {
+        l.Get("to").Error(fmt::format(
+            "expected a spacecraft other than from: '{}' (a link to itself carries nothing)", link.from));
+        ok = false;
+      }
       ReadNonNegative(l, "delay_ms", link.delay_ms);
       ReadNonNegative(l, "jitter_ms", link.jitter_ms);
       l.Read("light_time", link.light_time);
@@ -769,7 +774,14 @@ struct Loader {
     std::vector<std::string> seen;
     for (size_t i = 0; i < spec.spacecraft.size(); ++i) {
       const std::string& n = spec.spacecraft[i].name;
-      if (n.empty()) continue;
+      if (n.empty()) {
+        if (sc_views[i].Get("name").is_scalar()) sc_views[i].ErrorAt("name", "expected a non-empty name");
+        continue;
+      }
+      if (n.find_first_of("/\\") != std::string::npos || n == "." || n == "..") {
+        sc_views[i].ErrorAt(
+            "name", fmt::format("expected a name usable as a file name (telemetry/<name>.csv), got '{}'", n));
+      }
       if (n == "all") sc_views[i].ErrorAt("name", "the name 'all' is reserved (links to every spacecraft)");
       if (std::find(seen.begin(), seen.end(), n) != seen.end()) {
         sc_views[i].ErrorAt("name", fmt::format("spacecraft '{}' is defined twice", n));
