@@ -77,6 +77,25 @@ blocks:
       - {name: speed_x, offset: 32, type: f64, device: rw_x, map: speed_rad_s}
       - {name: speed_y, offset: 40, type: f64, device: rw_y, map: speed_rad_s}
       - {name: speed_z, offset: 48, type: f64, device: rw_z, map: speed_rad_s}
+  # Room position sensor (vehicle device room_sensor): range, bearing and position of the room's
+  # ceiling beacon in node axes (the robot's position in the room is beacon - R_WN * position).
+  - name: room
+    kind: sensor
+    device: room_sensor
+    optional: true
+    offset: 0x0240
+    size: 96
+    fields:
+      - {name: count, offset: 8, type: u32, map: count}        # samples published
+      - {name: tick, offset: 16, type: i64, map: tick}         # simulation tick of the sample
+      - {name: sclk_ns, offset: 24, type: i64, map: sclk_ns}   # SCLK time tag, ns
+      - {name: range, offset: 32, type: f64, map: range_m}
+      - {name: bearing_x, offset: 40, type: f64, map: bearing.x}
+      - {name: bearing_y, offset: 48, type: f64, map: bearing.y}
+      - {name: bearing_z, offset: 56, type: f64, map: bearing.z}
+      - {name: position_x, offset: 64, type: f64, map: position_m.x}
+      - {name: position_y, offset: 72, type: f64, map: position_m.y}
+      - {name: position_z, offset: 80, type: f64, map: position_m.z}
   # Reaction wheel motor torque commands, N m (the body feels the opposite).
   - name: wheels
     kind: command
@@ -141,3 +160,31 @@ blocks:
       - {name: t16_mode, offset: 248, type: u32, device: t16, map: mode}
       - {name: t16_seq, offset: 252, type: u32, device: t16, map: seq}
       - {name: t16_pulse_us, offset: 256, type: u32, lsb: 1.0e-6, device: t16, map: pulse_width_s}
+  # The flight software's own telemetry (kind telemetry: written by the FSW, recorded by the
+  # simulator as fsw.status.<field> columns): its mode, its estimates and its clock-offset
+  # estimates of the other robots (peer k's SCLK minus this robot's SCLK, ns; bit k of
+  # clock_valid says the estimate of spacecraft id k is valid).
+  - name: status
+    kind: telemetry
+    offset: 0x0600
+    size: 192
+    fields:
+      - {name: mode, offset: 8, type: u32, map: mode}                    # FSW-defined mode number
+      - {name: step, offset: 12, type: u32, map: step}                   # formation plan step
+      - {name: pos_x, offset: 16, type: f64, map: position_m.x}          # estimated room position, m
+      - {name: pos_y, offset: 24, type: f64, map: position_m.y}
+      - {name: vel_x, offset: 32, type: f64, map: velocity_m_s.x}        # estimated velocity, m/s
+      - {name: vel_y, offset: 40, type: f64, map: velocity_m_s.y}
+      - {name: ref_x, offset: 48, type: f64, map: reference_m.x}         # commanded position, m
+      - {name: ref_y, offset: 56, type: f64, map: reference_m.y}
+      - {name: yaw_ref, offset: 64, type: f64, map: yaw_reference_rad}   # commanded platform yaw
+      - {name: clock_offset_0, offset: 72, type: i64, map: clock_offset_ns.0}
+      - {name: clock_offset_1, offset: 80, type: i64, map: clock_offset_ns.1}
+      - {name: clock_offset_2, offset: 88, type: i64, map: clock_offset_ns.2}
+      - {name: clock_offset_3, offset: 96, type: i64, map: clock_offset_ns.3}
+      - {name: clock_valid, offset: 104, type: u32, map: clock_valid}
+      - {name: manoeuvres, offset: 108, type: u32, map: manoeuvres}      # manoeuvres started
+      - {name: manoeuvre_sclk_ns, offset: 112, type: i64, map: manoeuvre_start_sclk_ns}  # own SCLK of the last start
+      - {name: sync_rtt_ns, offset: 120, type: i64, map: round_trip_ns}  # last clock-sync round trip
+      - {name: isc_received, offset: 128, type: u32, map: isc_received}
+      - {name: isc_sent, offset: 132, type: u32, map: isc_sent}

@@ -146,3 +146,18 @@ devices:
     bearing_noise_rad: 0.001     # assumed: 1 mrad
     fov_half_angle_deg: 180      # assumed: all round
     max_range_m: 15              # assumed: beyond the 12.19 m room
+
+  # Room position sensor: the robot's position over the floor, as the FCT's overhead metrology
+  # would give it (not published; assumed: a ceiling beacon 3 m above the room's centre ranged and
+  # bearing-measured from the attitude platform, 2 mm range and 0.3 mrad bearing noise, 10 Hz).
+  # Flight software gets its room position as beacon - R_WN * position.
+  - name: room_sensor
+    kind: relative_sensor
+    node: relative_sensor
+    rate_hz: 10                  # assumed
+    fixed_target: true
+    target_point_m: [0, 0, 3.0]  # assumed: beacon at the ceiling above the room's centre
+    range_noise_m: 0.002         # assumed
+    bearing_noise_rad: 0.0003    # assumed
+    fov_half_angle_deg: 180
+    max_range_m: 15

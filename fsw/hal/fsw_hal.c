@@ -43,7 +43,7 @@ enum {
   kMboxHead = 0,
   kMboxTail = 64,
   kMboxSlotsAt = 128,
-  kSlotHeader = 24,
+  kSlotHeader = 32, /* from, to, sclk_ns, size, reserved, rx_sclk_ns */
   kRunStopped = 2
 };
 
@@ -312,12 +312,18 @@ int fsw_isc_send(fsw_hal* h, uint32_t to, const void* data, uint32_t size) {
   put64(slot + 8, (uint64_t)fsw_sclk_ns(h));
   put32(slot + 16, size);
   put32(slot + 20, 0);
+  put64(slot + 24, 0);
   if (size > 0) memcpy(slot + kSlotHeader, data, size);
   store_rel(h, ring + kMboxHead, head + 1u);
   return FSW_OK;
 }
 
 int fsw_isc_receive(fsw_hal* h, uint32_t* from, int64_t* sclk_ns, void* buf, uint32_t cap, uint32_t* size) {
+  return fsw_isc_receive_at(h, from, sclk_ns, NULL, buf, cap, size);
+}
+
+int fsw_isc_receive_at(fsw_hal* h, uint32_t* from, int64_t* sclk_ns, int64_t* rx_sclk_ns, void* buf,
+                       uint32_t cap, uint32_t* size) {
   const uint32_t ring = h->mbox_to_fsw;
   uint32_t head, tail, n;
   const uint8_t* slot;
@@ -331,6 +337,7 @@ int fsw_isc_receive(fsw_hal* h, uint32_t* from, int64_t* sclk_ns, void* buf, uin
   if (n > cap) return FSW_TOO_BIG;
   if (from != NULL) *from = get32(slot + 0);
   if (sclk_ns != NULL) *sclk_ns = (int64_t)get64(slot + 8);
+  if (rx_sclk_ns != NULL) *rx_sclk_ns = (int64_t)get64(slot + 24);
   if (n > 0) memcpy(buf, slot + kSlotHeader, n);
   if (size != NULL) *size = n;
   store_rel(h, ring + kMboxTail, tail + 1u);

@@ -91,6 +91,11 @@ int fsw_isc_send(fsw_hal* h, uint32_t to, const void* data, uint32_t size);
 /* Takes the next received message into buf (capacity cap). FSW_OK, FSW_EMPTY or FSW_TOO_BIG (the
  * message stays queued). */
 int fsw_isc_receive(fsw_hal* h, uint32_t* from, int64_t* sclk_ns, void* buf, uint32_t cap, uint32_t* size);
+/* The same, with the receive time stamp: *rx_sclk_ns is this spacecraft's SCLK when the message
+ * arrived (sub-millisecond, as a radio's receive time stamp latched from the clock), so a round
+ * trip of time-tagged messages measures clock offsets to far better than the 1 ms register. */
+int fsw_isc_receive_at(fsw_hal* h, uint32_t* from, int64_t* sclk_ns, int64_t* rx_sclk_ns, void* buf,
+                       uint32_t cap, uint32_t* size);
 
 /* Raw big-endian 32-bit register at an absolute offset (bring-up and the byte-order test). */
 uint32_t fsw_read_u32(const fsw_hal* h, uint32_t offset);

@@ -64,6 +64,7 @@ core::Result<std::shared_ptr<RelativeSensor>> RelativeSensor::Create(const dynam
   pc.AtMost("fov_half_angle_deg", p.fov_half_angle_deg, 180);
   pc.AtLeast("max_range_m", p.max_range_m, 0);
   if (!pc.ok()) return pc.error();
+  if (p.fixed_target) return std::shared_ptr<RelativeSensor>(new RelativeSensor(p, *node, -1, source));
   auto target = ResolveTarget("relative sensor", p.config.name, source, p.target_spacecraft, p.target_node);
   if (!target.ok()) return target.error();
   return std::shared_ptr<RelativeSensor>(new RelativeSensor(p, *node, *target, source));
@@ -88,7 +89,11 @@ bool RelativeSensor::Sample(const integrate::MultibodySystem& sys, std::int64_t 
   const FaultEffects fx = faults_.Evaluate(t);
   if (fx.dropout) return false;
   RemoteNodeState target;
-  if (!source_->Query(p_.target_spacecraft, target_node_, t, &target)) return false;
+  if (p_.fixed_target) {
+    target.T_WN.p = p_.target_point_m;
+  } else if (!source_->Query(p_.target_spacecraft, target_node_, t, &target)) {
+    return false;
+  }
   const dynamics::Transform T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), node_);
   const Vec3 r = T_WN.R.transpose() * (target.T_WN.p - T_WN.p);
   const double range = r.norm();

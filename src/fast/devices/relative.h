@@ -51,6 +51,10 @@ struct RelativeSensorParams {
   DeviceConfig config;
   std::uint32_t target_spacecraft = 0;
   std::string target_node;
+  // A fixed target instead (a beacon of the room or of the ground frame): the sensor measures to
+  // target_point_m, inertial frame, and needs no source.
+  bool fixed_target = false;
+  Vec3 target_point_m = Vec3::Zero();
   double range_noise_m = 0;         // 1 sigma, >= 0
   double bearing_noise_rad = 0;     // 1 sigma per transverse axis, >= 0
   double fov_half_angle_deg = 180;  // cone about node +z, in (0, 180]

@@ -102,6 +102,32 @@ TEST(RelativeSensors, ExactWithoutNoiseAndQueriedOnlyWhenSampling) {
 
 // 20000 samples: range sd 1 cm, bearing 100 urad per axis (rms angle sqrt(2) of that), metrology
 // 5 nm; sample sd relative standard error 0.5 %, bound 5 %.
+// A fixed target (a room beacon): the vector from a turned, displaced node to an inertial point,
+// in node axes, with no source at all.
+TEST(RelativeSensors, FixedTargetIsAnInertialPointInNodeAxes) {
+  Pair p;
+  RelativeSensorParams prm = Rs(1);
+  prm.fixed_target = true;
+  prm.target_point_m = Vec3(1, -2, 3);
+  prm.fov_half_angle_deg = 180;
+  auto rs = RelativeSensor::Create(p.chaser_m, prm, nullptr);
+  ASSERT_TRUE(rs.ok()) << rs.error().message;
+  dynamics::State s = dynamics::State::Zero(p.chaser_m);
+  const double a = 0.7;  // yaw about z
+  s.q.head<4>() = math::Vec4(std::cos(a / 2), 0, 0, std::sin(a / 2));
+  s.q.segment<3>(4) = Vec3(0.5, 0.25, -1);
+  p.chaser.SetState(s);
+  ASSERT_TRUE((*rs)->Sample(p.chaser, 0));
+  const Vec3 d = Vec3(1, -2, 3) - Vec3(0.5, 0.25, -1);
+  const Vec3 want(std::cos(a) * d.x() + std::sin(a) * d.y(), -std::sin(a) * d.x() + std::cos(a) * d.y(),
+                  d.z());
+  const auto& r = (*rs)->sample().position_m;
+  EXPECT_NEAR(r[0], want.x(), 1e-12);
+  EXPECT_NEAR(r[1], want.y(), 1e-12);
+  EXPECT_NEAR(r[2], want.z(), 1e-12);
+  EXPECT_NEAR((*rs)->sample().range_m, d.norm(), 1e-12);
+}
+
 TEST(RelativeSensors, NoiseHasTheConfiguredSpread) {
   Pair p;
   RelativeSensorParams rp = Rs(1);

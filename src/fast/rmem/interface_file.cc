@@ -122,8 +122,11 @@ class Reader {
         blk.kind = BlockKind::kSensor;
       } else if (kind == "command") {
         blk.kind = BlockKind::kCommand;
+      } else if (kind == "telemetry") {
+        blk.kind = BlockKind::kTelemetry;
       } else {
-        Fail(b["kind"], bp + ".kind", fmt::format("unknown kind '{}' (expected sensor or command)", kind));
+        Fail(b["kind"], bp + ".kind",
+             fmt::format("unknown kind '{}' (expected sensor, command or telemetry)", kind));
       }
       if (b["device"]) blk.device = Text(b["device"], bp + ".device");
       if (b["optional"]) blk.optional = Bool(b["optional"], bp + ".optional");
@@ -159,7 +162,8 @@ class Reader {
         }
         fd.device = f["device"] ? Text(f["device"], fp + ".device") : blk.device;
         fd.map = Text(Require(f, fp, "map"), fp + ".map");
-        if (fd.device.empty()) Fail(f, fp + ".device", "no device: give one here or on the block");
+        if (fd.device.empty() && blk.kind != BlockKind::kTelemetry)
+          Fail(f, fp + ".device", "no device: give one here or on the block");
         blk.fields.push_back(std::move(fd));
       }
       l.blocks.push_back(std::move(blk));

@@ -130,19 +130,32 @@ core::Status Layout::Validate() const {
   return {};
 }
 
+const char* BlockKindName(BlockKind k) {
+  switch (k) {
+    case BlockKind::kSensor:
+      return "sensor";
+    case BlockKind::kCommand:
+      return "command";
+    case BlockKind::kTelemetry:
+      return "telemetry";
+  }
+  return "?";
+}
+
 std::string Layout::Canonical() const {
   std::string s = fmt::format("rmem {} version {} size {} byte_order big\n", name, version, size);
   for (const Block& b : blocks) {
-    s += fmt::format("block {} {} device {} offset {} size {} optional {}\n", b.name,
-                     b.kind == BlockKind::kSensor ? "sensor" : "command", b.device, b.offset, b.size,
-                     b.optional ? 1 : 0);
+    s += fmt::format("block {} {} device {} offset {} size {} optional {}\n", b.name, BlockKindName(b.kind),
+                     b.device, b.offset, b.size, b.optional ? 1 : 0);
     for (const Field& f : b.fields)
       s += fmt::format(" field {} offset {} {} lsb {:.17g} device {} map {}\n", f.name, f.offset,
                        FieldTypeName(f.type), f.lsb, f.device, f.map);
   }
   const Mailboxes& m = mailboxes;
-  s += fmt::format("mailboxes to_fsw {} from_fsw {} slots {} slot_bytes {}\n", m.to_fsw_offset,
-                   m.from_fsw_offset, m.slots, m.slot_bytes);
+  // The slot header's size stands for its format (the receive time stamp came with 32 bytes), so
+  // a HAL built for another slot format fails the layout-hash check.
+  s += fmt::format("mailboxes to_fsw {} from_fsw {} slots {} slot_bytes {} slot_header {}\n", m.to_fsw_offset,
+                   m.from_fsw_offset, m.slots, m.slot_bytes, kSlotHeaderBytes);
   return s;
 }
 

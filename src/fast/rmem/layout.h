@@ -48,7 +48,9 @@ inline constexpr std::uint32_t kVehicle = 0x100;  // first byte of the vehicle r
 
 inline constexpr std::uint32_t kBlockHeaderBytes = 8;  // seq u32 + reserved u32
 inline constexpr std::uint32_t kMboxHeadOffset = 0, kMboxTailOffset = 64, kMboxSlotsOffset = 128;
-inline constexpr std::uint32_t kSlotHeaderBytes = 24;  // from, to, sclk_ns, size, reserved
+// Slot: from u32, to u32, sclk_ns i64 (the sender's time tag), size u32, reserved u32, rx_sclk_ns
+// i64 (the receiver's SCLK when the message arrived, as a radio's receive timestamp; 0 outbound).
+inline constexpr std::uint32_t kSlotHeaderBytes = 32;
 
 enum class RunState : std::uint32_t { kCreating = 0, kRunning = 1, kStopped = 2 };
 
@@ -70,7 +72,10 @@ struct Field {
   std::string map;
 };
 
-enum class BlockKind : std::uint8_t { kSensor, kCommand };
+// kTelemetry: written by the flight software like a command block, recorded by the simulator in
+// the spacecraft's telemetry (fsw.<block>.<field> columns): the FSW's own estimates and modes.
+enum class BlockKind : std::uint8_t { kSensor, kCommand, kTelemetry };
+const char* BlockKindName(BlockKind k);
 
 struct Block {
   std::string name;

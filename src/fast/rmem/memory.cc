@@ -361,6 +361,7 @@ bool ReflectiveMemory::PushToFsw(const MailboxMessage& m) {
   StoreBe64(slot + 8, static_cast<std::uint64_t>(m.sclk_ns));
   StoreBe32(slot + 16, m.size);
   StoreBe32(slot + 20, 0);
+  StoreBe64(slot + 24, static_cast<std::uint64_t>(m.rx_sclk_ns));
   if (m.size > 0) std::memcpy(slot + kSlotHeaderBytes, m.data, m.size);
   StoreWord(base_, ring + kMboxHeadOffset, head + 1, kRelease);
   return true;
@@ -377,6 +378,7 @@ bool ReflectiveMemory::PopFromFsw(MailboxMessage* m, std::uint8_t* buf) {
   m->from = LoadBe32(slot + 0);
   m->to = LoadBe32(slot + 4);
   m->sclk_ns = static_cast<std::int64_t>(LoadBe64(slot + 8));
+  m->rx_sclk_ns = static_cast<std::int64_t>(LoadBe64(slot + 24));
   // The size comes from the other process: never trust it past the slot.
   m->size = std::min(LoadBe32(slot + 16), mb.slot_bytes);
   std::memcpy(buf, slot + kSlotHeaderBytes, m->size);

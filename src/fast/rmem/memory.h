@@ -40,7 +40,8 @@ core::Result<std::string> BlockName(std::string_view run_id, std::string_view sp
 // An ISC message in a mailbox slot.
 struct MailboxMessage {
   std::uint32_t from = 0, to = 0;
-  std::int64_t sclk_ns = 0;  // the sender's SCLK time tag
+  std::int64_t sclk_ns = 0;     // the sender's SCLK time tag
+  std::int64_t rx_sclk_ns = 0;  // to the FSW: the receiver's SCLK at arrival
   std::uint32_t size = 0;
   const std::uint8_t* data = nullptr;  // into the caller's buffer (Pop) or the sender's (Push)
 };

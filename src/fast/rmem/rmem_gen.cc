@@ -142,9 +142,8 @@ std::string Header(const fast::rmem::Layout& l, const std::string& source) {
   for (const auto& b : l.blocks) {
     largest = std::max<std::size_t>(largest, b.size);
     const std::string B = P + "_" + Upper(b.name);
-    h += fmt::format("\n/* {} block '{}' (device '{}'){} */\n",
-                     b.kind == BlockKind::kSensor ? "sensor" : "command", b.name, b.device,
-                     b.optional ? ", optional" : "");
+    h += fmt::format("\n/* {} block '{}' (device '{}'){} */\n", fast::rmem::BlockKindName(b.kind), b.name,
+                     b.device, b.optional ? ", optional" : "");
     h += fmt::format("#define {}_OFFSET {:#06x}u\n#define {}_SIZE {}u\n", B, b.offset, B, b.size);
     for (const auto& f : b.fields) {
       const std::string F = B + "_" + Upper(f.name);
@@ -154,7 +153,7 @@ std::string Header(const fast::rmem::Layout& l, const std::string& source) {
       const std::string fn = fmt::format("{}_{}_{}", p, b.name, f.name);
       h += fmt::format("static inline {} {}(const void* block) {{ return fsw_be_get_{}(block, {}u); }}\n",
                        CType(f.type), fn, tn, f.offset);
-      if (b.kind == BlockKind::kCommand)
+      if (b.kind != BlockKind::kSensor)
         h += fmt::format(
             "static inline void {}_{}_set_{}(void* block, {} v) {{ fsw_be_put_{}(block, {}u, v); }}\n", p,
             b.name, f.name, CType(f.type), tn, f.offset);

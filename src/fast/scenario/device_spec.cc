@@ -20,6 +20,7 @@ namespace {
 struct FieldReader {
   const View& v;
   void operator()(std::string_view key, double& x) const { v.Read(key, x); }
+  void operator()(std::string_view key, bool& x) const { v.Read(key, x); }
   void operator()(std::string_view key, Vec3& x) const { v.Read(key, x); }
   void operator()(std::string_view key, Mat3& x) const {
     View m = v.Get(key);
@@ -56,6 +57,9 @@ struct FieldWriter {
   YAML::Emitter& out;
   void operator()(std::string_view key, double x) const {
     out << YAML::Key << std::string(key) << YAML::Value << Num(x);
+  }
+  void operator()(std::string_view key, bool x) const {
+    out << YAML::Key << std::string(key) << YAML::Value << x;
   }
   void operator()(std::string_view key, const Vec3& x) const {
     out << YAML::Key << std::string(key) << YAML::Value << YAML::Flow << YAML::BeginSeq << Num(x[0])
@@ -136,6 +140,8 @@ void StarTrackerFields(V& v, auto& p) {
 template <typename V>
 void RelativeSensorFields(V& v, auto& p) {
   v("target_node", p.target_node);
+  v("fixed_target", p.fixed_target);
+  v("target_point_m", p.target_point_m);
   v("range_noise_m", p.range_noise_m);
   v("bearing_noise_rad", p.bearing_noise_rad);
   v("fov_half_angle_deg", p.fov_half_angle_deg);

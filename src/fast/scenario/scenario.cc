@@ -549,6 +549,7 @@ struct Loader {
         const bool rel = std::holds_alternative<devices::RelativeSensorParams>(d.params);
         const bool opt = std::holds_alternative<devices::OpticalMetrologyParams>(d.params);
         if (!d.enabled || !(rel || opt)) continue;
+        if (rel && std::get<devices::RelativeSensorParams>(d.params).fixed_target) continue;
         const View& src = d.source;
         if (d.target_spacecraft.empty()) {
           View at = sc_views[i].Get("devices").Has(d.config.name)

@@ -209,7 +209,7 @@ TEST(Vehicles, FctRobotMassAndInertiaAddUpToTheFile) {
   ASSERT_TRUE(v.ok()) << v.error().message;
   const dynamics::Model& m = v->model;
   ASSERT_EQ(m.num_bodies(), 3);
-  EXPECT_EQ(v->devices.size(), 22u);
+  EXPECT_EQ(v->devices.size(), 23u);
   int thrusters = 0, wheels = 0;
   for (const auto& d : v->devices) {
     thrusters += d.kind == "thruster";

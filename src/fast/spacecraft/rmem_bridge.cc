@@ -70,6 +70,34 @@ SampleView ViewOf(devices::Device& d) {
   return v;
 }
 
+// The flight software's telemetry blocks as a device without samples: the bridge decodes each
+// block after the FSW has written it (kCommands) and the spacecraft records the values as
+// "fsw.<block>.<field>" columns.
+class FswTelemetry final : public devices::Device {
+ public:
+  explicit FswTelemetry(std::vector<std::string> names)
+      : Device(Config(), 0), names_(std::move(names)), values_(names_.size(), 0.0) {}
+  static devices::DeviceConfig Config() {
+    devices::DeviceConfig c;
+    c.name = "fsw";
+    return c;
+  }
+  bool Sample(const integrate::MultibodySystem&, std::int64_t) override { return false; }
+  core::Status ScheduleFault(const devices::Fault&) override {
+    return core::Error{"flight-software telemetry takes no faults"};
+  }
+  int telemetry_width() const override { return static_cast<int>(names_.size()); }
+  void TelemetryNames(std::vector<std::string>& names) const override {
+    names.insert(names.end(), names_.begin(), names_.end());
+  }
+  void Telemetry(double* out) const override { std::copy(values_.begin(), values_.end(), out); }
+  std::vector<double>& values() { return values_; }
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<double> values_;
+};
+
 devices::Device* FindDevice(Spacecraft& sc, const std::string& name) {
   for (int i = 0; i < sc.devices().size(); ++i)
     if (sc.devices().at(i).name() == name) return &sc.devices().at(i);
@@ -119,6 +147,13 @@ core::Result<std::unique_ptr<RmemBridge>> RmemBridge::Attach(Spacecraft& sc, rme
   std::size_t largest = 0;
   for (const rmem::Block& blk : l.blocks) {
     largest = std::max<std::size_t>(largest, blk.size);
+    if (blk.kind == rmem::BlockKind::kTelemetry) {
+      for (const Field& f : blk.fields) {
+        b->fsw_columns_.push_back(blk.name + "." + f.name);
+        b->fsw_fields_.push_back({&blk, &f});
+      }
+      continue;
+    }
     // Every device the block names must exist (else an optional block is skipped).
     std::string missing;
     if (!blk.device.empty() && FindDevice(sc, blk.device) == nullptr) missing = blk.device;
@@ -211,6 +246,14 @@ core::Result<std::unique_ptr<RmemBridge>> RmemBridge::Attach(Spacecraft& sc, rme
                                        blk.name, v.thruster->name())};
     b->commands_.push_back(std::move(plan));
   }
+  if (!b->fsw_fields_.empty()) {
+    if (FindDevice(sc, "fsw") != nullptr)
+      return core::Error{
+          fmt::format("{}: a device is already named 'fsw' (the flight software's telemetry)", who)};
+    auto t = std::make_shared<FswTelemetry>(b->fsw_columns_);
+    b->fsw_values_ = &t->values();
+    sc.AddDevice(std::move(t));
+  }
   b->image_.assign(largest, 0);
   b->mail_.assign(std::max<std::size_t>(l.mailboxes.slot_bytes, 1), 0);
   RmemBridge* self = b.get();
@@ -237,8 +280,14 @@ void RmemBridge::Report(std::string s) {
 
 void RmemBridge::OnDeliver(TickContext& ctx) {
   const Message& m = ctx.sc.delivering();
-  if (mem_.PushToFsw(
-          {.from = m.from, .to = m.to, .sclk_ns = m.sent_sclk.ns, .size = m.size, .data = m.data.data()})) {
+  // The receive time stamp: this spacecraft's clock at the arrival (sub-tick, from the oscillator).
+  const std::int64_t rx = ctx.sc.clock().Fine(m.deliver_true).ns;
+  if (mem_.PushToFsw({.from = m.from,
+                      .to = m.to,
+                      .sclk_ns = m.sent_sclk.ns,
+                      .rx_sclk_ns = rx,
+                      .size = m.size,
+                      .data = m.data.data()})) {
     ++isc_to_fsw_;
   } else {
     ++isc_dropped_;
@@ -371,7 +420,21 @@ void RmemBridge::Safe(TickContext& ctx) {
   for (auto* t : thrusters_) t->CommandOff(ctx.tick);
 }
 
+void RmemBridge::ReadFswTelemetry() {
+  const rmem::Block* last = nullptr;
+  std::uint8_t* img = image_.data();
+  for (std::size_t i = 0; i < fsw_fields_.size(); ++i) {
+    const auto& [blk, f] = fsw_fields_[i];
+    if (blk != last) mem_.Read(*blk, img);
+    last = blk;
+    (*fsw_values_)[i] = rmem::IsInteger(f->type) && f->lsb == 0
+                            ? static_cast<double>(rmem::DecodeFieldInt(img, *f))
+                            : rmem::DecodeField(img, *f);
+  }
+}
+
 void RmemBridge::ApplyCommands(TickContext& ctx) {
+  if (fsw_values_ != nullptr) ReadFswTelemetry();
   for (auto& p : commands_) {
     std::uint8_t* img = image_.data();
     mem_.Read(*p->block, img);

@@ -10,6 +10,8 @@
 //                    mode off/on/pulse when its seq changes) and send the FSW's outgoing mailbox
 //                    messages with Spacecraft::Send. Real time: no wait; whatever the FSW has
 //                    written by then applies.
+//   telemetry blocks (written by the FSW) are decoded at kCommands into the columns
+//                    fsw.<block>.<field> of the spacecraft's telemetry (Attach before Start).
 // A killed or hung FSW is detected (an RTI not acknowledged in time, or the host saying the
 // program ended), counted in fsw_missed_interrupts() and reported; the spacecraft keeps running
 // with the last commands or with safed actuators (zero wheel torque, thrusters off), as configured,
@@ -87,6 +89,7 @@ class RmemBridge {
   void OnCommands(TickContext& ctx);
   bool WaitForAck(std::uint32_t irq, std::int64_t timeout_ns, std::string* why);
   void ApplyCommands(TickContext& ctx);
+  void ReadFswTelemetry();
   void DrainOutgoing();
   void Lose(TickContext& ctx, const std::string& why);
   void Safe(TickContext& ctx);
@@ -100,6 +103,9 @@ class RmemBridge {
   std::vector<devices::ReactionWheel*> wheels_;
   std::vector<devices::Thruster*> thrusters_;
   std::vector<std::uint8_t> image_, mail_;
+  std::vector<std::string> fsw_columns_;
+  std::vector<std::pair<const rmem::Block*, const rmem::Field*>> fsw_fields_;
+  std::vector<double>* fsw_values_ = nullptr;
   std::uint32_t pending_irq_ = 0;  // raised this tick, 0: none
   std::uint32_t last_irq_ = 0;
   bool first_ = true;
