@@ -43,10 +43,15 @@ endfunction()
 
 fsw_app(rate_damping SOURCES apps/rate_damping.c INTERFACES fct_robot tpf test_rig)
 # Programs in folders of their own: fsw/apps/<name>/CMakeLists.txt calls fsw_app.
+# FSW_APPS_EXCLUDE leaves named folders out (a program being written in a shared tree).
+set(FSW_APPS_EXCLUDE "" CACHE STRING "fsw/apps/<name> folders to leave out of the build")
 file(GLOB _fsw_app_dirs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*/CMakeLists.txt)
 foreach(_f IN LISTS _fsw_app_dirs)
   get_filename_component(_d ${_f} DIRECTORY)
-  add_subdirectory(${_d})
+  get_filename_component(_n ${_d} NAME)
+  if(NOT _n IN_LIST FSW_APPS_EXCLUDE)
+    add_subdirectory(${_d})
+  endif()
 endforeach()
 
 # The registry of every program above (fsw_registry.h), so a simulator or `fast fsw` can run one by

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -19,7 +20,12 @@ struct RunArgs {
   long long seed = -1;
   std::string mode, timing;
   int threads = 0;
+  bool fsw_processes = false;
 };
+
+std::string Fixed(double v, int digits, const char* unit) {
+  return v < 0 ? std::string("-") : fmt::format("{:.{}f}{}", v, digits, unit);
+}
 
 int RunMain(const RunArgs& a) {
   auto spec = scenario::LoadScenario(a.scenario);
@@ -38,30 +44,53 @@ int RunMain(const RunArgs& a) {
     o.timing =
         a.timing == "local" ? scenario::TimingSpec::Timing::kLocal : scenario::TimingSpec::Timing::kGlobal;
   o.threads = a.threads;
+  o.fsw_processes = a.fsw_processes;
+  std::error_code ec;
+  o.fsw_process_host = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  // A progress line on a terminal only.
+  const bool tty = ::isatty(STDOUT_FILENO) == 1;
+  if (tty) {
+    o.progress_period_s = 5;
+    o.progress = [](const run::Progress& p) {
+      std::printf("\r%s",
+                  fmt::format("  t = {:8.1f} / {:.0f} s   {:7.1f}x real time   formation error {}   ",
+                              p.sim_s, p.duration_s, p.wall_s > 0 ? p.sim_s / p.wall_s : 0.0,
+                              p.formation_error_m < 0 ? std::string("-")
+                                                      : fmt::format("{:.2f} cm", p.formation_error_m * 100))
+                      .c_str());
+      std::fflush(stdout);
+    };
+  }
   auto r = run::Run(*spec, o);
+  if (tty) std::printf("\n");
   if (!r.ok()) {
     std::fprintf(stderr, "fast run: %s\n", r.error().message.c_str());
     return 1;
   }
-  std::printf(
-      "%s", fmt::format(
-                "scenario {} seed {}: {} ({} timing), {} s simulated in {:.3f} s wall ({:.1f}x real time)\n",
-                r->scenario, r->seed, r->mode, r->timing, r->duration_s, r->wall_s, r->realtime_factor)
-                .c_str());
-  std::printf("%s", fmt::format("{:<16} {:>8} {:>11} {:>18}\n", "spacecraft", "ticks", "interrupts",
-                                "propellant used kg")
-                        .c_str());
+  std::string out = fmt::format(
+      "scenario {} seed {}: {} ({} timing), {} s simulated in {:.3f} s wall ({:.1f}x real time)\n",
+      r->scenario, r->seed, r->mode, r->timing, r->duration_s, r->wall_s, r->realtime_factor);
+  out += fmt::format("{:<14} {:>9} {:>11} {:>14} {:>12} {:>14} {:>8}\n", "spacecraft", "ticks", "interrupts",
+                     "propellant kg", "FSW missed", "max radius m", "wall");
   for (const auto& s : r->spacecraft)
-    std::printf("%s", fmt::format("{:<16} {:>8} {:>11} {:>18.6f}\n", s.name, s.ticks, s.interrupts,
-                                  s.propellant_used_kg)
-                          .c_str());
-  std::printf("%s",
-              fmt::format("clock sync: integrator time within {:.1f} us of true time, spread {:.1f} us\n",
-                          r->max_offset_estimate_error_s * 1e6, r->event_skew_s * 1e6)
-                  .c_str());
-  std::printf("%s",
-              fmt::format("telemetry_sha256 {}\nrun directory: {}\n", r->telemetry_sha256, o.out_dir.string())
-                  .c_str());
+    out +=
+        fmt::format("{:<14} {:>9} {:>11} {:>14.4f} {:>12} {:>14.3f} {:>8}\n", s.name, s.ticks, s.interrupts,
+                    s.propellant_used_kg, s.fsw ? std::to_string(s.fsw_missed_interrupts) : "-",
+                    s.max_radius_m, s.reached_wall ? "REACHED" : "no");
+  if (r->formation)
+    out += fmt::format(
+        "formation error after {} s: rms {:.2f} cm, max {:.2f} cm, final {:.2f} cm ({} samples)\n",
+        r->settling_s, r->formation_rms_error_m * 100, r->formation_max_error_m * 100,
+        r->formation_final_error_m * 100, r->formation_samples);
+  out +=
+      fmt::format("isc: {} sent, {} delivered, {} dropped\n", r->isc_sent, r->isc_delivered, r->isc_dropped);
+  out += fmt::format(
+      "clock sync: offset estimates within {} of truth ({} checked), synchronised starts within {} ({} "
+      "events); integrator time within {:.1f} us of true time\n",
+      Fixed(r->max_offset_estimate_error_s * 1e6, 1, " us"), r->offset_estimates,
+      Fixed(r->event_skew_s * 1e3, 3, " ms"), r->synchronised_events, r->max_integrator_time_error_s * 1e6);
+  out += fmt::format("telemetry_sha256 {}\nrun directory: {}\n", r->telemetry_sha256, o.out_dir.string());
+  std::printf("%s", out.c_str());
   return 0;
 }
 
@@ -81,6 +110,8 @@ void AddRunCommand(CLI::App& app) {
       ->check(CLI::IsMember({"global", "local"}));
   cmd->add_option("--threads", a->threads, "Lockstep worker threads (default: one per core)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--fsw-processes", a->fsw_processes,
+                "Run every flight-software program as its own process (fast fsw), not as a thread");
   cmd->callback([a] { std::exit(RunMain(*a)); });
 }
 

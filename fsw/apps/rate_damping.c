@@ -6,6 +6,9 @@
  *   rate_damping --block NAME [--interface test_rig|fct_robot|tpf] [--gain K] [--timeout-ms T]
  *                [--spin] [--hang-after N]
  *
+ * `fast run` also passes --id, --count, --rti-hz and the formation plan (--leader, --centre, --slot,
+ * --manoeuvre, --rate), which rate damping accepts and ignores.
+ *
  * --hang-after N stops acknowledging after N interrupts (a hung flight computer, for tests) and
  * waits for the end of the run. Built as its own program (FSW_APP_STANDALONE) and as the library
  * entry point rate_damping_main that the simulator runs as a thread: the same code either way. */
@@ -122,6 +125,10 @@ int rate_damping_main(int argc, char** argv) {
       timeout_ms = strtol(v, NULL, 10);
     } else if (strcmp(a, "--hang-after") == 0) {
       hang_after = strtol(v, NULL, 10);
+    } else if (strcmp(a, "--id") == 0 || strcmp(a, "--count") == 0 || strcmp(a, "--rti-hz") == 0 ||
+               strcmp(a, "--leader") == 0 || strcmp(a, "--centre") == 0 || strcmp(a, "--slot") == 0 ||
+               strcmp(a, "--manoeuvre") == 0 || strcmp(a, "--rate") == 0) {
+      /* what `fast run` gives every program (fsw_hosting.h); rate damping needs none of it */
     } else {
       return usage("unknown option");
     }

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,6 +16,11 @@
 
 namespace fast::run {
 
+struct Progress {
+  double sim_s = 0, duration_s = 0, wall_s = 0;
+  double formation_error_m = -1;  // the latest sample; < 0: no formation plan
+};
+
 struct RunOptions {
   std::filesystem::path out_dir;  // created if missing
   std::optional<double> duration_s;
@@ -23,11 +29,24 @@ struct RunOptions {
   std::optional<scenario::TimingSpec::Timing> timing;
   int threads = 0;  // lockstep worker threads; 0: one per core
   bool realtime_fifo = true;
+  // Flight software: an executable that hosts a program as `EXE fsw PROGRAM ARGS...` (the `fast`
+  // binary), needed for `fsw.host: process` and fsw_processes; every program as a process.
+  std::string fsw_process_host;
+  bool fsw_processes = false;
+  std::filesystem::path interfaces_dir;  // "": interfaces/ beside the vehicle files, else the build's
+  // Called about every progress_period_s of simulated time (and at the end) from the running thread.
+  std::function<void(const Progress&)> progress;
+  double progress_period_s = 10;
 };
 
 struct SpacecraftSummary {
   std::string name;
   double propellant_used_kg = 0;
+  std::int64_t overruns = 0;  // ticks that missed their real-time deadline (the formation's, per worker)
+  std::int64_t fsw_missed_interrupts = 0;
+  bool fsw = false;         // has flight software
+  double max_radius_m = 0;  // farthest from the inertial z axis (the room's centre)
+  bool reached_wall = false;
   std::int64_t ticks = 0;
   std::int64_t interrupts = 0;
   std::int64_t messages_sent = 0, messages_delivered = 0;
@@ -44,11 +63,27 @@ struct RunSummary {
   std::int64_t overruns = 0;  // real time: every worker's
   double lateness_p99_us = 0;
   std::int64_t isc_sent = 0, isc_delivered = 0, isc_dropped = 0;
-  // The largest |integrator time - true time| over every telemetry row of every spacecraft (each
-  // spacecraft's estimate of true time, which PPS disciplines), and the largest spread of that
-  // error across spacecraft at one telemetry instant (how far apart their time frames are).
-  double max_offset_estimate_error_s = 0;
-  double event_skew_s = 0;
+  // Formation error (a scenario with a formation plan): at each formation sample, the RMS over the
+  // spacecraft other than the leader of |(p_i - p_L) - (ref_i - ref_L)| (root body origins against
+  // the plan's reference in true time); RMS and max over the samples from settling_s, and the last.
+  bool formation = false;
+  double settling_s = 0;
+  double formation_rms_error_m = 0, formation_max_error_m = 0, formation_final_error_m = 0;
+  std::int64_t formation_samples = 0;
+  // Clock sync. Flight software that reports clock-offset estimates (telemetry fsw.status.
+  // clock_offset_K with bit K of fsw.status.clock_valid: SCLK_K - own SCLK, ns): the largest
+  // |estimate - truth| over the rows where it is valid (truth from the simulated clocks); and the
+  // largest spread in true time of the starts of one manoeuvre across spacecraft
+  // (fsw.status.manoeuvre_sclk_ns when fsw.status.manoeuvres counts it, turned into true time
+  // through each spacecraft's clock). -1: nothing reported.
+  double max_offset_estimate_error_s = -1;
+  std::int64_t offset_estimates = 0;
+  double event_skew_s = -1;
+  std::int64_t synchronised_events = 0;
+  // Each spacecraft's own time frame: the largest |integrator time - true time| over every
+  // telemetry row (PPS disciplines it), and the largest spread of that error across spacecraft.
+  double max_integrator_time_error_s = 0;
+  double integrator_time_spread_s = 0;
   std::int64_t windows = 0;  // lockstep exchanges
   std::string telemetry_sha256;
 };

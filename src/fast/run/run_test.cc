@@ -2,8 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <numbers>
 #include <sstream>
+
+#include "fast/run/fsw_hosting.h"
 
 namespace fast::run {
 namespace {
@@ -17,8 +22,8 @@ std::string Slurp(const fs::path& p) {
   return ss.str();
 }
 
-scenario::FormationSpec Load() {
-  auto s = scenario::LoadScenario(std::string(FAST_RUN_TESTDATA) + "/two_robots.yaml");
+scenario::FormationSpec Load(const std::string& file = "two_robots.yaml") {
+  auto s = scenario::LoadScenario(std::string(FAST_RUN_TESTDATA) + "/" + file);
   EXPECT_TRUE(s.ok()) << s.error().message;
   return *s;
 }
@@ -72,8 +77,11 @@ TEST(Run, WritesTheRunDirectory) {
   EXPECT_EQ(r->spacecraft[1].ticks, 4000);  // 0..3999 at -60 ppm (3999.76)
   EXPECT_EQ(r->spacecraft[0].interrupts, 401);
   // PPS keeps both time frames within the first second's uncorrected drift plus jitter.
-  EXPECT_LT(r->max_offset_estimate_error_s, 80e-6 + 8e-6 + 1e-9);
-  EXPECT_GT(r->max_offset_estimate_error_s, 0.0);
+  EXPECT_LT(r->max_integrator_time_error_s, 80e-6 + 8e-6 + 1e-9);
+  EXPECT_GT(r->max_integrator_time_error_s, 0.0);
+  // No flight software: no offset estimates, no synchronised events (null in the summary).
+  EXPECT_EQ(r->max_offset_estimate_error_s, -1.0);
+  EXPECT_EQ(r->offset_estimates, 0);
   // The 50 ms link (less its 4-sigma jitter bound of 8 ms: 42 ms) bounds the lockstep window below
   // the 100 ms relative-sensing period: 4 s / 42 ms = 95.2, so 96 exchanges.
   EXPECT_EQ(r->windows, 96);
@@ -91,6 +99,113 @@ TEST(Run, WritesTheRunDirectory) {
   ASSERT_TRUE(back.ok()) << back.error().message;
   EXPECT_TRUE(*back == spec);
   fs::remove_all(o.out_dir);
+}
+
+// The formation error against the plan, computed here from the plan's definition (scenario.h) for
+// robots whose motion is known exactly: robot1 and robot2 at rest, robot3 rolling at 0.2 m/s,
+// while the plan rotates the formation by 90 degrees over [2, 4) s.
+TEST(Run, FormationErrorAndTheWallAgainstTheirDefinitions) {
+  const auto spec = Load("formation.yaml");
+  const RunOptions o = Opts(Dir("formation"), 2);
+  auto r = fast::run::Run(spec, o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_TRUE(r->formation);
+  double sq = 0, mx = 0, last = 0;
+  int n = 0;
+  for (int tick = 1000; tick < 5000; tick += 100) {  // 10 Hz samples from settling_s = 1 s
+    const double t = tick * 1e-3;
+    const double tau = std::clamp((t - 2.0) / 2.0, 0.0, 1.0);
+    const double th = 0.5 * (1 - std::cos(std::numbers::pi * tau)) * std::numbers::pi / 2;
+    const double c = std::cos(th), s = std::sin(th);
+    const double e2x = -1.97 + 2 * c, e2y = 0.04 + 2 * s;               // robot2 - robot1, against the plan
+    const double e3x = -1 + c - 2 * s, e3y = -2 - 0.2 * t + s + 2 * c;  // robot3 - robot1
+    const double e = std::sqrt((e2x * e2x + e2y * e2y + e3x * e3x + e3y * e3y) / 2);
+    sq += e * e;
+    mx = std::max(mx, e);
+    last = e;
+    ++n;
+  }
+  EXPECT_EQ(r->formation_samples, n);
+  EXPECT_NEAR(r->formation_rms_error_m, std::sqrt(sq / n), 1e-9);
+  EXPECT_NEAR(r->formation_max_error_m, mx, 1e-9);
+  EXPECT_NEAR(r->formation_final_error_m, last, 1e-9);
+  // robot3 reaches 2.45 m at 2.25 s: the first 10 Hz sample at or past it is 2.3 s.
+  EXPECT_TRUE(r->spacecraft[2].reached_wall);
+  EXPECT_FALSE(r->spacecraft[0].reached_wall);
+  EXPECT_NEAR(r->spacecraft[2].max_radius_m, 2 + 0.2 * 4.9, 1e-9);
+  const std::string ev = Slurp(o.out_dir / "events.jsonl");
+  EXPECT_NE(ev.find("{\"t_s\": 2.3, \"true_ns\": 2300000000, \"spacecraft\": \"robot3\", \"kind\": \"wall\""),
+            std::string::npos)
+      << ev;
+  const std::string summary = Slurp(o.out_dir / "summary.json");
+  EXPECT_NE(summary.find("\"formation\": {\"rms_error_m\": "), std::string::npos) << summary;
+  auto back = scenario::LoadScenario((o.out_dir / "scenario.resolved.yaml").string());
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_TRUE(*back == spec);
+  fs::remove_all(o.out_dir);
+}
+
+// The command line a hosted program gets: the run's own options, the plan, then the parameters.
+TEST(Run, FlightSoftwareArgumentsFromTheScenario) {
+  auto spec = Load("formation.yaml");
+  spec.spacecraft[1].fsw.rate_dividers["attitude"] = 50;
+  auto a = FswArguments(spec, 1, "/fast.r1.robot2.rmem", "fct_robot");
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  const std::vector<std::string> want = {"--block",     "/fast.r1.robot2.rmem",
+                                         "--interface", "fct_robot",
+                                         "--id",        "1",
+                                         "--count",     "3",
+                                         "--rti-hz",    "100",
+                                         "--leader",    "0",
+                                         "--centre",    "0,0,0",
+                                         "--slot",      "0:1,0,0",
+                                         "--slot",      "1:-1,0,0",
+                                         "--slot",      "2:0,-2,0",
+                                         "--manoeuvre", "rotate:2:2:90",
+                                         "--rate",      "attitude:20"};
+  EXPECT_EQ(*a, want);
+  auto h = Load("rate_damping.yaml");
+  auto b = FswArguments(h, 0, "/x", "fct_robot");
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(std::vector<std::string>(b->end() - 4, b->end()),
+            (std::vector<std::string>{"--interface", "fct_robot", "--gain", "30"}));
+}
+
+// Rate damping hosted as a thread and as a process (`fast fsw`): the platform's rates decay as
+// the closed loop predicts, and both hostings give the same telemetry bit for bit.
+TEST(Run, HostedFlightSoftwareClosesTheLoopTheSameAsThreadOrProcess) {
+  const auto spec = Load("rate_damping.yaml");
+  RunOptions t = Opts(Dir("fsw_thread"), 2);
+  RunOptions p = Opts(Dir("fsw_process"), 2);
+  p.fsw_process_host = FAST_EXECUTABLE;
+  p.fsw_processes = true;
+  auto rt = fast::run::Run(spec, t);
+  ASSERT_TRUE(rt.ok()) << rt.error().message;
+  auto rp = fast::run::Run(spec, p);
+  ASSERT_TRUE(rp.ok()) << rp.error().message;
+  EXPECT_EQ(rt->telemetry_sha256, rp->telemetry_sha256);
+  EXPECT_TRUE(rt->spacecraft[0].fsw);
+  EXPECT_FALSE(rt->spacecraft[1].fsw);
+  EXPECT_EQ(rt->spacecraft[0].fsw_missed_interrupts, 0);
+  EXPECT_EQ(rt->spacecraft[0].interrupts, 301);
+  // The platform's yaw rate (bearing u[2], the last speed) against exp(-K t / I_zz): the wheels
+  // give -K w on the body; I_zz of the platform about the bearing plus the wheels' carriage.
+  const std::string csv = Slurp(t.out_dir / "telemetry/robot1.csv");
+  std::istringstream in(csv);
+  std::string header, line, last;
+  std::getline(in, header);
+  while (std::getline(in, line)) last = line;
+  std::vector<std::string> cols, vals;
+  for (std::istringstream h(header); std::getline(h, line, ',');) cols.push_back(line);
+  for (std::istringstream v(last); std::getline(v, line, ',');) vals.push_back(line);
+  ASSERT_EQ(cols.size(), vals.size());
+  // u columns: floor (3), lift (1), bearing (3): the bearing's yaw rate is u6.
+  const auto at = std::find(cols.begin(), cols.end(), "u6");
+  ASSERT_NE(at, cols.end());
+  const double w_end = std::stod(vals[static_cast<std::size_t>(at - cols.begin())]);
+  EXPECT_GT(w_end, 0.0);
+  EXPECT_LT(w_end, 0.02 * 0.5);  // at least halved in 3 s by K = 30 N m s/rad
+  for (const auto& d : {t.out_dir, p.out_dir}) fs::remove_all(d);
 }
 
 }  // namespace

@@ -59,6 +59,7 @@ class Writer {
     out << YAML::BeginMap;
     Plain("kind", kEnvKindNames[static_cast<int>(e.kind)]);
     if (e.kind == EnvironmentSpec::Kind::kUniform) Vec("g_m_s2", e.g_m_s2);
+    Number("wall_radius_m", e.wall_radius_m);
     if (e.kind == EnvironmentSpec::Kind::kCentralBody) {
       Number("mu_m3_s2", e.mu_m3_s2);
       Number("j2", e.j2);
@@ -135,6 +136,8 @@ class Writer {
       out << YAML::BeginMap;
       Str("program", s.fsw.program);
       Plain("arch", s.fsw.arch == FswSpec::Arch::kNative ? "native" : "ppc");
+      if (!s.fsw.interface.empty()) Str("interface", s.fsw.interface);
+      Plain("host", s.fsw.host == FswSpec::Host::kThread ? "thread" : "process");
       Key("rates_hz");
       out << YAML::BeginMap;
       for (const auto& [task, div] : s.fsw.rate_dividers) {
@@ -168,6 +171,43 @@ class Writer {
     out << YAML::EndMap;
     Int("max_bytes", l.max_bytes);
     Number("max_rate_hz", l.max_rate_hz);
+    out << YAML::EndMap;
+  }
+
+  void Slots(const FormationSpec& spec, const std::vector<Vec3>& slots) {
+    Key("slots");
+    out << YAML::BeginMap;
+    for (size_t i = 0; i < slots.size(); ++i) {
+      Key(spec.spacecraft[i].name.c_str());
+      out << YAML::Flow << YAML::BeginSeq << Num(slots[i].x()) << Num(slots[i].y()) << Num(slots[i].z())
+          << YAML::EndSeq;
+    }
+    out << YAML::EndMap;
+  }
+
+  void Formation(const FormationSpec& spec) {
+    const FormationPlanSpec& f = spec.formation;
+    Key("formation");
+    out << YAML::BeginMap;
+    Str("leader", spec.spacecraft[static_cast<size_t>(f.leader)].name);
+    Vec("centre_m", f.centre_m);
+    Number("settling_s", f.settling_s);
+    Slots(spec, f.slots);
+    Key("manoeuvres");
+    out << YAML::BeginSeq;
+    for (const ManoeuvreSpec& m : f.manoeuvres) {
+      out << YAML::BeginMap;
+      Plain("kind", m.kind == ManoeuvreSpec::Kind::kRotate ? "rotate" : "reconfigure");
+      Number("at_s", m.at_s);
+      Number("duration_s", m.duration_s);
+      if (m.kind == ManoeuvreSpec::Kind::kRotate) {
+        Number("angle_deg", m.angle_deg);
+      } else {
+        Slots(spec, m.slots);
+      }
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
     out << YAML::EndMap;
   }
 
@@ -215,6 +255,7 @@ std::string WriteResolved(const FormationSpec& spec) {
   w.Rate("rate", spec.telemetry.rate_divider);
   w.Rate("formation_rate", spec.telemetry.formation_rate_divider);
   out << YAML::EndMap;
+  if (spec.formation.present) w.Formation(spec);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }

@@ -86,7 +86,27 @@ bool operator==(const SpacecraftSpec& a, const SpacecraftSpec& b) {
 bool FormationSpec::operator==(const FormationSpec& o) const {
   return name == o.name && description == o.description && duration_s == o.duration_s && seed == o.seed &&
          environment == o.environment && timing == o.timing && spacecraft == o.spacecraft && isc == o.isc &&
-         faults == o.faults && telemetry == o.telemetry;
+         faults == o.faults && telemetry == o.telemetry && formation == o.formation;
+}
+
+std::vector<Vec3> FormationPlanSpec::Reference(double t) const {
+  double theta = 0;
+  std::vector<Vec3> s = slots;
+  for (const ManoeuvreSpec& m : manoeuvres) {
+    if (t <= m.at_s) break;
+    const double tau = std::min(1.0, (t - m.at_s) / m.duration_s);
+    const double p = 0.5 * (1.0 - std::cos(std::numbers::pi * tau));
+    if (m.kind == ManoeuvreSpec::Kind::kRotate) {
+      theta += m.angle_deg * std::numbers::pi / 180.0 * p;
+    } else {
+      for (size_t i = 0; i < s.size() && i < m.slots.size(); ++i) s[i] += (m.slots[i] - s[i]) * p;
+    }
+  }
+  const double c = std::cos(theta), sn = std::sin(theta);
+  std::vector<Vec3> out(s.size());
+  for (size_t i = 0; i < s.size(); ++i)
+    out[i] = centre_m + Vec3(c * s[i].x() - sn * s[i].y(), sn * s[i].x() + c * s[i].y(), s[i].z());
+  return out;
 }
 
 // ---- Reading ----
@@ -97,6 +117,8 @@ const std::vector<std::string> kEnvKinds = {"none", "uniform", "central_body"};
 const std::vector<std::string> kModes = {"lockstep", "realtime"};
 const std::vector<std::string> kTimings = {"global", "local"};
 const std::vector<std::string> kArchs = {"native", "ppc"};
+const std::vector<std::string> kHosts = {"thread", "process"};
+const std::vector<std::string> kManoeuvres = {"rotate", "reconfigure"};
 const std::vector<std::string> kTriads = {"gyro", "accelerometer"};
 
 std::vector<std::string> FaultKindNames() {
@@ -183,6 +205,7 @@ struct Loader {
     EnvironmentSpec& env = spec.environment;
     if (auto k = e.Get("kind").Enum(kEnvKinds)) env.kind = static_cast<EnvironmentSpec::Kind>(*k);
     if (env.kind == EnvironmentSpec::Kind::kUniform) e.Read("g_m_s2", env.g_m_s2);
+    ReadNonNegative(e, "wall_radius_m", env.wall_radius_m);
     if (env.kind == EnvironmentSpec::Kind::kCentralBody) {
       if (e.Read("mu_m3_s2", env.mu_m3_s2) && !(env.mu_m3_s2 > 0)) {
         e.ErrorAt("mu_m3_s2", fmt::format("expected a positive number, got {}", e.Get("mu_m3_s2").text()));
@@ -248,6 +271,8 @@ struct Loader {
     f.Require("program");
     f.Read("program", fsw.program);
     if (auto a = f.Get("arch").Enum(kArchs)) fsw.arch = static_cast<FswSpec::Arch>(*a);
+    f.Read("interface", fsw.interface);
+    if (auto h = f.Get("host").Enum(kHosts)) fsw.host = static_cast<FswSpec::Host>(*h);
     View rates = f.Get("rates_hz");
     if (rates.present() && rates.CheckMap()) {
       for (const std::string& k : rates.Keys()) {
@@ -743,6 +768,79 @@ struct Loader {
     }
   }
 
+  // slots: {NAME: [x, y, z]} with every spacecraft once.
+  bool ReadSlots(const View& v, std::vector<Vec3>& out) {
+    if (!v.present() || !v.CheckMap()) return false;
+    v.AllowAnyKeys();
+    out.assign(spec.spacecraft.size(), Vec3::Zero());
+    std::vector<bool> seen(spec.spacecraft.size(), false);
+    bool ok = true;
+    for (const std::string& k : v.Keys()) {
+      const int i = ResolveSpacecraft(v.Get(k), k, false);
+      if (i < 0) {
+        ok = false;
+        continue;
+      }
+      if (auto p = v.Get(k).Vector3()) {
+        out[static_cast<size_t>(i)] = *p;
+        seen[static_cast<size_t>(i)] = true;
+      } else {
+        ok = false;
+      }
+    }
+    for (size_t i = 0; i < seen.size() && ok; ++i) {
+      if (!seen[i]) {
+        v.Error(fmt::format("expected a slot for every spacecraft: '{}' has none", spec.spacecraft[i].name));
+        ok = false;
+      }
+    }
+    return ok;
+  }
+
+  void ReadFormation(const View& f) {
+    if (!f.present() || !f.CheckMap()) return;
+    FormationPlanSpec& plan = spec.formation;
+    plan.present = true;
+    f.Require("leader");
+    f.Require("slots");
+    std::string leader;
+    if (f.Read("leader", leader)) {
+      const int i = ResolveSpacecraft(f.Get("leader"), leader, false);
+      if (i >= 0) plan.leader = i;
+    }
+    f.Read("centre_m", plan.centre_m);
+    ReadNonNegative(f, "settling_s", plan.settling_s);
+    ReadSlots(f.Get("slots"), plan.slots);
+    double end = 0;  // of the previous manoeuvre
+    for (const View& m : f.Get("manoeuvres").Items()) {
+      ManoeuvreSpec ms;
+      if (!m.CheckMap()) continue;
+      for (const char* k : {"kind", "at_s", "duration_s"}) m.Require(k);
+      const auto kind = m.Get("kind").Enum(kManoeuvres);
+      if (kind) ms.kind = static_cast<ManoeuvreSpec::Kind>(*kind);
+      const bool at_ok = m.Read("at_s", ms.at_s);
+      if (at_ok && ms.at_s < end) {
+        m.ErrorAt("at_s",
+                  fmt::format("expected a start at or after the previous manoeuvre's end ({} s), got {}",
+                              Num(end), m.Get("at_s").text()));
+      }
+      if (m.Read("duration_s", ms.duration_s) && !(ms.duration_s > 0)) {
+        m.ErrorAt("duration_s",
+                  fmt::format("expected a positive duration, got {}", m.Get("duration_s").text()));
+      }
+      if (!kind) {
+      } else if (ms.kind == ManoeuvreSpec::Kind::kRotate) {
+        m.Require("angle_deg");
+        m.Read("angle_deg", ms.angle_deg);
+      } else {
+        m.Require("slots");
+        ReadSlots(m.Get("slots"), ms.slots);
+      }
+      end = ms.at_s + std::max(ms.duration_s, 0.0);
+      plan.manoeuvres.push_back(ms);
+    }
+  }
+
   void ReadTelemetry(const View& t) {
     if (!t.present() || !t.CheckMap()) return;
     devices::Rate r{spec.telemetry.rate_divider, 0};
@@ -793,6 +891,7 @@ struct Loader {
     ReadIsc(root.Get("isc"));
     ReadFaults(root.Get("faults"));
     ReadTelemetry(root.Get("telemetry"));
+    ReadFormation(root.Get("formation"));
   }
 };
 

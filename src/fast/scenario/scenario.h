@@ -28,6 +28,9 @@ struct EnvironmentSpec {
   double mu_m3_s2 = 3.986004418e14;    // central_body: gravitational parameter (Earth)
   double j2 = 0.0;                     // central_body: J2, pole along inertial z
   double r_eq_m = 6378137.0;           // central_body: equatorial radius
+  // A round room (the FCT's flat floor): a spacecraft whose root origin comes farther than this
+  // from the inertial z axis has reached the wall (an event). 0: no wall.
+  double wall_radius_m = 0;
   dynamics::Environment ToEnvironment() const;
   bool operator==(const EnvironmentSpec&) const = default;
 };
@@ -63,8 +66,13 @@ struct ClockSpec {
 // ---- Flight software ----
 struct FswSpec {
   enum class Arch { kNative, kPpc };
-  std::string program;                       // "" : no flight software
-  Arch arch = Arch::kNative;                 // `arch: native | ppc`
+  enum class Host { kThread, kProcess };
+  std::string program;        // "" : no flight software
+  Arch arch = Arch::kNative;  // `arch: native | ppc`
+  // The reflective-memory interface (interfaces/<name>.yaml); "" : the vehicle's name, or its part
+  // before the first '_' when no interface has the whole name (tpf_collector -> tpf).
+  std::string interface;
+  Host host = Host::kThread;  // `host: thread | process`: in the simulation process, or its own
   std::map<std::string, int> rate_dividers;  // task -> ticks (`rates_hz: {task: hz}`)
   Tree parameters;                           // free-form, kept as written
   bool operator==(const FswSpec&) const = default;
@@ -154,6 +162,34 @@ struct TelemetrySpec {
   bool operator==(const TelemetrySpec&) const = default;
 };
 
+// ---- Formation plan ----
+// The geometry the formation flight software holds, and what the formation error is measured
+// against: spacecraft i's reference (its root body's origin, inertial frame) at true time t is
+// centre + Rz(theta(t)) slot_i(t). theta and the slots start at 0 and `slots`; each manoeuvre runs
+// over [at_s, at_s + duration_s) with the profile s(tau) = (1 - cos(pi tau)) / 2: a rotation adds
+// angle_deg * s to theta (about inertial +z), a reconfiguration moves every slot to its new value
+// by s. Manoeuvres are in time order and do not overlap. The flight software gets the same plan on
+// its command line (run layer).
+struct ManoeuvreSpec {
+  enum class Kind { kRotate, kReconfigure };
+  Kind kind = Kind::kRotate;
+  double at_s = 0, duration_s = 0;
+  double angle_deg = 0;     // rotate
+  std::vector<Vec3> slots;  // reconfigure: one per spacecraft, in spacecraft order
+  bool operator==(const ManoeuvreSpec&) const = default;
+};
+struct FormationPlanSpec {
+  bool present = false;  // the scenario has a `formation:` section
+  int leader = 0;        // spacecraft index (`leader: NAME`)
+  Vec3 centre_m = Vec3::Zero();
+  double settling_s = 0;    // formation-error statistics from here
+  std::vector<Vec3> slots;  // one per spacecraft, in spacecraft order (`slots: {NAME: [x, y, z]}`)
+  std::vector<ManoeuvreSpec> manoeuvres;
+  // The reference position of every spacecraft at true time t (seconds).
+  std::vector<Vec3> Reference(double t) const;
+  bool operator==(const FormationPlanSpec&) const = default;
+};
+
 // ---- The scenario ----
 struct FormationSpec {
   std::string name;
@@ -167,6 +203,7 @@ struct FormationSpec {
   std::vector<IscLinkSpec> isc;
   std::vector<FaultSpec> faults;
   TelemetrySpec telemetry;
+  FormationPlanSpec formation;
   int FindSpacecraft(const std::string& name) const;  // index or -1
   bool operator==(const FormationSpec&) const;
 };

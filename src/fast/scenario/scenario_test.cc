@@ -497,6 +497,46 @@ TEST(Scenario, DefaultsAreFilledIn) {
   EXPECT_TRUE(*back == *s);
 }
 
+// The formation plan: slots for every spacecraft, manoeuvres in order without overlap.
+TEST(Scenario, FormationPlanErrors) {
+  const std::string head =
+      "name: x\nduration_s: 1\nspacecraft:\n  - {name: a, vehicle: probe.yaml}\n  - {name: b, vehicle: "
+      "probe.yaml}\n";
+  EXPECT_EQ(ScenarioError(head + "formation:\n  leader: a\n  slots: {a: [0, 0, 0]}\n"),
+            kS + ":8:10: key 'formation.slots': expected a slot for every spacecraft: 'b' has none");
+  EXPECT_EQ(ScenarioError(head + "formation:\n  leader: c\n  slots: {a: [0, 0, 0], b: [1, 0, 0]}\n"),
+            kS + ":7:11: key 'formation.leader': unknown spacecraft 'c' (did you mean 'a'?)");
+  EXPECT_EQ(
+      ScenarioError(head + "formation:\n  leader: a\n  slots: {a: [0, 0, 0], b: [1, 0, 0]}\n  manoeuvres:\n"
+                           "    - {kind: rotate, at_s: 10, duration_s: 5, angle_deg: 30}\n"
+                           "    - {kind: rotate, at_s: 12, duration_s: 5, angle_deg: 30}\n"),
+      kS + ":11:28: key 'formation.manoeuvres[1].at_s': expected a start at or after the previous "
+           "manoeuvre's end (15 s), got 12");
+  EXPECT_EQ(
+      ScenarioError(head + "formation:\n  leader: a\n  slots: {a: [0, 0, 0], b: [1, 0, 0]}\n  manoeuvres:\n"
+                           "    - {kind: spin, at_s: 10, duration_s: 5}\n"),
+      kS + ":10:14: key 'formation.manoeuvres[0].kind': expected one of rotate or reconfigure, got 'spin'");
+  // The reference: a quarter turn then a reconfiguration, against the definition.
+  auto s = ParseScenario(
+      head +
+          "formation:\n  leader: a\n  centre_m: [1, 2, 0]\n  slots: {a: [0, 0, 0], b: [2, 0, 0]}\n"
+          "  manoeuvres:\n    - {kind: rotate, at_s: 10, duration_s: 4, angle_deg: 90}\n"
+          "    - {kind: reconfigure, at_s: 20, duration_s: 2, slots: {a: [0, 0, 0], b: [0, 4, 0]}}\n",
+      kS);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  const auto& f = s->formation;
+  EXPECT_TRUE((f.Reference(5)[1] - Vec3(3, 2, 0)).norm() < 1e-15);
+  // Half way through the turn: s(0.5) = 0.5, 45 degrees.
+  EXPECT_TRUE((f.Reference(12)[1] - Vec3(1 + std::sqrt(2.0), 2 + std::sqrt(2.0), 0)).norm() < 1e-12);
+  EXPECT_TRUE((f.Reference(15)[1] - Vec3(1, 4, 0)).norm() < 1e-12);
+  // Half way through the reconfiguration: slot (1, 2, 0), turned a quarter: (-2, 1, 0).
+  EXPECT_TRUE((f.Reference(21)[1] - Vec3(-1, 3, 0)).norm() < 1e-12);
+  EXPECT_TRUE((f.Reference(30)[1] - Vec3(-3, 2, 0)).norm() < 1e-12);
+  auto back = ParseScenario(WriteResolved(*s), kS);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_TRUE(*back == *s);
+}
+
 TEST(Scenario, EnvironmentKinds) {
   auto s = ParseScenario(
       "name: x\nduration_s: 1\nenvironment: {kind: central_body, mu_m3_s2: 1.327e20, j2: 0}\n"
@@ -505,9 +545,10 @@ TEST(Scenario, EnvironmentKinds) {
   ASSERT_TRUE(s.ok()) << s.error().message;
   EXPECT_EQ(s->spacecraft[0].model->environment().kind, dynamics::Environment::Kind::kCentralBody);
   EXPECT_EQ(s->spacecraft[0].model->environment().mu, 1.327e20);
-  EXPECT_EQ(ScenarioError("name: x\nduration_s: 1\nenvironment: {kind: uniform, mu_m3_s2: 1}\n"
-                          "spacecraft:\n  - {name: a, vehicle: probe.yaml}\n"),
-            kS + ":3:30: key 'environment.mu_m3_s2': unknown key (expected one of: kind, g_m_s2)");
+  EXPECT_EQ(
+      ScenarioError("name: x\nduration_s: 1\nenvironment: {kind: uniform, mu_m3_s2: 1}\n"
+                    "spacecraft:\n  - {name: a, vehicle: probe.yaml}\n"),
+      kS + ":3:30: key 'environment.mu_m3_s2': unknown key (expected one of: kind, g_m_s2, wall_radius_m)");
 }
 
 TEST(ScenarioErrors, UnknownSpacecraft) {

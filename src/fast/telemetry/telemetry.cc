@@ -140,7 +140,7 @@ std::string EventLog::Jsonl() const {
   for (std::size_t i : order) {
     const Event& e = events_[i];
     out += fmt::format("{{\"t_s\": {}, \"true_ns\": {}, \"spacecraft\": {}, \"kind\": {}, \"detail\": {}}}\n",
-                       JsonNumber(static_cast<double>(e.true_ns) * 1e-9), e.true_ns, JsonString(e.spacecraft),
+                       JsonNumber(static_cast<double>(e.true_ns) / 1e9), e.true_ns, JsonString(e.spacecraft),
                        JsonString(e.kind), e.detail_json);
   }
   return out;

@@ -1,4 +1,4 @@
-# expect: FILE:6:27: key 'environment.g_m_s2': unknown key (expected one of: kind)
+# expect: FILE:6:27: key 'environment.g_m_s2': unknown key (expected one of: kind, wall_radius_m)
 # Broken in one way: gravity given for an environment of kind none, which takes none.
 name: broken
 duration_s: 1

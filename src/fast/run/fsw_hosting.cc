@@ -1,0 +1,242 @@
+#include "fast/run/fsw_hosting.h"
+
+#include <fmt/format.h>
+
+#include <system_error>
+
+#include "fast/rmem/fsw_host.h"
+#include "fast/rmem/interface_file.h"
+#include "fast/rmem/memory.h"
+#include "fast/spacecraft/rmem_bridge.h"
+#include "fsw_registry.h"
+
+#ifndef FAST_INTERFACES_DIR
+#define FAST_INTERFACES_DIR ""
+#endif
+
+namespace fast::run {
+namespace fs = std::filesystem;
+
+struct FswHost::Entry {
+  std::string program;
+  std::vector<std::string> args;
+  std::unique_ptr<rmem::ReflectiveMemory> mem;
+  std::unique_ptr<spacecraft::RmemBridge> bridge;
+  std::unique_ptr<rmem::FswInstance> instance;
+  std::vector<FswEvent> events;
+  spacecraft::Spacecraft* sc = nullptr;
+};
+
+namespace {
+
+std::string Triple(const math::Vec3& v) {
+  return fmt::format("{},{},{}", v.x(), v.y(), v.z());
+}
+
+// A parameter value as one command-line word.
+core::Result<std::string> Word(const scenario::Tree& t, const std::string& key) {
+  using K = scenario::Tree::Kind;
+  if (t.kind == K::kScalar) return t.scalar;
+  if (t.kind == K::kSequence) {
+    std::string s;
+    for (const auto& item : t.items) {
+      if (item.kind != K::kScalar)
+        return core::Error{
+            fmt::format("{}:{}:{}: key 'fsw.parameters.{}': expected a list of numbers or words", item.file,
+                        item.line, item.column, key)};
+      s += (s.empty() ? "" : ",") + item.scalar;
+    }
+    return s;
+  }
+  return core::Error{
+      fmt::format("{}:{}:{}: key 'fsw.parameters.{}': expected a number, a word or a list of them", t.file,
+                  t.line, t.column, key)};
+}
+
+// interfaces/<name>.yaml next to the vehicle files, or the build's.
+core::Result<fs::path> InterfaceFile(const scenario::SpacecraftSpec& s, const FswHostOptions& o,
+                                     std::string* name) {
+  std::vector<std::string> names;
+  if (!s.fsw.interface.empty()) {
+    names.push_back(s.fsw.interface);
+  } else {
+    names.push_back(s.vehicle->name);
+    if (auto u = s.vehicle->name.find('_'); u != std::string::npos)
+      names.push_back(s.vehicle->name.substr(0, u));
+  }
+  std::vector<fs::path> dirs;
+  if (!o.interfaces_dir.empty()) dirs.push_back(o.interfaces_dir);
+  dirs.push_back(fs::path(s.vehicle_file).parent_path().parent_path() / "interfaces");
+  if (std::string(FAST_INTERFACES_DIR).size()) dirs.emplace_back(FAST_INTERFACES_DIR);
+  std::string tried;
+  for (const auto& n : names)
+    for (const auto& d : dirs) {
+      const fs::path p = d / (n + ".yaml");
+      std::error_code ec;
+      if (fs::is_regular_file(p, ec)) {
+        *name = n;
+        return p;
+      }
+      tried += (tried.empty() ? "" : ", ") + p.string();
+    }
+  return core::Error{
+      fmt::format("spacecraft '{}': no reflective-memory interface for vehicle '{}' (tried {})", s.name,
+                  s.vehicle->name, tried)};
+}
+
+}  // namespace
+
+core::Result<std::vector<std::string>> FswArguments(const scenario::FormationSpec& spec, int i,
+                                                    const std::string& block, const std::string& interface) {
+  const auto& s = spec.spacecraft.at(static_cast<std::size_t>(i));
+  std::vector<std::string> a = {"--block",     block,
+                                "--interface", interface,
+                                "--id",        std::to_string(s.id),
+                                "--count",     std::to_string(spec.spacecraft.size()),
+                                "--rti-hz",    fmt::format("{}", 1000.0 / spec.timing.rti_divider)};
+  const auto& f = spec.formation;
+  if (f.present) {
+    a.insert(a.end(), {"--leader", std::to_string(spec.spacecraft[static_cast<std::size_t>(f.leader)].id),
+                       "--centre", Triple(f.centre_m)});
+    for (std::size_t k = 0; k < f.slots.size(); ++k)
+      a.insert(a.end(), {"--slot", fmt::format("{}:{}", spec.spacecraft[k].id, Triple(f.slots[k]))});
+    for (const auto& m : f.manoeuvres) {
+      std::string w;
+      if (m.kind == scenario::ManoeuvreSpec::Kind::kRotate) {
+        w = fmt::format("rotate:{}:{}:{}", m.at_s, m.duration_s, m.angle_deg);
+      } else {
+        w = fmt::format("reconfigure:{}:{}:", m.at_s, m.duration_s);
+        for (std::size_t k = 0; k < m.slots.size(); ++k) w += (k ? "," : "") + Triple(m.slots[k]);
+      }
+      a.insert(a.end(), {"--manoeuvre", w});
+    }
+  }
+  for (const auto& [task, div] : s.fsw.rate_dividers)
+    a.insert(a.end(), {"--rate", fmt::format("{}:{}", task, 1000.0 / div)});
+  if (s.fsw.parameters.kind == scenario::Tree::Kind::kMap) {
+    for (const auto& [k, v] : s.fsw.parameters.map) {
+      auto w = Word(v, k);
+      if (!w.ok()) return w.error();
+      a.insert(a.end(), {"--" + k, *w});
+    }
+  } else if (s.fsw.parameters.kind != scenario::Tree::Kind::kNull) {
+    const auto& t = s.fsw.parameters;
+    return core::Error{fmt::format("{}:{}:{}: key 'spacecraft[{}].fsw.parameters': expected a mapping",
+                                   t.file, t.line, t.column, i)};
+  }
+  return a;
+}
+
+core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationSpec& spec,
+                                                      std::vector<spacecraft::Spacecraft*> sc,
+                                                      const FswHostOptions& o) {
+  std::unique_ptr<FswHost> h(new FswHost());
+  h->entries_.resize(sc.size());
+  for (std::size_t i = 0; i < sc.size(); ++i) {
+    const auto& s = spec.spacecraft[i];
+    if (s.fsw.program.empty()) continue;
+    if (s.fsw.arch != scenario::FswSpec::Arch::kNative)
+      return core::Error{
+          fmt::format("spacecraft '{}': flight software for arch ppc is not built yet (issue 9)", s.name)};
+    const bool process = o.force_processes || s.fsw.host == scenario::FswSpec::Host::kProcess;
+    const fsw_entry entry = fsw_find_program(s.fsw.program.c_str());
+    if (entry == nullptr) {
+      std::string known;
+      for (unsigned k = 0; fsw_program_name(k) != nullptr; ++k)
+        known += (k ? ", " : "") + std::string(fsw_program_name(k));
+      return core::Error{
+          fmt::format("spacecraft '{}': unknown flight-software program '{}' (this build has: {})", s.name,
+                      s.fsw.program, known)};
+    }
+    if (process && o.process_host.empty())
+      return core::Error{
+          fmt::format("spacecraft '{}': flight software as a process needs the fast executable", s.name)};
+    auto e = std::make_unique<Entry>();
+    e->sc = sc[i];
+    e->program = s.fsw.program;
+    std::string iface;
+    auto file = InterfaceFile(s, o, &iface);
+    if (!file.ok()) return file.error();
+    auto layout = rmem::LoadInterface(file->string());
+    if (!layout.ok()) return layout.error();
+    auto block = rmem::BlockName(o.run_id, s.name);
+    if (!block.ok()) return block.error();
+    std::string report;
+    auto mem = rmem::ReflectiveMemory::Create(*layout, *block, &report);
+    if (!mem.ok()) return mem.error();
+    e->mem = std::move(*mem);
+    auto args = FswArguments(spec, static_cast<int>(i), *block, iface);
+    if (!args.ok()) return args.error();
+    e->args = *args;
+
+    spacecraft::RmemBridgeOptions bo;
+    bo.fsw_name = s.fsw.program;
+    bo.lockstep = o.lockstep;
+    Entry* ep = e.get();
+    bo.fsw_status = [ep] { return ep->instance ? ep->instance->Status() : std::string(); };
+    bo.report = [ep](const std::string& m) {
+      ep->events.push_back({ep->sc->next_true_time().ns, "fsw_lost", m});
+      std::fprintf(stderr, "%s\n", m.c_str());
+    };
+    auto bridge = spacecraft::RmemBridge::Attach(*sc[i], *e->mem, bo);
+    if (!bridge.ok()) return bridge.error();
+    e->bridge = std::move(*bridge);
+
+    rmem::FswLaunch launch;
+    launch.name = s.fsw.program;
+    if (process) {
+      launch.mode = rmem::FswMode::kProcess;
+      launch.program = o.process_host;
+      launch.args = {"fsw", s.fsw.program};
+      launch.args.insert(launch.args.end(), e->args.begin(), e->args.end());
+    } else {
+      launch.mode = rmem::FswMode::kThread;
+      launch.entry = entry;
+      launch.args = e->args;
+    }
+    auto inst = rmem::FswInstance::Start(launch);
+    if (!inst.ok()) return inst.error();
+    e->instance = std::move(*inst);
+    h->entries_[i] = std::move(e);
+  }
+  return h;
+}
+
+void FswHost::Stop() {
+  if (stopped_) return;
+  stopped_ = true;
+  for (auto& e : entries_)
+    if (e) e->bridge->Stop();
+  for (auto& e : entries_)
+    if (e && e->instance) {
+      if (!e->instance->Wait(2'000'000'000)) e->instance->Signal(9);
+      e->instance.reset();
+    }
+}
+
+FswHost::~FswHost() {
+  Stop();
+}
+
+bool FswHost::hosts(int i) const {
+  return entries_.at(static_cast<std::size_t>(i)) != nullptr;
+}
+
+std::int64_t FswHost::missed_interrupts(int i) const {
+  const auto& e = entries_.at(static_cast<std::size_t>(i));
+  return e ? e->bridge->fsw_missed_interrupts() : 0;
+}
+
+const std::vector<FswEvent>& FswHost::events(int i) const {
+  static const std::vector<FswEvent> kNone;
+  const auto& e = entries_.at(static_cast<std::size_t>(i));
+  return e ? e->events : kNone;
+}
+
+const std::vector<std::string>& FswHost::args(int i) const {
+  static const std::vector<std::string> kNone;
+  const auto& e = entries_.at(static_cast<std::size_t>(i));
+  return e ? e->args : kNone;
+}
+
+}  // namespace fast::run

@@ -1,0 +1,72 @@
+// Flight software of a run (issue 6, issue 7): for each spacecraft whose scenario names a
+// program, its reflective-memory block (from the interface file of its vehicle type), the bridge
+// between the block and the spacecraft's devices, and the program itself, started as a thread of
+// this process (the embedded default; the program found by name in the build's registry,
+// fsw/apps/fsw_registry.h) or as its own process (`fast fsw PROGRAM ...`), with its command line
+// built from the scenario:
+//   PROGRAM --block NAME --interface I --id K --count N --rti-hz R
+//           [--leader L --centre x,y,z --slot ID:x,y,z ... --manoeuvre rotate:AT:DUR:DEG
+//            --manoeuvre reconfigure:AT:DUR:x0,y0,z0,x1,...]   (the scenario's formation plan)
+//           [--rate TASK:HZ ...]                                  (fsw.rates_hz)
+//           [--KEY VALUE ...]                                     (fsw.parameters; lists joined by ',')
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/scenario/scenario.h"
+#include "fast/spacecraft/spacecraft.h"
+
+namespace fast::run {
+
+struct FswHostOptions {
+  std::string run_id;                    // names the blocks: /fast.<run_id>.<spacecraft>.rmem
+  bool lockstep = true;                  // the bridge waits for each RTI's acknowledgement
+  std::filesystem::path interfaces_dir;  // "": next to the vehicle files (../interfaces), else the build's
+  std::string process_host;              // an executable that runs `HOST fsw PROGRAM ARGS...` (host: process)
+  bool force_processes = false;          // every program as its own process
+};
+
+struct FswEvent {
+  std::int64_t true_ns = 0;
+  std::string kind;     // fsw_lost
+  std::string message;  // the bridge's report
+};
+
+class FswHost {
+ public:
+  // Creates the blocks and bridges of every spacecraft with flight software (call before the
+  // spacecraft start: the bridge adds the FSW's telemetry columns) and starts the programs.
+  static core::Result<std::unique_ptr<FswHost>> Start(const scenario::FormationSpec& spec,
+                                                      std::vector<spacecraft::Spacecraft*> sc,
+                                                      const FswHostOptions& o);
+  // Stops every program (the HAL returns FSW_STOP), waits for it and removes the blocks.
+  ~FswHost();
+  FswHost(const FswHost&) = delete;
+  FswHost& operator=(const FswHost&) = delete;
+
+  // Ends the run for the programs and waits for each (a process still running after 2 s is killed).
+  void Stop();
+  bool hosts(int spacecraft) const;
+  std::int64_t missed_interrupts(int spacecraft) const;
+  const std::vector<FswEvent>& events(int spacecraft) const;
+  // The command line of spacecraft i's program (argv[1..]), as started.
+  const std::vector<std::string>& args(int spacecraft) const;
+
+  struct Entry;
+
+ private:
+  FswHost() = default;
+  std::vector<std::unique_ptr<Entry>> entries_;  // per spacecraft; null: no flight software
+  bool stopped_ = false;
+};
+
+// The command line above (argv[1..]) for spacecraft i.
+core::Result<std::vector<std::string>> FswArguments(const scenario::FormationSpec& spec, int i,
+                                                    const std::string& block, const std::string& interface);
+
+}  // namespace fast::run
