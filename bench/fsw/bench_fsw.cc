@@ -3,9 +3,9 @@
 // wakes, reads the gyro under its sequence lock, writes the wheel commands and acknowledges; the
 // simulator's wait for that acknowledgement ends the round trip. One row per way of waiting:
 //   blocking         FSW process, both sides sleep on futexes
-//   spin             FSW process, both sides busy-poll (rate_damping --spin, WaitMode::kSpin)
+//   busy             FSW process, both sides busy-poll (rate_damping --spin, WaitMode::kSpin)
 //   blocking-thread  the same program as a thread of the simulator process (the embedded default)
-//   spin-thread
+//   busy-thread
 //
 //   bench_fsw [--json PATH] [--roundtrips N]
 //
@@ -135,9 +135,9 @@ int main(int argc, char** argv) {
   }
   std::vector<Row> rows;
   rows.push_back(Measure(*layout, "blocking", rm::FswMode::kProcess, false, roundtrips));
-  rows.push_back(Measure(*layout, "spin", rm::FswMode::kProcess, true, roundtrips));
+  rows.push_back(Measure(*layout, "busy", rm::FswMode::kProcess, true, roundtrips));
   rows.push_back(Measure(*layout, "blocking-thread", rm::FswMode::kThread, false, roundtrips));
-  rows.push_back(Measure(*layout, "spin-thread", rm::FswMode::kThread, true, roundtrips));
+  rows.push_back(Measure(*layout, "busy-thread", rm::FswMode::kThread, true, roundtrips));
   std::string out = "[\n";
   int status = 0;
   for (std::size_t i = 0; i < rows.size(); ++i) {
