@@ -44,7 +44,8 @@ core::Result<std::string> Word(const scenario::Tree& t, const std::string& key) 
         return core::Error{
             fmt::format("{}:{}:{}: key 'fsw.parameters.{}': expected a list of numbers or words", item.file,
                         item.line, item.column, key)};
-      s += (s.empty() ? "" : ",") + item.scalar;
+      if (!s.empty()) s += ',';
+      s += item.scalar;
     }
     return s;
   }
@@ -77,7 +78,8 @@ core::Result<fs::path> InterfaceFile(const scenario::SpacecraftSpec& s, const Fs
         *name = n;
         return p;
       }
-      tried += (tried.empty() ? "" : ", ") + p.string();
+      if (!tried.empty()) tried += ", ";
+      tried += p.string();
     }
   return core::Error{
       fmt::format("spacecraft '{}': no reflective-memory interface for vehicle '{}' (tried {})", s.name,
@@ -106,7 +108,10 @@ core::Result<std::vector<std::string>> FswArguments(const scenario::FormationSpe
         w = fmt::format("rotate:{}:{}:{}", m.at_s, m.duration_s, m.angle_deg);
       } else {
         w = fmt::format("reconfigure:{}:{}:", m.at_s, m.duration_s);
-        for (std::size_t k = 0; k < m.slots.size(); ++k) w += (k ? "," : "") + Triple(m.slots[k]);
+        for (std::size_t k = 0; k < m.slots.size(); ++k) {
+          if (k > 0) w += ',';
+          w += Triple(m.slots[k]);
+        }
       }
       a.insert(a.end(), {"--manoeuvre", w});
     }
@@ -142,8 +147,10 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
     const fsw_entry entry = fsw_find_program(s.fsw.program.c_str());
     if (entry == nullptr) {
       std::string known;
-      for (unsigned k = 0; fsw_program_name(k) != nullptr; ++k)
-        known += (k ? ", " : "") + std::string(fsw_program_name(k));
+      for (unsigned k = 0; fsw_program_name(k) != nullptr; ++k) {
+        if (k > 0) known += ", ";
+        known += fsw_program_name(k);
+      }
       return core::Error{
           fmt::format("spacecraft '{}': unknown flight-software program '{}' (this build has: {})", s.name,
                       s.fsw.program, known)};

@@ -830,7 +830,10 @@ core::Status Document::Finish() const {
   if (d.empty()) return {};
   std::string msg;
   const int shown = std::min<int>(static_cast<int>(d.size()), kMaxDiagnostics);
-  for (int i = 0; i < shown; ++i) msg += (i ? "\n" : "") + d[i].ToString();
+  for (int i = 0; i < shown; ++i) {
+    if (i > 0) msg += '\n';
+    msg += d[i].ToString();
+  }
   if (static_cast<int>(d.size()) > shown) {
     msg += fmt::format("\n... and {} more errors", static_cast<int>(d.size()) - shown);
   }
