@@ -1,0 +1,7 @@
+# Ready-scenario benchmark (issue 7): `bench_scenarios --json bench/results/scenarios.json`: the
+# real-time factor and wall time of whole `fast run` runs of the shipped scenarios.
+add_executable(bench_scenarios bench_scenarios.cc)
+target_link_libraries(bench_scenarios PRIVATE fmt::fmt fast_warnings)
+target_compile_definitions(bench_scenarios PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   FAST_EXECUTABLE="$<TARGET_FILE:fast>")
+add_dependencies(bench_scenarios fast)
