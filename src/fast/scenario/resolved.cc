@@ -1,4 +1,6 @@
 // WriteResolved: the scenario with every default filled in, readable by the loader.
+#include <array>
+
 #include "fast/scenario/device_internal.h"
 #include "fast/scenario/internal.h"
 #include "fast/scenario/scenario.h"
@@ -238,6 +240,14 @@ std::string WriteResolved(const FormationSpec& spec) {
   w.Plain("seed", std::to_string(spec.seed));
   w.Environment(spec.environment);
   w.Timing(spec.timing);
+  w.Key("integrator");
+  out << YAML::BeginMap;
+  w.Plain("method", std::array{"euler", "rk4", "cvode"}[static_cast<int>(spec.integrator.method)]);
+  w.Number("max_step_s", spec.integrator.max_step_s);
+  w.Plain("cvode_method", spec.integrator.bdf ? "bdf" : "adams");
+  w.Number("rtol", spec.integrator.rtol);
+  w.Number("atol", spec.integrator.atol);
+  out << YAML::EndMap;
   w.Key("spacecraft");
   out << YAML::BeginSeq;
   for (const auto& s : spec.spacecraft) w.Spacecraft(s);

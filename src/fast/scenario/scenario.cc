@@ -85,8 +85,9 @@ bool operator==(const SpacecraftSpec& a, const SpacecraftSpec& b) {
 
 bool FormationSpec::operator==(const FormationSpec& o) const {
   return name == o.name && description == o.description && duration_s == o.duration_s && seed == o.seed &&
-         environment == o.environment && timing == o.timing && spacecraft == o.spacecraft && isc == o.isc &&
-         faults == o.faults && telemetry == o.telemetry && formation == o.formation;
+         environment == o.environment && timing == o.timing && integrator == o.integrator &&
+         spacecraft == o.spacecraft && isc == o.isc && faults == o.faults && telemetry == o.telemetry &&
+         formation == o.formation;
 }
 
 std::vector<Vec3> FormationPlanSpec::Reference(double t) const {
@@ -118,6 +119,8 @@ const std::vector<std::string> kModes = {"lockstep", "realtime"};
 const std::vector<std::string> kTimings = {"global", "local"};
 const std::vector<std::string> kArchs = {"native", "ppc"};
 const std::vector<std::string> kHosts = {"thread", "process"};
+const std::vector<std::string> kMethods = {"euler", "rk4", "cvode"};
+const std::vector<std::string> kCvodeMethods = {"adams", "bdf"};
 const std::vector<std::string> kManoeuvres = {"rotate", "reconfigure"};
 const std::vector<std::string> kTriads = {"gyro", "accelerometer"};
 
@@ -841,6 +844,18 @@ struct Loader {
     }
   }
 
+  void ReadIntegrator(const View& v) {
+    if (!v.present() || !v.CheckMap()) return;
+    IntegratorSpec& in = spec.integrator;
+    if (auto m = v.Get("method").Enum(kMethods)) in.method = static_cast<IntegratorSpec::Method>(*m);
+    ReadNonNegative(v, "max_step_s", in.max_step_s);
+    if (auto m = v.Get("cvode_method").Enum(kCvodeMethods)) in.bdf = *m == 1;
+    for (auto [key, x] : {std::pair{"rtol", &in.rtol}, std::pair{"atol", &in.atol}}) {
+      if (v.Read(key, *x) && !(*x > 0))
+        v.ErrorAt(key, fmt::format("expected a positive tolerance, got {}", v.Get(key).text()));
+    }
+  }
+
   void ReadTelemetry(const View& t) {
     if (!t.present() || !t.CheckMap()) return;
     devices::Rate r{spec.telemetry.rate_divider, 0};
@@ -863,6 +878,7 @@ struct Loader {
     root.Read("seed", spec.seed);
     ReadEnvironment(root.Get("environment"));
     ReadTiming(root.Get("timing"));
+    ReadIntegrator(root.Get("integrator"));
     root.Require("spacecraft");
     const auto list = root.Get("spacecraft").Items();
     if (root.Get("spacecraft").is_sequence() && list.empty()) {

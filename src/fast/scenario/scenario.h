@@ -48,6 +48,16 @@ struct TimingSpec {
   bool operator==(const TimingSpec&) const = default;
 };
 
+// The integrator of every spacecraft's continuous state over each 1 ms tick (integrate/integrator.h).
+struct IntegratorSpec {
+  enum class Method { kEuler, kRk4, kCvode };
+  Method method = Method::kRk4;       // `method: euler | rk4 | cvode`
+  double max_step_s = 0;              // euler/rk4: steps no longer than this within a tick; 0: one step
+  bool bdf = false;                   // cvode: `cvode_method: adams | bdf`
+  double rtol = 1e-10, atol = 1e-12;  // cvode
+  bool operator==(const IntegratorSpec&) const = default;
+};
+
 // A spacecraft's clock (sclk::SclkParams in user units).
 struct ClockStepSpec {
   double at_s = 0;      // true time of the jump
@@ -199,6 +209,7 @@ struct FormationSpec {
   std::uint64_t seed = 1;
   EnvironmentSpec environment;
   TimingSpec timing;
+  IntegratorSpec integrator;
   std::vector<SpacecraftSpec> spacecraft;
   std::vector<IscLinkSpec> isc;
   std::vector<FaultSpec> faults;

@@ -13,6 +13,7 @@
 
 #include "fast/dynamics/multibody.h"
 #include "fast/scenario/vehicle.h"
+#include "fast/scenario/wiring.h"
 
 namespace fast::scenario {
 namespace {
@@ -535,6 +536,30 @@ TEST(Scenario, FormationPlanErrors) {
   auto back = ParseScenario(WriteResolved(*s), kS);
   ASSERT_TRUE(back.ok()) << back.error().message;
   EXPECT_TRUE(*back == *s);
+}
+
+// The integrator of the run: parsed, refused with its key, passed to every spacecraft's options.
+TEST(Scenario, IntegratorChoice) {
+  const std::string head = "name: x\nduration_s: 1\nspacecraft:\n  - {name: a, vehicle: probe.yaml}\n";
+  EXPECT_EQ(ScenarioError(head + "integrator: {method: rk5}\n"),
+            kS + ":5:22: key 'integrator.method': expected one of euler, rk4 or cvode, got 'rk5' (did you "
+                 "mean 'rk4'?)");
+  EXPECT_EQ(ScenarioError(head + "integrator: {method: cvode, rtol: 0}\n"),
+            kS + ":5:35: key 'integrator.rtol': expected a positive tolerance, got 0");
+  auto s = ParseScenario(
+      head + "integrator: {method: cvode, cvode_method: bdf, rtol: 1.0e-8, atol: 1.0e-9}\n", kS);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  const auto o = SpacecraftOptionsFor(*s, s->spacecraft[0]);
+  EXPECT_EQ(o.integrator.method, "cvode");
+  EXPECT_EQ(o.integrator.cvode_method, "bdf");
+  EXPECT_EQ(o.integrator.rtol, 1e-8);
+  EXPECT_EQ(o.integrator.atol, 1e-9);
+  auto back = ParseScenario(WriteResolved(*s), kS);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_TRUE(*back == *s);
+  auto d = ParseScenario(head, kS);
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(SpacecraftOptionsFor(*d, d->spacecraft[0]).integrator.method, "rk4");
 }
 
 TEST(Scenario, EnvironmentKinds) {

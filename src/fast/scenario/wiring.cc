@@ -1,5 +1,7 @@
 #include "fast/scenario/wiring.h"
 
+#include <array>
+
 namespace fast::scenario {
 
 spacecraft::Timing ToSpacecraftTiming(TimingSpec::Timing t) {
@@ -17,7 +19,12 @@ spacecraft::SpacecraftOptions SpacecraftOptionsFor(const FormationSpec& spec, co
   o.pps_period = core::SimTime::FromSeconds(spec.timing.pps_period_s);
   o.rti_divider = spec.timing.rti_divider;
   o.telemetry_divider = spec.telemetry.rate_divider;
-  o.integrator.method = "rk4";
+  const IntegratorSpec& in = spec.integrator;
+  o.integrator.method = std::array{"euler", "rk4", "cvode"}[static_cast<int>(in.method)];
+  o.integrator.max_step = in.max_step_s;
+  o.integrator.cvode_method = in.bdf ? "bdf" : "adams";
+  o.integrator.rtol = in.rtol;
+  o.integrator.atol = in.atol;
   return o;
 }
 
