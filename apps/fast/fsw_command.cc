@@ -1,9 +1,11 @@
 #include "fsw_command.h"
 
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <string>
 
+#include "fast/run/processes.h"
 #include "fsw_registry.h"
 
 namespace fast::apps {
@@ -23,6 +25,9 @@ int FswMain(int argc, char** argv) {
     list(stdout);
     return 0;
   }
+  // Started by a simulation (fast run, fast spacecraft): die with it rather than wait forever on
+  // a block nobody drives.
+  if (!run::FollowSupervisor(SIGKILL)) return 1;
   const fsw_entry entry = fsw_find_program(argv[2]);
   if (entry == nullptr) {
     std::fprintf(stderr, "fast fsw: unknown flight-software program '%s'; programs of this build:\n",

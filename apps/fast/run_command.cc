@@ -1,17 +1,43 @@
 #include "run_command.h"
 
 #include <fmt/format.h>
+#include <signal.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
 
+#include "fast/run/processes.h"
 #include "fast/run/run.h"
 
 namespace fast::apps {
 namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void OnStop(int /*sig*/) {
+  g_stop.store(true);
+}
+
+// SIGINT and SIGTERM end the run at its next chunk (it then stops its processes and cleans up).
+void CatchStopSignals() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStop;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+std::string SelfExe() {
+  std::error_code ec;
+  return std::filesystem::read_symlink("/proc/self/exe", ec).string();
+}
 
 struct RunArgs {
   std::string scenario;
@@ -21,20 +47,24 @@ struct RunArgs {
   std::string mode, timing;
   int threads = 0;
   bool fsw_processes = false;
+  bool processes = false;
+  // fast spacecraft
+  std::string name, server = "127.0.0.1:7400", run, host_id, interfaces;
+  double progress_lines = 0;  // > 0: machine-readable progress every this many simulated seconds
+  double connect_timeout_s = 30, peer_timeout_s = 10;
 };
 
 std::string Fixed(double v, int digits, const char* unit) {
   return v < 0 ? std::string("-") : fmt::format("{:.{}f}{}", v, digits, unit);
 }
 
-int RunMain(const RunArgs& a) {
-  auto spec = scenario::LoadScenario(a.scenario);
-  if (!spec.ok()) {
-    std::fprintf(stderr, "%s\n", spec.error().message.c_str());
-    return 2;
-  }
+core::Result<scenario::FormationSpec> Load(const std::string& file) {
+  return scenario::LoadScenario(file);
+}
+
+run::RunOptions Options(const RunArgs& a, const scenario::FormationSpec& spec) {
   run::RunOptions o;
-  o.out_dir = a.out.empty() ? std::filesystem::path("runs") / spec->name : std::filesystem::path(a.out);
+  o.out_dir = a.out.empty() ? std::filesystem::path("runs") / spec.name : std::filesystem::path(a.out);
   if (a.duration > 0) o.duration_s = a.duration;
   if (a.seed >= 0) o.seed = static_cast<std::uint64_t>(a.seed);
   if (!a.mode.empty())
@@ -45,8 +75,54 @@ int RunMain(const RunArgs& a) {
         a.timing == "local" ? scenario::TimingSpec::Timing::kLocal : scenario::TimingSpec::Timing::kGlobal;
   o.threads = a.threads;
   o.fsw_processes = a.fsw_processes;
-  std::error_code ec;
-  o.fsw_process_host = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  o.fsw_process_host = SelfExe();
+  o.interfaces_dir = a.interfaces;
+  o.stop = &g_stop;
+  return o;
+}
+
+// The end-of-run table.
+void PrintSummary(const run::RunSummary& r, const std::filesystem::path& dir, const std::string& how) {
+  std::string out = fmt::format(
+      "scenario {} seed {}: {} ({} timing{}), {} s simulated in {:.3f} s wall ({:.1f}x real time)\n",
+      r.scenario, r.seed, r.mode, r.timing, how, r.duration_s, r.wall_s, r.realtime_factor);
+  out += fmt::format("{:<14} {:>9} {:>11} {:>14} {:>12} {:>14} {:>8}\n", "spacecraft", "ticks", "interrupts",
+                     "propellant kg", "FSW missed", "max radius m", "wall");
+  for (const auto& s : r.spacecraft) {
+    if (s.lost) {
+      out += fmt::format("{:<14} {:>9} (its process was lost: see events.jsonl)\n", s.name, "LOST");
+      continue;
+    }
+    out +=
+        fmt::format("{:<14} {:>9} {:>11} {:>14.4f} {:>12} {:>14.3f} {:>8}\n", s.name, s.ticks, s.interrupts,
+                    s.propellant_used_kg, s.fsw ? std::to_string(s.fsw_missed_interrupts) : "-",
+                    s.max_radius_m, s.reached_wall ? "REACHED" : "no");
+  }
+  if (r.formation)
+    out += fmt::format(
+        "formation error after {} s: rms {:.2f} cm, max {:.2f} cm, final {:.2f} cm ({} samples)\n",
+        r.settling_s, r.formation_rms_error_m * 100, r.formation_max_error_m * 100,
+        r.formation_final_error_m * 100, r.formation_samples);
+  out += fmt::format("isc: {} sent, {} delivered, {} dropped\n", r.isc_sent, r.isc_delivered, r.isc_dropped);
+  out += fmt::format(
+      "clock sync: offset estimates within {} of truth ({} checked), synchronised starts within {} ({} "
+      "events); integrator time within {:.1f} us of true time\n",
+      Fixed(r.max_offset_estimate_error_s * 1e6, 1, " us"), r.offset_estimates,
+      Fixed(r.event_skew_s * 1e3, 3, " ms"), r.synchronised_events, r.max_integrator_time_error_s * 1e6);
+  out += fmt::format("telemetry_sha256 {}\nrun directory: {}\n", r.telemetry_sha256, dir.string());
+  std::printf("%s", out.c_str());
+}
+
+int RunMain(const RunArgs& a) {
+  auto spec = Load(a.scenario);
+  if (!spec.ok()) {
+    std::fprintf(stderr, "%s\n", spec.error().message.c_str());
+    return 2;
+  }
+  run::RunOptions o = Options(a, *spec);
+  // Flight-software processes (and, with --processes, spacecraft processes) die with this one.
+  ::setenv(run::kSupervisorEnv, std::to_string(::getpid()).c_str(), 1);
+  CatchStopSignals();
   // A progress line on a terminal only.
   const bool tty = ::isatty(STDOUT_FILENO) == 1;
   if (tty) {
@@ -61,37 +137,98 @@ int RunMain(const RunArgs& a) {
       std::fflush(stdout);
     };
   }
-  auto r = run::Run(*spec, o);
+  const auto t0 = std::chrono::steady_clock::now();
+  core::Result<run::RunSummary> r = core::Error{""};
+  if (a.processes) {
+    // Flight software orphaned by a killed spacecraft process comes to us, to be stopped at the end.
+    ::prctl(PR_SET_CHILD_SUBREAPER, 1);
+    run::ProcessesOptions po;
+    po.executable = SelfExe();
+    po.scenario_file = std::filesystem::absolute(a.scenario).string();
+    r = run::RunProcesses(*spec, o, po);
+  } else {
+    r = run::Run(*spec, o);
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (tty) std::printf("\n");
   if (!r.ok()) {
     std::fprintf(stderr, "fast run: %s\n", r.error().message.c_str());
+    return r.error().message == "interrupted" ? 130 : 1;
+  }
+  PrintSummary(
+      *r, o.out_dir,
+      a.processes ? fmt::format(", {} spacecraft processes, {:.3f} s wall in all", r->spacecraft.size(), wall)
+                  : std::string());
+  return 0;
+}
+
+int SpacecraftMain(const RunArgs& a) {
+  // Started by `fast run --processes`: die with it. Our flight software dies with us.
+  if (!run::FollowSupervisor(SIGTERM)) return 1;
+  ::setenv(run::kSupervisorEnv, std::to_string(::getpid()).c_str(), 1);
+  auto spec = Load(a.scenario);
+  if (!spec.ok()) {
+    std::fprintf(stderr, "%s\n", spec.error().message.c_str());
+    return 2;
+  }
+  run::RunOptions o = Options(a, *spec);
+  CatchStopSignals();
+  run::SpacecraftProcessOptions p;
+  p.name = a.name;
+  p.server = a.server;
+  p.run = a.run;
+  p.host_id = a.host_id;
+  p.connect_timeout_ns = static_cast<std::int64_t>(a.connect_timeout_s * 1e9);
+  p.peer_timeout_ns = static_cast<std::int64_t>(a.peer_timeout_s * 1e9);
+  if (a.progress_lines > 0) {
+    p.progress_lines = true;
+    o.progress_period_s = a.progress_lines;
+  }
+  // Test hook: FAST_TEST_ABORT_SPACECRAFT=NAME:TICK kills the process of NAME at that tick.
+  if (const char* hook = std::getenv("FAST_TEST_ABORT_SPACECRAFT")) {
+    const std::string h = hook;
+    const auto colon = h.rfind(':');
+    if (colon != std::string::npos && h.substr(0, colon) == a.name)
+      p.abort_at_tick = std::strtoll(h.c_str() + colon + 1, nullptr, 10);
+  }
+  auto r = run::RunSpacecraft(*spec, o, p);
+  if (!r.ok()) {
+    std::fprintf(stderr, "fast spacecraft %s: %s\n", a.name.c_str(), r.error().message.c_str());
+    return r.error().message == "interrupted" ? 130 : 1;
+  }
+  const auto& s = r->spacecraft.at(0);
+  std::fprintf(
+      stderr,
+      "spacecraft '%s' of %s seed %llu: %lld ticks, %g s simulated in %.3f s wall (%.1fx real time), "
+      "%lld windows; telemetry sha256 %s; part %s\n",
+      s.name.c_str(), r->scenario.c_str(), static_cast<unsigned long long>(r->seed),
+      static_cast<long long>(s.ticks), r->duration_s, r->wall_s, r->realtime_factor,
+      static_cast<long long>(r->windows), r->telemetry_sha256.c_str(),
+      (o.out_dir / "parts" / (s.name + ".json")).string().c_str());
+  return 0;
+}
+
+int MergeMain(const std::string& dir) {
+  auto r = run::MergeRun(dir);
+  if (!r.ok()) {
+    std::fprintf(stderr, "fast merge: %s\n", r.error().message.c_str());
     return 1;
   }
-  std::string out = fmt::format(
-      "scenario {} seed {}: {} ({} timing), {} s simulated in {:.3f} s wall ({:.1f}x real time)\n",
-      r->scenario, r->seed, r->mode, r->timing, r->duration_s, r->wall_s, r->realtime_factor);
-  out += fmt::format("{:<14} {:>9} {:>11} {:>14} {:>12} {:>14} {:>8}\n", "spacecraft", "ticks", "interrupts",
-                     "propellant kg", "FSW missed", "max radius m", "wall");
-  for (const auto& s : r->spacecraft)
-    out +=
-        fmt::format("{:<14} {:>9} {:>11} {:>14.4f} {:>12} {:>14.3f} {:>8}\n", s.name, s.ticks, s.interrupts,
-                    s.propellant_used_kg, s.fsw ? std::to_string(s.fsw_missed_interrupts) : "-",
-                    s.max_radius_m, s.reached_wall ? "REACHED" : "no");
-  if (r->formation)
-    out += fmt::format(
-        "formation error after {} s: rms {:.2f} cm, max {:.2f} cm, final {:.2f} cm ({} samples)\n",
-        r->settling_s, r->formation_rms_error_m * 100, r->formation_max_error_m * 100,
-        r->formation_final_error_m * 100, r->formation_samples);
-  out +=
-      fmt::format("isc: {} sent, {} delivered, {} dropped\n", r->isc_sent, r->isc_delivered, r->isc_dropped);
-  out += fmt::format(
-      "clock sync: offset estimates within {} of truth ({} checked), synchronised starts within {} ({} "
-      "events); integrator time within {:.1f} us of true time\n",
-      Fixed(r->max_offset_estimate_error_s * 1e6, 1, " us"), r->offset_estimates,
-      Fixed(r->event_skew_s * 1e3, 3, " ms"), r->synchronised_events, r->max_integrator_time_error_s * 1e6);
-  out += fmt::format("telemetry_sha256 {}\nrun directory: {}\n", r->telemetry_sha256, o.out_dir.string());
-  std::printf("%s", out.c_str());
+  PrintSummary(*r, dir, ", merged");
   return 0;
+}
+
+void AddScenarioOptions(CLI::App* cmd, RunArgs& a) {
+  cmd->add_option("scenario", a.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--out", a.out, "Run directory (default runs/<scenario name>)");
+  cmd->add_option("--duration", a.duration, "Simulated seconds (default: the scenario's)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", a.seed, "Run seed (default: the scenario's)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--timing", a.timing, "global | local (default: the scenario's)")
+      ->check(CLI::IsMember({"global", "local"}));
+  cmd->add_flag("--fsw-processes", a.fsw_processes,
+                "Run every flight-software program as its own process (fast fsw), not as a thread");
+  cmd->add_option("--interfaces", a.interfaces, "Directory of reflective-memory interface files");
 }
 
 }  // namespace
@@ -99,20 +236,44 @@ int RunMain(const RunArgs& a) {
 void AddRunCommand(CLI::App& app) {
   auto a = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand("run", "Run a scenario and write its run directory");
-  cmd->add_option("scenario", a->scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--out", a->out, "Run directory (default runs/<scenario name>)");
-  cmd->add_option("--duration", a->duration, "Simulated seconds (default: the scenario's)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", a->seed, "Run seed (default: the scenario's)")->check(CLI::NonNegativeNumber);
+  AddScenarioOptions(cmd, *a);
   cmd->add_option("--mode", a->mode, "lockstep | realtime (default: the scenario's)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
-  cmd->add_option("--timing", a->timing, "global | local (default: the scenario's)")
-      ->check(CLI::IsMember({"global", "local"}));
   cmd->add_option("--threads", a->threads, "Lockstep worker threads (default: one per core)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_flag("--fsw-processes", a->fsw_processes,
-                "Run every flight-software program as its own process (fast fsw), not as a thread");
+  cmd->add_flag("--processes", a->processes,
+                "One process per spacecraft (fast spacecraft) joined by a HYDRA server on loopback, as on "
+                "several hosts (lockstep only)");
   cmd->callback([a] { std::exit(RunMain(*a)); });
+
+  auto s = std::make_shared<RunArgs>();
+  CLI::App* sc = app.add_subcommand(
+      "spacecraft",
+      "Run one spacecraft of a scenario, joined to the others' processes through a HYDRA server");
+  AddScenarioOptions(sc, *s);
+  sc->add_option("--name", s->name, "The spacecraft to run")->required();
+  sc->add_option("--server", s->server, "HYDRA server host:port")->capture_default_str();
+  sc->add_option("--mode", s->mode, "lockstep (real time across processes is not supported)")
+      ->check(CLI::IsMember({"lockstep"}));
+  sc->add_option("--run", s->run,
+                 "Run name shared by the processes of one run (HYDRA names; default: the scenario's name)");
+  sc->add_option("--host-id", s->host_id,
+                 "Host identity told to HYDRA (default: boot id and network namespace)");
+  sc->add_option("--connect-timeout", s->connect_timeout_s, "Seconds to wait for every process to join")
+      ->capture_default_str();
+  sc->add_option("--peer-timeout", s->peer_timeout_s, "Seconds a silent peer process is waited for")
+      ->capture_default_str();
+  sc->add_option("--progress-lines", s->progress_lines,
+                 "Print 'progress' lines every this many simulated seconds (for fast run --processes)");
+  sc->callback([s] { std::exit(SpacecraftMain(*s)); });
+
+  auto dir = std::make_shared<std::string>();
+  CLI::App* merge = app.add_subcommand(
+      "merge", "Merge the spacecraft processes' parts in a run directory into summary.json and events.jsonl");
+  merge->add_option("dir", *dir, "Run directory holding parts/ and telemetry/ of every process")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  merge->callback([dir] { std::exit(MergeMain(*dir)); });
 }
 
 }  // namespace fast::apps

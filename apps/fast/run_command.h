@@ -1,5 +1,9 @@
 // `fast run SCENARIO.yaml [--out DIR] [--duration S] [--seed N] [--mode lockstep|realtime]
-// [--timing global|local] [--threads N]`: runs a scenario and writes its run directory.
+// [--timing global|local] [--threads N] [--fsw-processes] [--processes]`: runs a scenario and writes
+// its run directory (embedded, or one process per spacecraft: fast/run/processes.h).
+// `fast spacecraft SCENARIO.yaml --name N --server HOST:PORT [--out DIR] [--duration S] [--seed N]
+// [--fsw-processes] [--run NAME]`: one spacecraft of a run over several processes or hosts.
+// `fast merge DIR`: summary.json and events.jsonl from the spacecraft processes' parts in DIR.
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -1,11 +1,21 @@
-fast_layer(run SOURCES run.cc fsw_hosting.cc
-           DEPS FAST::scenario FAST::telemetry FAST::spacecraft FAST::spacecraft_rmem FAST::rmem fmt::fmt NO_INSTALL)
-# Flight software run as threads comes from the build's registry (fsw/apps/fsw_registry.h).
-target_link_libraries(fast_run PRIVATE fsw_registry)
+find_package(yaml-cpp REQUIRED)
+fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc
+           DEPS FAST::scenario FAST::telemetry FAST::spacecraft FAST::spacecraft_rmem FAST::spacecraft_hydra
+                FAST::hydra FAST::rmem fmt::fmt NO_INSTALL)
+# Flight software run as threads comes from the build's registry (fsw/apps/fsw_registry.h); part
+# files (processes.h) are read with yaml-cpp.
+target_link_libraries(fast_run PRIVATE fsw_registry yaml-cpp)
 target_compile_definitions(fast_run PRIVATE FAST_INTERFACES_DIR="${PROJECT_SOURCE_DIR}/interfaces")
 fast_test(run_test SOURCES run_test.cc DEPS FAST::run)
 if(TARGET run_test)
   target_compile_definitions(run_test PRIVATE FAST_RUN_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata"
                                               FAST_EXECUTABLE="$<TARGET_FILE:fast>")
   add_dependencies(run_test fast)
+endif()
+# One process per spacecraft (fast run --processes, fast spacecraft; processes.h).
+fast_test(processes_test SOURCES processes_test.cc DEPS FAST::run LABELS "xproc;integration")
+if(TARGET processes_test)
+  target_compile_definitions(processes_test PRIVATE FAST_RUN_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata"
+                                                    FAST_EXECUTABLE="$<TARGET_FILE:fast>")
+  add_dependencies(processes_test fast)
 endif()

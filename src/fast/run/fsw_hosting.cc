@@ -139,7 +139,7 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
   h->entries_.resize(sc.size());
   for (std::size_t i = 0; i < sc.size(); ++i) {
     const auto& s = spec.spacecraft[i];
-    if (s.fsw.program.empty()) continue;
+    if (s.fsw.program.empty() || sc[i] == nullptr) continue;  // none, or run by another process
     if (s.fsw.arch != scenario::FswSpec::Arch::kNative)
       return core::Error{
           fmt::format("spacecraft '{}': flight software for arch ppc is not built yet (issue 9)", s.name)};

@@ -40,7 +40,8 @@ struct FswEvent {
 class FswHost {
  public:
   // Creates the blocks and bridges of every spacecraft with flight software (call before the
-  // spacecraft start: the bridge adds the FSW's telemetry columns) and starts the programs.
+  // spacecraft start: the bridge adds the FSW's telemetry columns) and starts the programs. `sc` is
+  // indexed like spec.spacecraft; a null entry is a spacecraft run by another process (skipped).
   static core::Result<std::unique_ptr<FswHost>> Start(const scenario::FormationSpec& spec,
                                                       std::vector<spacecraft::Spacecraft*> sc,
                                                       const FswHostOptions& o);

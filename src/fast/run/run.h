@@ -4,6 +4,7 @@
 // directory: telemetry/<spacecraft>.csv, events.jsonl, scenario.resolved.yaml and summary.json.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -13,6 +14,7 @@
 
 #include "fast/core/error.h"
 #include "fast/scenario/scenario.h"
+#include "fast/telemetry/telemetry.h"
 
 namespace fast::run {
 
@@ -37,6 +39,9 @@ struct RunOptions {
   // Called about every progress_period_s of simulated time (and at the end) from the running thread.
   std::function<void(const Progress&)> progress;
   double progress_period_s = 10;
+  // Set (e.g. by SIGINT): the run stops at its next chunk (1 s of simulated time at most), stops
+  // its flight software and removes its blocks, and Run returns the error "interrupted".
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct SpacecraftSummary {
@@ -50,6 +55,9 @@ struct SpacecraftSummary {
   std::int64_t ticks = 0;
   std::int64_t interrupts = 0;
   std::int64_t messages_sent = 0, messages_delivered = 0;
+  // Its process was lost during the run (a split run: killed, hung, stopped early); the figures
+  // above are then what is known of it (zeros when it wrote nothing).
+  bool lost = false;
 };
 
 struct RunSummary {
@@ -62,6 +70,8 @@ struct RunSummary {
   std::vector<SpacecraftSummary> spacecraft;
   std::int64_t overruns = 0;  // real time: every worker's
   double lateness_p99_us = 0;
+  // ISC: messages the spacecraft sent, those the links gave a delivery time, and those dropped (by
+  // a link, for want of one, or addressed to a lost spacecraft).
   std::int64_t isc_sent = 0, isc_delivered = 0, isc_dropped = 0;
   // Formation error (a scenario with a formation plan): at each formation sample, the RMS over the
   // spacecraft other than the leader of |(p_i - p_L) - (ref_i - ref_L)| (root body origins against
@@ -92,5 +102,8 @@ struct RunSummary {
 scenario::FormationSpec Resolve(const scenario::FormationSpec& spec, const RunOptions& o);
 core::Result<RunSummary> Run(const scenario::FormationSpec& spec, const RunOptions& o);
 std::string SummaryJson(const RunSummary& s);
+// scenario.resolved.yaml, events.jsonl and summary.json of a run directory (created if missing).
+core::Status WriteRunFiles(const std::filesystem::path& dir, const scenario::FormationSpec& spec,
+                           const RunSummary& sum, const telemetry::EventLog& events);
 
 }  // namespace fast::run

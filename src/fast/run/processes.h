@@ -1,0 +1,85 @@
+// A scenario run as one process per spacecraft (issue 7): `fast spacecraft` runs one spacecraft of
+// the scenario (its vehicle, devices, clock and flight software, hosted as in the embedded run) as
+// its process's part of a split formation (spacecraft/formation.h) joined to the other processes
+// over HYDRA (spacecraft/hydra_peers.h: shm on one host, dds between hosts), in lockstep; `fast run
+// --processes` starts a HYDRA server and one such process per spacecraft on this host, exactly as
+// they are started by hand on several hosts, and merges their outputs into one run directory with
+// the summary and telemetry digest of the embedded run.
+//
+// What a spacecraft process writes into its directory (several processes may share one):
+//   telemetry/<name>.csv           its telemetry, as the embedded run writes it
+//   parts/<name>.json              its part of the summary (figures, events, the process's windows)
+//   parts/<name>.samples.csv       its root body origin at the formation samples (true_ns,x,y,z)
+//   scenario.resolved.yaml         the scenario as run (the same from every process)
+// MergeRun reads every part of a directory and writes summary.json and events.jsonl: the digest is
+// over the telemetry files in spacecraft order, wall-clock column left out, as in the embedded run.
+// A spacecraft without a part (its process was killed) or reported lost by the others is marked
+// lost; the others' peer_lost events say when it went.
+//
+// Real time across processes is refused: the split formation exchanges windows in virtual time.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "fast/core/error.h"
+#include "fast/run/run.h"
+#include "fast/scenario/scenario.h"
+
+namespace fast::run {
+
+struct SpacecraftProcessOptions {
+  std::string name;                       // the spacecraft this process runs
+  std::string server = "127.0.0.1:7400";  // HYDRA server, host:port
+  // Prefix of the HYDRA client and Service names ([A-Za-z0-9_.-]) and, made of [A-Za-z0-9_-], of
+  // the reflective-memory blocks (/fast.<run>.<spacecraft>.rmem). "": from the scenario's name.
+  std::string run;
+  std::string host_id;  // "": this host (boot id and network namespace); tests emulate others
+  std::int64_t connect_timeout_ns = 30'000'000'000;  // for every other process to join
+  std::int64_t peer_timeout_ns = 10'000'000'000;     // a peer silent this long is lost
+  // Machine-readable progress on stdout: "progress SIM_S SAMPLES TRUE_NS X Y Z" every
+  // progress_period_s (the last formation sample), for `fast run --processes`.
+  bool progress_lines = false;
+  // Test hook: the process kills itself (SIGKILL, as kill -9) when its spacecraft reaches this tick.
+  std::int64_t abort_at_tick = -1;
+};
+
+// Runs one spacecraft of `spec` (with `o`'s overrides; o.out_dir is its directory) and writes its
+// files; o.stop (SIGINT, SIGTERM) ends it at its next chunk, telling the peers. Returns its part of
+// the summary (this spacecraft's figures, the digest of its telemetry file alone).
+core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& spec, const RunOptions& o,
+                                       const SpacecraftProcessOptions& p);
+
+// Merges the parts in `dir` (see the top) into summary.json and events.jsonl. `spec`: the resolved
+// scenario; null: dir/scenario.resolved.yaml.
+core::Result<RunSummary> MergeRun(const std::filesystem::path& dir,
+                                  const scenario::FormationSpec* spec = nullptr);
+
+struct ProcessesOptions {
+  std::string executable;     // the fast binary (`EXE spacecraft ...`)
+  std::string scenario_file;  // given to each process
+};
+
+// `fast run --processes`: a HYDRA server on loopback (a free port) in this process, one `fast
+// spacecraft` process per spacecraft, each in its own process group (Ctrl-C reaches this process,
+// which forwards it), told to die with this one; waits for them, stops whatever is left of them
+// and their flight-software processes, removes the run's shared-memory objects and merges. o's
+// progress gets the slowest process's simulated time and the formation error. o.stop (SIGINT,
+// SIGTERM) is forwarded to every process as SIGTERM; each stops at its next chunk (a process still
+// running 10 s later is killed) and the run ends with the error "interrupted".
+core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& spec, const RunOptions& o,
+                                      const ProcessesOptions& p);
+
+// The environment variable that names a supervising process (`fast run --processes`, `fast
+// spacecraft` for its flight software): a `fast spacecraft` or `fast fsw` process whose parent is
+// that pid asks the kernel to signal it when the parent dies (SIGTERM; SIGKILL for `fast fsw`) and
+// leaves at once if the parent is already gone.
+inline constexpr const char* kSupervisorEnv = "FAST_SUPERVISOR_PID";
+// Call first thing in a supervised process; `sig` is the signal to get when the parent dies.
+// Returns false if the supervisor is already gone (leave).
+bool FollowSupervisor(int sig);
+
+}  // namespace fast::run

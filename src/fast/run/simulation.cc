@@ -1,0 +1,495 @@
+#include "fast/run/simulation.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <system_error>
+
+#include "fast/devices/actuators.h"
+#include "fast/scenario/wiring.h"
+#include "fast/spacecraft/isc_links.h"
+
+namespace fast::run {
+
+using core::SimTime;
+using math::Vec3;
+namespace fs = std::filesystem;
+
+namespace {
+
+// The true time at which `clock` reads `sclk` (fine count), by bisection over [0, hi].
+SimTime TrueTimeOfSclk(const sclk::Sclk& clock, SimTime sclk, SimTime hi) {
+  std::int64_t lo = 0, up = hi.ns;
+  while (up - lo > 1) {
+    const std::int64_t mid = lo + (up - lo) / 2;
+    if (clock.Fine(SimTime{mid}) < sclk) {
+      lo = mid;
+    } else {
+      up = mid;
+    }
+  }
+  return SimTime{up};
+}
+
+int Column(const spacecraft::Telemetry& t, const std::string& name) {
+  for (std::size_t c = 0; c < t.columns.size(); ++c)
+    if (t.columns[c] == name) return static_cast<int>(c);
+  return -1;
+}
+
+// Formation error of sample r: the RMS over the spacecraft other than the leader that have sample
+// r (all of them, unless some were lost) of |(p_i - p_L) - (ref_i - ref_L)|; < 0 if the leader
+// lacks it or no other spacecraft has it.
+double FormationError(const scenario::FormationSpec& spec, const std::vector<const Track*>& tracks,
+                      std::size_t r) {
+  const auto& plan = spec.formation;
+  const auto L = static_cast<std::size_t>(plan.leader);
+  if (!tracks[L] || r >= tracks[L]->p.size()) return -1;
+  const auto ref = plan.Reference(static_cast<double>(tracks[L]->true_ns[r]) * 1e-9);
+  double sum = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    if (i == L || !tracks[i] || r >= tracks[i]->p.size()) continue;
+    const Vec3 e = (tracks[i]->p[r] - tracks[L]->p[r]) - (ref[i] - ref[L]);
+    sum += e.squaredNorm();
+    ++n;
+  }
+  if (n == 0) return tracks.size() == 1 ? 0.0 : -1.0;
+  return std::sqrt(sum / n);
+}
+
+// Samples every track has (the lost ones aside).
+std::size_t CommonSamples(const std::vector<const Track*>& tracks, const std::vector<char>& lost) {
+  std::size_t n = SIZE_MAX;
+  for (std::size_t i = 0; i < tracks.size(); ++i)
+    if (!lost[i]) n = std::min(n, tracks[i] ? tracks[i]->p.size() : 0);
+  return n == SIZE_MAX ? 0 : n;
+}
+
+}  // namespace
+
+std::vector<sclk::Sclk> ScenarioClocks(const scenario::FormationSpec& spec) {
+  std::vector<sclk::Sclk> clocks;
+  for (const auto& s : spec.spacecraft) {
+    const auto o = scenario::SpacecraftOptionsFor(spec, s);
+    auto c = sclk::Sclk::Create(o.clock, devices::StreamKey{o.seed, o.id, 0});
+    clocks.push_back(c.ok() ? *c : sclk::Sclk());
+  }
+  return clocks;
+}
+
+core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::FormationSpec& spec,
+                                                            SimulationOptions o) {
+  const SimTime duration = SimTime::FromSeconds(spec.duration_s);
+  if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
+    return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
+  std::unique_ptr<Simulation> sim(new Simulation());
+  sim->spec_ = spec;
+  const int n = static_cast<int>(spec.spacecraft.size());
+  if (o.local.empty())
+    for (int i = 0; i < n; ++i) sim->local_.push_back(i);
+  else
+    sim->local_ = o.local;
+  std::vector<char> is_local(static_cast<std::size_t>(n), 0);
+  for (int i : sim->local_) {
+    if (i < 0 || i >= n) return core::Error{fmt::format("no spacecraft {} in the scenario", i)};
+    is_local[static_cast<std::size_t>(i)] = 1;
+  }
+  if (static_cast<int>(sim->local_.size()) < n && !o.link)
+    return core::Error{"a split formation needs a peer link"};
+
+  spacecraft::FormationOptions fo;
+  fo.threads = std::max(1, o.threads);
+  fo.fifo = o.realtime_fifo;
+  fo.peer_timeout_ns = o.peer_timeout_ns;
+  sim->f_ = std::make_unique<spacecraft::Formation>(fo);
+  spacecraft::Formation& f = *sim->f_;
+  for (int i = 0; i < n; ++i) {
+    const auto& s = spec.spacecraft[static_cast<std::size_t>(i)];
+    if (is_local[static_cast<std::size_t>(i)]) {
+      auto sc = scenario::MakeSpacecraft(spec, s);
+      if (!sc.ok()) return sc.error();
+      auto added = f.Add(std::move(*sc));
+      if (!added.ok()) return added.error();
+    } else {
+      auto added = f.AddRemote(s.id, s.name, *s.model);
+      if (!added.ok()) return added.error();
+    }
+  }
+  // ISC links (light time from each spacecraft's first node as published at exchanges).
+  if (!spec.isc.empty()) {
+    std::vector<std::string> nodes;
+    for (const auto& s : spec.spacecraft) nodes.push_back(s.model->node(0).name);
+    auto pos = spacecraft::BoardPositions::Create(f.board(), nodes);
+    if (!pos.ok()) return pos.error();
+    auto l = spacecraft::IscLinks::FromScenario(spec, pos->get());
+    if (!l.ok()) return core::Error{fmt::format("{}: {}", spec.file, l.error().message)};
+    sim->positions_ = std::move(*pos);
+    f.SetLinks(std::move(*l));
+    sim->has_links_ = true;
+  }
+  // Devices after every spacecraft is in the formation, so relative sensors resolve their targets.
+  sim->created_.resize(static_cast<std::size_t>(n));
+  sim->propellant0_.resize(static_cast<std::size_t>(n));
+  for (int i : sim->local_) {
+    const auto& s = spec.spacecraft[static_cast<std::size_t>(i)];
+    auto& sc = f.at(i);
+    auto devs = scenario::CreateDevices(s.devices, sc.system(), spec.seed, s.id, sc.devices(), &f.board());
+    if (!devs.ok()) return core::Error{fmt::format("spacecraft '{}': {}", s.name, devs.error().message)};
+    auto& created = sim->created_[static_cast<std::size_t>(i)];
+    created = std::move(*devs);
+    auto faults = scenario::ScheduleFaults(spec, i, created);
+    if (!faults.ok()) return faults.error();
+    for (const auto& d : created)
+      if (auto* t = dynamic_cast<devices::Thruster*>(d.get()))
+        sim->propellant0_[static_cast<std::size_t>(i)].push_back(t->Propellant(sc.system()));
+  }
+  // Every spacecraft's couplings, remote ones too: each process then computes the same window.
+  for (const auto& s : spec.spacecraft)
+    for (const auto& d : s.devices)
+      if (d.enabled && !d.target_spacecraft.empty()) f.AddCoupling(core::kTick * d.config.rate.divider);
+
+  // Flight software (its bridges add telemetry columns: before the spacecraft start).
+  FswHostOptions ho = o.fsw;
+  ho.lockstep = spec.timing.mode == scenario::TimingSpec::Mode::kLockstep;
+  std::vector<spacecraft::Spacecraft*> scs(static_cast<std::size_t>(n), nullptr);
+  for (int i : sim->local_) scs[static_cast<std::size_t>(i)] = &f.at(i);
+  auto host = FswHost::Start(spec, scs, ho);
+  if (!host.ok()) return host.error();
+  sim->host_ = std::move(*host);
+
+  // Formation samples (root body origins at the start of every formation_rate tick).
+  sim->tracks_.resize(static_cast<std::size_t>(n));
+  const int fdiv = spec.telemetry.formation_rate_divider;
+  const std::size_t est = static_cast<std::size_t>(duration.ns / (core::kTick.ns * fdiv)) + 2;
+  for (int i : sim->local_) {
+    Track* tr = &sim->tracks_[static_cast<std::size_t>(i)];
+    tr->true_ns.reserve(est);
+    tr->p.reserve(est);
+    f.at(i).On(spacecraft::Phase::kSensorsWritten, [tr, fdiv](spacecraft::TickContext& c) {
+      if (c.tick % fdiv != 0) return;
+      tr->true_ns.push_back(c.true_time.ns);
+      tr->p.push_back(c.sc.system().workspace().body[0].T_WB.p);
+    });
+  }
+  if (o.on_built) o.on_built(f);
+
+  if (o.link) {
+    f.SetPeerLink(std::move(o.link));
+    Simulation* self = sim.get();
+    f.OnPeerLost([self](const spacecraft::PeerReport& r) {
+      std::fprintf(stderr, "%s\n", r.message.c_str());
+      const auto& local = self->f_->at(self->local_.front());
+      for (std::uint32_t id : r.spacecraft)
+        self->lost_events_.push_back(
+            {local.next_true_time().ns, self->f_->name_of(static_cast<int>(id)), "peer_lost",
+             fmt::format("{{\"process\": {}, \"window\": {}, \"reason\": {}, \"reported_by\": {}}}",
+                         telemetry::JsonString(r.process), r.window, telemetry::JsonString(r.reason),
+                         telemetry::JsonString(local.name()))});
+    });
+  }
+  auto started = f.Start();
+  if (!started.ok()) return started.error();
+  return sim;
+}
+
+Simulation::~Simulation() {
+  (void)Finish();
+}
+
+core::Status Simulation::Finish() {
+  if (finished_ || !f_) return {};
+  finished_ = true;
+  if (host_) host_->Stop();
+  return f_->Finish();
+}
+
+double Simulation::LatestFormationError() const {
+  if (!spec_.formation.present) return -1;
+  std::vector<const Track*> tracks;
+  std::vector<char> lost(tracks_.size(), 0);
+  for (const auto& t : tracks_) tracks.push_back(&t);
+  const std::size_t n = CommonSamples(tracks, lost);
+  return n > 0 ? FormationError(spec_, tracks, n - 1) : -1;
+}
+
+core::Status Simulation::Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
+                             const std::function<bool()>& stop) {
+  spacecraft::Formation& f = *f_;
+  const SimTime duration = SimTime::FromSeconds(spec_.duration_s);
+  const std::int64_t t0 = spacecraft::MonotonicNs();
+  auto report = [&](SimTime at) {
+    if (!progress) return;
+    Progress p;
+    p.sim_s = at.seconds();
+    p.duration_s = spec_.duration_s;
+    p.wall_s = static_cast<double>(spacecraft::MonotonicNs() - t0) * 1e-9;
+    p.formation_error_m = LatestFormationError();
+    progress(p);
+  };
+  core::Status status;
+  if (spec_.timing.mode == scenario::TimingSpec::Mode::kLockstep) {
+    mode_ = "lockstep";
+    // In chunks of whole windows, so that window boundaries (and results) do not depend on them.
+    const std::int64_t w = f.window().ns;
+    double period = duration.seconds();
+    if (progress) period = std::min(period, progress_period_s);
+    if (stop) period = std::min(period, 1.0);
+    const std::int64_t chunk = std::max<std::int64_t>(1, SimTime::FromSeconds(period).ns / w) * w;
+    for (SimTime at{0}; at < duration;) {
+      if (stop && stop()) {
+        status = core::Error{"interrupted"};
+        break;
+      }
+      at = SimTime{std::min(duration.ns, at.ns + chunk)};
+      status = f.RunLockstep(at);
+      if (!status.ok()) break;
+      report(at);
+    }
+  } else {
+    mode_ = "realtime";
+    spacecraft::RealtimeReport rep;
+    status = f.RunRealtime(duration, &rep);
+    if (status.ok()) {
+      overruns_ = rep.overruns;
+      lateness_p99_us_ = rep.lateness.p99_us;
+      report(duration);
+    }
+  }
+  wall_s_ = static_cast<double>(spacecraft::MonotonicNs() - t0) * 1e-9;
+  auto fin = Finish();
+  if (!status.ok()) return status;
+  return fin;
+}
+
+ProcessPart Simulation::Collect() const {
+  const spacecraft::Formation& f = *f_;
+  ProcessPart pp;
+  pp.mode = mode_;
+  pp.wall_s = wall_s_;
+  pp.overruns = overruns_;
+  pp.lateness_p99_us = lateness_p99_us_;
+  pp.windows = f.exchange_stats().windows;
+  pp.isc_routed = f.exchange_stats().routed;
+  pp.isc_dropped = f.exchange_stats().dropped;
+  pp.events = lost_events_;
+  const auto clocks = ScenarioClocks(spec_);
+  const SimTime horizon = SimTime::FromSeconds(spec_.duration_s) + SimTime::FromSeconds(1);
+  const int n = f.size();
+  auto& fm = const_cast<spacecraft::Formation&>(f);  // at() is not const
+  for (int i : local_) {
+    const auto& sc = fm.at(i);
+    SpacecraftPart part;
+    part.index = i;
+    SpacecraftSummary& ss = part.summary;
+    ss.name = sc.name();
+    ss.ticks = sc.next_tick();
+    ss.interrupts = sc.interrupts();
+    ss.messages_sent = sc.sent();
+    ss.messages_delivered = sc.delivered();
+    ss.fsw = host_->hosts(i);
+    ss.fsw_missed_interrupts = host_->missed_interrupts(i);
+    for (const auto& e : host_->events(i))
+      part.events.push_back({e.true_ns, sc.name(), e.kind,
+                             fmt::format("{{\"message\": {}}}", telemetry::JsonString(e.message))});
+    std::size_t k = 0;
+    for (const auto& d : created_[static_cast<std::size_t>(i)]) {
+      if (auto* t = dynamic_cast<devices::Thruster*>(d.get()))
+        ss.propellant_used_kg += propellant0_[static_cast<std::size_t>(i)][k++] - t->Propellant(sc.system());
+      for (const auto& e : d->fault_log())
+        part.events.push_back(
+            {e.time.ns, sc.name(), e.started ? "fault_start" : "fault_end",
+             fmt::format("{{\"device\": {}, \"fault\": {}}}", telemetry::JsonString(d->name()),
+                         telemetry::JsonString(devices::FaultKindName(e.kind)))});
+    }
+    // The wall of the room.
+    part.track = tracks_[static_cast<std::size_t>(i)];
+    const auto& tr = part.track;
+    for (std::size_t r = 0; r < tr.p.size(); ++r) {
+      const double radius = std::hypot(tr.p[r].x(), tr.p[r].y());
+      ss.max_radius_m = std::max(ss.max_radius_m, radius);
+      if (spec_.environment.wall_radius_m > 0 && !ss.reached_wall &&
+          radius >= spec_.environment.wall_radius_m) {
+        ss.reached_wall = true;
+        part.events.push_back(
+            {tr.true_ns[r], sc.name(), "wall",
+             fmt::format("{{\"radius_m\": {}, \"wall_radius_m\": {}}}", telemetry::JsonNumber(radius),
+                         telemetry::JsonNumber(spec_.environment.wall_radius_m))});
+      }
+    }
+    // Clock sync from the flight software's telemetry.
+    const auto& t = sc.telemetry();
+    const int valid = Column(t, "fsw.status.clock_valid");
+    const int count = Column(t, "fsw.status.manoeuvres");
+    const int when = Column(t, "fsw.status.manoeuvre_sclk_ns");
+    const std::size_t nt = t.time_columns.size(), nc = t.columns.size();
+    if (valid >= 0) {
+      for (int q = 0; q < n && q < 32; ++q) {
+        const int col = Column(t, fmt::format("fsw.status.clock_offset_{}", q));
+        if (col < 0 || q == i) continue;
+        for (std::size_t r = 0; r < t.rows(); ++r) {
+          const auto bits = static_cast<std::uint32_t>(t.values[r * nc + static_cast<std::size_t>(valid)]);
+          if (!(bits >> q & 1u)) continue;
+          const SimTime at{t.times[r * nt + 1]};
+          const double truth = static_cast<double>(
+              (clocks[static_cast<std::size_t>(q)].Fine(at) - clocks[static_cast<std::size_t>(i)].Fine(at))
+                  .ns);
+          const double err = (t.values[r * nc + static_cast<std::size_t>(col)] - truth) * 1e-9;
+          part.max_offset_estimate_error_s = std::max(part.max_offset_estimate_error_s, std::abs(err));
+          ++part.offset_estimates;
+        }
+      }
+    }
+    if (count >= 0 && when >= 0) {
+      double last = 0;
+      for (std::size_t r = 0; r < t.rows(); ++r) {
+        const double m = t.values[r * nc + static_cast<std::size_t>(count)];
+        if (m <= last) continue;
+        last = m;
+        const SimTime s{static_cast<std::int64_t>(t.values[r * nc + static_cast<std::size_t>(when)])};
+        part.manoeuvre_starts.emplace_back(
+            static_cast<std::int64_t>(m),
+            TrueTimeOfSclk(clocks[static_cast<std::size_t>(i)], s, horizon).seconds());
+      }
+    }
+    // Its own time frame, row by row.
+    part.integrator_error_ns.reserve(t.rows());
+    for (std::size_t r = 0; r < t.rows(); ++r)
+      part.integrator_error_ns.push_back(t.times[r * nt + 3] - t.times[r * nt + 1]);
+    pp.spacecraft.push_back(std::move(part));
+  }
+  return pp;
+}
+
+core::Status Simulation::WriteTelemetry(const fs::path& dir, telemetry::Sha256* digest) const {
+  std::error_code ec;
+  fs::create_directories(dir / "telemetry", ec);
+  if (ec)
+    return core::Error{fmt::format("{}: cannot create: {}", (dir / "telemetry").string(), ec.message())};
+  auto& fm = const_cast<spacecraft::Formation&>(*f_);
+  for (int i : local_) {
+    const auto& sc = fm.at(i);
+    auto w = telemetry::WriteCsv(dir / "telemetry" / (sc.name() + ".csv"), sc.telemetry(), digest);
+    if (!w.ok()) return w;
+  }
+  return {};
+}
+
+RunSummary Summarize(const scenario::FormationSpec& spec, const std::vector<ProcessPart>& processes,
+                     telemetry::EventLog* events) {
+  const std::size_t n = spec.spacecraft.size();
+  std::vector<const SpacecraftPart*> parts(n, nullptr);
+  for (const auto& pp : processes)
+    for (const auto& p : pp.spacecraft)
+      if (p.index >= 0 && static_cast<std::size_t>(p.index) < n && !p.lost &&
+          !parts[static_cast<std::size_t>(p.index)])
+        parts[static_cast<std::size_t>(p.index)] = &p;
+  std::vector<char> lost(n, 0);
+  for (std::size_t i = 0; i < n; ++i) lost[i] = parts[i] == nullptr;
+
+  RunSummary sum;
+  sum.scenario = spec.name;
+  sum.seed = spec.seed;
+  sum.duration_s = spec.duration_s;
+  sum.timing = spacecraft::TimingName(scenario::ToSpacecraftTiming(spec.timing.timing));
+  sum.mode = processes.empty() ? "lockstep" : processes.front().mode;
+  for (const auto& pp : processes) {
+    sum.wall_s = std::max(sum.wall_s, pp.wall_s);
+    sum.overruns += pp.overruns;
+    sum.lateness_p99_us = std::max(sum.lateness_p99_us, pp.lateness_p99_us);
+    sum.windows = std::max(sum.windows, pp.windows);
+    sum.isc_delivered += pp.isc_routed;
+    sum.isc_dropped += pp.isc_dropped;
+  }
+  sum.realtime_factor = sum.wall_s > 0 ? spec.duration_s / sum.wall_s : 0;
+
+  // Spacecraft, their events; one peer_lost per lost spacecraft (the first report of it).
+  std::vector<char> lost_reported(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    SpacecraftSummary ss;
+    if (parts[i]) {
+      ss = parts[i]->summary;
+      if (events)
+        for (const auto& e : parts[i]->events) events->Add(e);
+    } else {
+      ss.name = spec.spacecraft[i].name;
+      ss.lost = true;
+      ss.fsw = !spec.spacecraft[i].fsw.program.empty();
+    }
+    sum.isc_sent += ss.messages_sent;
+    sum.spacecraft.push_back(ss);
+  }
+  for (const auto& pp : processes)
+    for (const auto& e : pp.events) {
+      std::size_t k = 0;
+      while (k < n && spec.spacecraft[k].name != e.spacecraft) ++k;
+      if (k < n && lost_reported[k]) continue;
+      if (k < n) {
+        lost_reported[k] = 1;
+        sum.spacecraft[k].lost = true;  // its process was lost during the run, even if it wrote a part
+      }
+      if (events) events->Add(e);
+    }
+
+  // Formation error.
+  if (spec.formation.present) {
+    sum.formation = true;
+    sum.settling_s = spec.formation.settling_s;
+    std::vector<const Track*> tracks(n, nullptr);
+    for (std::size_t i = 0; i < n; ++i)
+      if (parts[i]) tracks[i] = &parts[i]->track;
+    const std::size_t samples = CommonSamples(tracks, lost);
+    const auto L = static_cast<std::size_t>(spec.formation.leader);
+    double sq = 0;
+    for (std::size_t r = 0; tracks[L] && r < samples; ++r) {
+      if (static_cast<double>(tracks[L]->true_ns[r]) * 1e-9 < spec.formation.settling_s) continue;
+      const double e = FormationError(spec, tracks, r);
+      if (e < 0) continue;
+      sq += e * e;
+      ++sum.formation_samples;
+      sum.formation_max_error_m = std::max(sum.formation_max_error_m, e);
+      sum.formation_final_error_m = e;
+    }
+    if (sum.formation_samples > 0)
+      sum.formation_rms_error_m = std::sqrt(sq / static_cast<double>(sum.formation_samples));
+  }
+
+  // Clock sync.
+  std::map<std::int64_t, std::vector<double>> starts;  // manoeuvre number -> true start times
+  for (const auto* p : parts) {
+    if (!p) continue;
+    sum.max_offset_estimate_error_s =
+        std::max(sum.max_offset_estimate_error_s, p->max_offset_estimate_error_s);
+    sum.offset_estimates += p->offset_estimates;
+    for (const auto& [m, t] : p->manoeuvre_starts) starts[m].push_back(t);
+  }
+  for (const auto& [m, v] : starts) {
+    if (v.size() < 2) continue;
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    sum.event_skew_s = std::max(sum.event_skew_s, *hi - *lo);
+    ++sum.synchronised_events;
+  }
+  // Time frames: every spacecraft's rows are at the same tick indices.
+  std::size_t rows = 0;  // the first spacecraft's
+  for (const auto* p : parts)
+    if (p) {
+      rows = p->integrator_error_ns.size();
+      break;
+    }
+  for (std::size_t r = 0; r < rows; ++r) {
+    double lo = 1e300, hi = -1e300;
+    for (const auto* p : parts) {
+      if (!p || r >= p->integrator_error_ns.size()) continue;
+      const double err = static_cast<double>(p->integrator_error_ns[r]) * 1e-9;
+      sum.max_integrator_time_error_s = std::max(sum.max_integrator_time_error_s, std::abs(err));
+      lo = std::min(lo, err);
+      hi = std::max(hi, err);
+    }
+    if (hi >= lo) sum.integrator_time_spread_s = std::max(sum.integrator_time_spread_s, hi - lo);
+  }
+  return sum;
+}
+
+}  // namespace fast::run

@@ -1,0 +1,131 @@
+// The per-spacecraft part of a run, shared by the embedded run (run.h: every spacecraft in one
+// process) and the per-process run (processes.h: `fast spacecraft`, one spacecraft of a split
+// formation joined to the others over HYDRA).
+//
+// A Simulation builds the formation of a scenario with the spacecraft this process runs (the rest
+// are remote placeholders of the split formation), their devices with the scenario's overrides and
+// faults, the ISC links, the flight-software hosting and the formation samples (root body origins),
+// runs it, and collects what summary.json needs of each local spacecraft as a SpacecraftPart.
+// Summarize turns the parts of every spacecraft (from one process, or merged from the processes'
+// part files) into the RunSummary, so both paths compute every figure with the same code.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/devices/device.h"
+#include "fast/run/fsw_hosting.h"
+#include "fast/run/run.h"
+#include "fast/scenario/scenario.h"
+#include "fast/spacecraft/formation.h"
+#include "fast/spacecraft/isc_links.h"
+#include "fast/telemetry/telemetry.h"
+
+namespace fast::run {
+
+// Root body origins of one spacecraft at the formation samples (every formation_rate tick).
+struct Track {
+  std::vector<std::int64_t> true_ns;
+  std::vector<math::Vec3> p;
+};
+
+// What the summary needs of one spacecraft, computed by the process that ran it.
+struct SpacecraftPart {
+  int index = -1;
+  bool lost = false;  // its process was lost: nothing else here is known
+  SpacecraftSummary summary;
+  std::vector<telemetry::Event> events;  // faults, fsw_lost, wall, peer_lost (as seen by it)
+  Track track;
+  // Clock sync from its flight software's telemetry (-1: nothing reported).
+  double max_offset_estimate_error_s = -1;
+  std::int64_t offset_estimates = 0;
+  std::vector<std::pair<std::int64_t, double>> manoeuvre_starts;  // (manoeuvre number, true start s)
+  // Per telemetry row: integrator time - true time, ns (from memory, or from the CSV in a merge).
+  std::vector<std::int64_t> integrator_error_ns;
+};
+
+// What the summary needs of one process (one formation, split or whole).
+struct ProcessPart {
+  std::string mode = "lockstep";
+  double wall_s = 0;
+  std::int64_t overruns = 0;
+  double lateness_p99_us = 0;
+  std::int64_t windows = 0;
+  std::int64_t isc_routed = 0, isc_dropped = 0;  // messages its exchanges routed or dropped
+  std::vector<SpacecraftPart> spacecraft;        // local ones, by index
+  std::vector<telemetry::Event> events;          // peer_lost: spacecraft of lost peers
+};
+
+struct SimulationOptions {
+  std::vector<int> local;  // spacecraft indices this process runs, ascending; empty: all
+  std::unique_ptr<spacecraft::WindowPeerLink> link;  // needed when some spacecraft is remote
+  int threads = 1;
+  bool realtime_fifo = true;
+  std::int64_t peer_timeout_ns = 10'000'000'000;
+  FswHostOptions fsw;
+  // Called once the spacecraft are built, before they start (test hooks: abort at a tick).
+  std::function<void(spacecraft::Formation&)> on_built;
+};
+
+class Simulation {
+ public:
+  // Builds and starts the formation (split: exchanges the hello with every peer).
+  static core::Result<std::unique_ptr<Simulation>> Build(const scenario::FormationSpec& resolved,
+                                                         SimulationOptions o);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  // Runs to the scenario's duration: lockstep in chunks whole windows long (so neither progress nor
+  // stop checks move a window boundary), or real time (one process only). `stop` is checked between
+  // chunks; true ends the run early and Run returns the error "interrupted".
+  core::Status Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
+                   const std::function<bool()>& stop = {});
+  // Stops the flight software and, split, says done to the peers. Run calls it.
+  core::Status Finish();
+  // The parts of the local spacecraft (after Run).
+  ProcessPart Collect() const;
+  // Writes telemetry/<name>.csv of every local spacecraft, in index order, feeding `digest`.
+  core::Status WriteTelemetry(const std::filesystem::path& dir, telemetry::Sha256* digest) const;
+
+  spacecraft::Formation& formation() { return *f_; }
+  const Track& track(int i) const { return tracks_.at(static_cast<std::size_t>(i)); }
+  const std::vector<int>& local() const { return local_; }
+  // The latest formation error (progress line); < 0 if none.
+  double LatestFormationError() const;
+
+ private:
+  Simulation() = default;
+  scenario::FormationSpec spec_;
+  std::unique_ptr<spacecraft::BoardPositions> positions_;  // light time of the links (outlives f_)
+  std::unique_ptr<spacecraft::Formation> f_;
+  std::vector<int> local_;
+  std::vector<std::vector<std::shared_ptr<devices::Device>>> created_;
+  std::vector<std::vector<double>> propellant0_;
+  std::unique_ptr<FswHost> host_;
+  std::vector<Track> tracks_;
+  std::vector<telemetry::Event> lost_events_;
+  bool has_links_ = false;
+  bool finished_ = false;
+  std::string mode_ = "lockstep";
+  double wall_s_ = 0;
+  std::int64_t overruns_ = 0;
+  double lateness_p99_us_ = 0;
+};
+
+// The summary from the processes' parts (a spacecraft no part holds, or held as lost, is lost) and
+// the event log (every part's events; one peer_lost per lost spacecraft, the first reported).
+// telemetry_sha256 is left to the caller.
+RunSummary Summarize(const scenario::FormationSpec& spec, const std::vector<ProcessPart>& processes,
+                     telemetry::EventLog* events);
+
+// Every spacecraft's simulated clock, from the scenario (Sclk::Fine needs no state).
+std::vector<sclk::Sclk> ScenarioClocks(const scenario::FormationSpec& spec);
+
+}  // namespace fast::run
