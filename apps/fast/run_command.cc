@@ -29,6 +29,7 @@ extern "C" void OnStop(int /*sig*/) {
 void CatchStopSignals() {
   struct sigaction sa {};
   sa.sa_handler = OnStop;
+  sa.sa_flags = SA_RESTART;  // blocking calls go on; the flag is looked at between chunks
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
@@ -197,8 +198,7 @@ int SpacecraftMain(const RunArgs& a) {
     return r.error().message == "interrupted" ? 130 : 1;
   }
   const auto& s = r->spacecraft.at(0);
-  std::fprintf(
-      stderr,
+  std::printf(
       "spacecraft '%s' of %s seed %llu: %lld ticks, %g s simulated in %.3f s wall (%.1fx real time), "
       "%lld windows; telemetry sha256 %s; part %s\n",
       s.name.c_str(), r->scenario.c_str(), static_cast<unsigned long long>(r->seed),

@@ -403,9 +403,12 @@ core::Result<pid_t> Spawn(const std::vector<std::string>& args, const std::vecto
   return pid;
 }
 
-// Processes whose parent is this one that are not `known` (flight software orphaned to us as a
-// subreaper): killed and reaped.
+// As a subreaper (`fast run --processes` is one), processes orphaned to us (flight software of a
+// killed spacecraft process that outlived it): killed and reaped. Called once our own children are
+// reaped, so any child left is such an orphan.
 void KillStrays() {
+  int subreaper = 0;
+  if (::prctl(PR_GET_CHILD_SUBREAPER, &subreaper) != 0 || !subreaper) return;
   const pid_t self = ::getpid();
   std::error_code ec;
   for (const auto& e : fs::directory_iterator("/proc", ec)) {
@@ -485,7 +488,8 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   ho.connect_timeout_ns = p.connect_timeout_ns;
   auto link = spacecraft::ConnectHydraPeers(ho);
   if (!link.ok()) return link.error();
-  std::fprintf(stderr, "spacecraft '%s': %s\n", p.name.c_str(), (*link)->Describe().c_str());
+  std::printf("spacecraft '%s': %s\n", p.name.c_str(), (*link)->Describe().c_str());
+  std::fflush(stdout);
 
   SimulationOptions so;
   so.local = {index};
@@ -607,6 +611,8 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   fs::remove_all(o.out_dir / "parts", ec);
   for (const auto& s : spec.spacecraft) fs::remove(o.out_dir / "telemetry" / (s.name + ".csv"), ec);
   for (const char* f : {"summary.json", "events.jsonl"}) fs::remove(o.out_dir / f, ec);
+  fs::remove_all(o.out_dir / "logs", ec);
+  if (auto s = Ensure(o.out_dir / "logs"); !s.ok()) return s.error();
 
   hydra::ServerOptions so;
   so.listen = "127.0.0.1:0";
@@ -684,14 +690,18 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
         break;
       }
       for (std::size_t eol; (eol = c.buf.find('\n')) != std::string::npos;) {
-        std::istringstream line(c.buf.substr(0, eol));
+        const std::string text = c.buf.substr(0, eol + 1);
         c.buf.erase(0, eol + 1);
+        std::istringstream line(text);
         std::string word;
         double x = 0, y = 0, z = 0;
-        if (line >> word && word == "progress" &&
-            line >> c.sim_s >> c.samples >> c.sample_true_ns >> x >> y >> z) {
-          c.p = math::Vec3(x, y, z);
-          progressed = true;
+        if (line >> word && word == "progress") {
+          if (line >> c.sim_s >> c.samples >> c.sample_true_ns >> x >> y >> z) {
+            c.p = math::Vec3(x, y, z);
+            progressed = true;
+          }
+        } else {  // what it reports (its link, its end): into logs/<name>.log
+          std::ofstream(o.out_dir / "logs" / (c.name + ".log"), std::ios::app) << text;
         }
       }
     }

@@ -11,6 +11,7 @@
 //   parts/<name>.json              its part of the summary (figures, events, the process's windows)
 //   parts/<name>.samples.csv       its root body origin at the formation samples (true_ns,x,y,z)
 //   scenario.resolved.yaml         the scenario as run (the same from every process)
+// (`fast run --processes` also keeps what each process printed in logs/<name>.log.)
 // MergeRun reads every part of a directory and writes summary.json and events.jsonl: the digest is
 // over the telemetry files in spacecraft order, wall-clock column left out, as in the embedded run.
 // A spacecraft without a part (its process was killed) or reported lost by the others is marked
@@ -66,7 +67,8 @@ struct ProcessesOptions {
 // `fast run --processes`: a HYDRA server on loopback (a free port) in this process, one `fast
 // spacecraft` process per spacecraft, each in its own process group (Ctrl-C reaches this process,
 // which forwards it), told to die with this one; waits for them, stops whatever is left of them
-// and their flight-software processes, removes the run's shared-memory objects and merges. o's
+// and (if this process is a child subreaper, as `fast run` makes itself) of their flight-software
+// processes, removes the run's shared-memory objects and merges. o's
 // progress gets the slowest process's simulated time and the formation error. o.stop (SIGINT,
 // SIGTERM) is forwarded to every process as SIGTERM; each stops at its next chunk (a process still
 // running 10 s later is killed) and the run ends with the error "interrupted".

@@ -211,8 +211,10 @@ TEST(Processes, TwoRobotsOneProcessEachGiveTheEmbeddedRunDirectory) {
             std::string::npos);
   ExpectSameRunDirectory(spec, eo.out_dir, out);
   // Each process ran one spacecraft over shm (one host) and wrote its part.
-  EXPECT_NE(o.log.find("spacecraft 'robot1': "), std::string::npos) << o.log;
-  EXPECT_NE(o.log.find("over shm"), std::string::npos) << o.log;
+  const std::string log = Slurp(out / "logs/robot1.log");
+  EXPECT_NE(log.find("spacecraft 'robot1': process 0 of 2 "), std::string::npos) << log;
+  EXPECT_NE(log.find("over shm"), std::string::npos) << log;
+  EXPECT_NE(log.find("spacecraft 'robot1' of two-robots seed 11: 4001 ticks"), std::string::npos) << log;
   EXPECT_TRUE(fs::exists(out / "parts/robot2.json"));
   ExpectNothingLeft(o.pid, out);
   std::printf(
