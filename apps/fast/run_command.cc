@@ -5,6 +5,7 @@
 #include <sys/prctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "fast/run/processes.h"
 #include "fast/run/run.h"
@@ -218,6 +220,74 @@ int MergeMain(const std::string& dir) {
   return 0;
 }
 
+// One word for bash (single quotes).
+std::string Quote(const std::string& w) {
+  if (!w.empty() &&
+      w.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./:=,@") ==
+          std::string::npos)
+    return w;
+  std::string q = "'";
+  for (char c : w) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+struct LaunchArgs {
+  RunArgs run;
+  std::vector<std::string> hosts;  // spacecraft i on hosts[i % n]; "local" or none: this host
+};
+
+// `fast launch`: a bash script that runs the scenario over several hosts by ssh (fast server here,
+// one fast spacecraft per spacecraft on its host), gathers the parts and merges them.
+int LaunchMain(const LaunchArgs& l) {
+  const RunArgs& a = l.run;
+  auto spec = Load(a.scenario);
+  if (!spec.ok()) {
+    std::fprintf(stderr, "%s\n", spec.error().message.c_str());
+    return 2;
+  }
+  std::error_code ec;
+  const std::string cwd = std::filesystem::current_path(ec).string();
+  const std::string scen = std::filesystem::absolute(a.scenario).string();
+  const std::string out = std::filesystem::absolute(a.out.empty() ? std::filesystem::path("runs") / spec->name
+                                                                  : std::filesystem::path(a.out))
+                              .string();
+  const std::string run = a.run.empty() ? spec->name : a.run;
+  std::string common = fmt::format("--server {} --out {} --run {}", Quote(a.server), Quote(out), Quote(run));
+  if (a.duration > 0) common += fmt::format(" --duration {}", a.duration);
+  if (a.seed >= 0) common += fmt::format(" --seed {}", a.seed);
+  if (!a.timing.empty()) common += " --timing " + a.timing;
+  if (a.fsw_processes) common += " --fsw-processes";
+  std::string s = fmt::format(
+      "#!/usr/bin/env bash\n"
+      "# Written by fast launch: scenario '{}' ({} spacecraft), one `fast spacecraft` per spacecraft\n"
+      "# joined by the HYDRA server at {}, started here (this host must be reachable there).\n"
+      "# Every host needs this build and the scenario and vehicle files at the same paths; set FAST to\n"
+      "# the fast executable if it is elsewhere on them.\n"
+      "set -uo pipefail\nFAST=${{FAST:-{}}}\ncd {}\n"
+      "\"$FAST\" server --listen {} --pps-period-ms 0 & server=$!\n"
+      "trap 'kill $server 2>/dev/null' EXIT\nsleep 1\npids=()\n",
+      spec->name, spec->spacecraft.size(), a.server, Quote(SelfExe()), Quote(cwd), Quote(a.server));
+  std::vector<std::string> remote;
+  for (std::size_t i = 0; i < spec->spacecraft.size(); ++i) {
+    const std::string host = l.hosts.empty() ? "local" : l.hosts[i % l.hosts.size()];
+    const std::string cmd = fmt::format("\"$FAST\" spacecraft {} --name {} {}", Quote(scen),
+                                        Quote(spec->spacecraft[i].name), common);
+    if (host == "local") {
+      s += cmd + " & pids+=($!)\n";
+    } else {
+      s += fmt::format("ssh {} \"cd {} && $FAST spacecraft {} --name {} {}\" & pids+=($!)\n", Quote(host),
+                       Quote(cwd), Quote(scen), Quote(spec->spacecraft[i].name), common);
+      if (std::find(remote.begin(), remote.end(), host) == remote.end()) remote.push_back(host);
+    }
+  }
+  s += "status=0\nfor p in \"${pids[@]}\"; do wait \"$p\" || status=1; done\n";
+  s += fmt::format("mkdir -p {}\n", Quote(out));
+  for (const auto& h : remote) s += fmt::format("rsync -a {}:{}/ {}/\n", Quote(h), Quote(out), Quote(out));
+  s += fmt::format("\"$FAST\" merge {} || status=1\nexit $status\n", Quote(out));
+  std::printf("%s", s.c_str());
+  return 0;
+}
+
 void AddScenarioOptions(CLI::App* cmd, RunArgs& a) {
   cmd->add_option("scenario", a.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", a.out, "Run directory (default runs/<scenario name>)");
@@ -266,6 +336,17 @@ void AddRunCommand(CLI::App& app) {
   sc->add_option("--progress-lines", s->progress_lines,
                  "Print 'progress' lines every this many simulated seconds (for fast run --processes)");
   sc->callback([s] { std::exit(SpacecraftMain(*s)); });
+
+  auto l = std::make_shared<LaunchArgs>();
+  CLI::App* launch = app.add_subcommand(
+      "launch", "Print a bash script that runs a scenario over several hosts (ssh) and merges the parts");
+  AddScenarioOptions(launch, l->run);
+  launch->add_option("--server", l->run.server, "HYDRA server address the hosts reach (this host)")
+      ->required();
+  launch->add_option("--hosts", l->hosts, "Host of each spacecraft in order, cycled (local: this host)")
+      ->delimiter(',');
+  launch->add_option("--run", l->run.run, "Run name (default: the scenario's name)");
+  launch->callback([l] { std::exit(LaunchMain(*l)); });
 
   auto dir = std::make_shared<std::string>();
   CLI::App* merge = app.add_subcommand(

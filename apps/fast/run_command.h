@@ -4,6 +4,8 @@
 // `fast spacecraft SCENARIO.yaml --name N --server HOST:PORT [--out DIR] [--duration S] [--seed N]
 // [--fsw-processes] [--run NAME]`: one spacecraft of a run over several processes or hosts.
 // `fast merge DIR`: summary.json and events.jsonl from the spacecraft processes' parts in DIR.
+// `fast launch SCENARIO.yaml --server HOST:PORT [--hosts H1,H2,...] [--out DIR]`: prints a bash
+// script that starts the server here and each spacecraft on its host (ssh), gathers and merges.
 #pragma once
 
 #include <CLI/CLI.hpp>

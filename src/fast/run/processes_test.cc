@@ -6,10 +6,13 @@
 // network namespaces joined by a veth pair (dds between them); it needs root.
 #include "fast/run/processes.h"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -327,6 +330,37 @@ TEST(Processes, CtrlCStopsEveryProcessAndRemovesTheBlocks) {
   EXPECT_FALSE(fs::exists(out / "summary.json"));
   ExpectNothingLeft(pid, out);
   fs::remove_all(out);
+}
+
+// `fast launch` for this host alone: the script starts the server and the processes and merges.
+TEST(Processes, ALaunchScriptForThisHostGivesTheEmbeddedRunDirectory) {
+  const auto spec = Load("two_robots.yaml");
+  RunOptions eo;
+  eo.out_dir = Dir("launch_embedded");
+  ASSERT_TRUE(fast::run::Run(spec, eo).ok());
+  // A free port (the kernel's pick, released for the script's server).
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const int port = ntohs(addr.sin_port);
+  ::close(fd);
+  const fs::path out = Dir("launch");
+  const fs::path script = out.string() + ".sh";
+  Proc gen({FAST_EXECUTABLE, "launch", Testdata("two_robots.yaml"), "--server",
+            "127.0.0.1:" + std::to_string(port), "--out", out.string(), "--run",
+            "launch" + std::to_string(::getpid())},
+           script);
+  ASSERT_EQ(gen.Wait(10000), 0) << gen.Log();
+  Proc run({"bash", script.string()}, out.string() + ".log");
+  ASSERT_EQ(run.Wait(40000), 0) << run.Log() << "\nscript:\n" << Slurp(script);
+  ExpectSameRunDirectory(spec, eo.out_dir, out);
+  EXPECT_TRUE(ProcessesWith(out.string()).empty()) << Join(ProcessesWith(out.string()));
+  for (const auto& d : {eo.out_dir, out}) fs::remove_all(d);
+  for (const auto& f : {script, fs::path(out.string() + ".log")}) fs::remove(f);
 }
 
 // ---- several hosts: network namespaces ----
