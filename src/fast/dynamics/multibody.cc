@@ -294,10 +294,16 @@ void ApplyLoads(const Model& m, const State& s, const Loads& loads, Workspace& w
     const Body& b = m.body(nd.body);
     BodyScratch& w = ws.body[nd.body];
     const Transform T_BN = DeformedNode(nd, b, s);
-    const Mat3 R_NW = (w.T_WB.R * T_BN.R).transpose();
     Vec6 total = wn;
-    total.head<3>() += T_BN.R.transpose() * wb.head<3>() + R_NW * ww.head<3>();
-    total.tail<3>() += T_BN.R.transpose() * wb.tail<3>() + R_NW * ww.tail<3>();
+    if (!wb.isZero(0)) {
+      total.head<3>() += T_BN.R.transpose() * wb.head<3>();
+      total.tail<3>() += T_BN.R.transpose() * wb.tail<3>();
+    }
+    if (!ww.isZero(0)) {
+      const Mat3 R_NW = (w.T_WB.R * T_BN.R).transpose();
+      total.head<3>() += R_NW * ww.head<3>();
+      total.tail<3>() += R_NW * ww.tail<3>();
+    }
     ws.node_wrench_N[k] = total;
     w.f_ext += T_BN.ForceToParent(total);
     if (nd.flexible) {
@@ -404,6 +410,20 @@ Transform NodePose(const Model& m, const Workspace& ws, const State& s, int node
 }
 
 Vec3 NodeAngularVelocity(const Model& m, const Workspace& ws, const State& s, int node, Frame frame) {
+  const Node& nd = m.node(node);
+  if (!nd.flexible) {
+    // A rigid node turns with its body: w_N = R_BN^T w_B (what NodeKin gives, without the rest).
+    const BodyScratch& w = ws.body[nd.body];
+    const Vec3 w_B = w.V.head<3>();
+    switch (frame) {
+      case Frame::kNode:
+        return nd.T_BN.R.transpose() * w_B;
+      case Frame::kBody:
+        return w_B;
+      case Frame::kInertial:
+        return w.T_WB.R * w_B;
+    }
+  }
   const NodeFrames f = NodeKin(m, ws, s, node);
   return Express(f, f.V_N.head<3>(), frame);
 }

@@ -47,6 +47,11 @@ void Spacecraft::On(Phase phase, std::function<void(TickContext&)> f) {
   callbacks_[static_cast<int>(phase)].push_back(std::move(f));
 }
 
+void Spacecraft::ReserveTelemetry(std::size_t rows) {
+  telemetry_.times.reserve(rows * telemetry_.time_columns.size());
+  telemetry_.values.reserve(rows * telemetry_.columns.size());
+}
+
 core::Status Spacecraft::Start() {
   if (started_) return core::Error{fmt::format("spacecraft '{}': Start called twice", o_.name)};
   started_ = true;

@@ -139,6 +139,8 @@ class Spacecraft {
 
   const Telemetry& telemetry() const { return telemetry_; }
   Telemetry& telemetry() { return telemetry_; }
+  // Makes room for this many telemetry rows (after Start), so a long run does not regrow them.
+  void ReserveTelemetry(std::size_t rows);
   // Counts.
   std::int64_t interrupts() const { return interrupts_; }
   std::int64_t delivered() const { return delivered_; }
