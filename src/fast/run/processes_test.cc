@@ -416,6 +416,9 @@ class Namespaces {
 };
 
 TEST(Processes, TwoHostsInNetworkNamespacesOverDdsGiveTheEmbeddedDigest) {
+#if defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "libddsc is not built with ThreadSanitizer; its internal atomics read as races";
+#endif
   if (::geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces (ip netns add)";
   if (std::system("ip netns list >/dev/null 2>&1") != 0) GTEST_SKIP() << "no ip command with netns support";
   Namespaces ns;
