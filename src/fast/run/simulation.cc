@@ -192,6 +192,11 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
   }
   auto started = f.Start();
   if (!started.ok()) return started.error();
+  // Room for the whole run's telemetry, so a long run does not regrow (and copy) it.
+  const auto rows =
+      static_cast<std::size_t>(duration.ns / (core::kTick.ns * spec.telemetry.rate_divider)) + 2;
+  for (int i = 0; i < f.size(); ++i)
+    if (f.is_local(i)) f.at(i).ReserveTelemetry(rows);
   return sim;
 }
 
