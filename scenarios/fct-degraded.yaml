@@ -16,6 +16,7 @@ description: FCT three-robot formation with ISC losses and an outage, drifting c
 duration_s: 1800
 seed: 2006
 environment: {kind: uniform, wall_radius_m: 6.095}
+integrator: {method: euler}         # as scenarios/fct.yaml
 timing:
   mode: lockstep
   timing: local

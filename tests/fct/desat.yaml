@@ -7,6 +7,7 @@ duration_s: 200
 seed: 6
 environment: {kind: uniform, wall_radius_m: 6.095}
 timing: {mode: lockstep, timing: local, rti_rate_hz: 20, pps: {enabled: true, period_s: 1}}
+integrator: {method: euler}
 spacecraft:
   - name: robot1
     vehicle: ../../vehicles/fct_robot.yaml

@@ -43,7 +43,7 @@ RunSummary RunScenario(const std::string& file, const fs::path& out, double dura
   if (!spec.ok()) return {};
   fast::run::RunOptions o;
   o.out_dir = out;
-  o.threads = 2;
+  o.threads = 1;  // one worker: the fastest for three robots on 3 ms windows (README figures)
   if (duration_s > 0) o.duration_s = duration_s;
   auto r = fast::run::Run(*spec, o);
   EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error().message);
@@ -52,12 +52,15 @@ RunSummary RunScenario(const std::string& file, const fs::path& out, double dura
 }
 
 void Print(const char* what, const RunSummary& s) {
-  std::printf("[measured] %s: %.0f s in %.1f s (%.0fx); formation rms %.4f max %.4f final %.4f m; clock "
-              "estimates worst %.1f us (%lld rows); manoeuvre start spread %.1f us (%lld)\n",
-              what, s.duration_s, s.wall_s, s.realtime_factor, s.formation_rms_error_m,
-              s.formation_max_error_m, s.formation_final_error_m, s.max_offset_estimate_error_s * 1e6,
-              static_cast<long long>(s.offset_estimates), s.event_skew_s * 1e6,
-              static_cast<long long>(s.synchronised_events));
+  std::printf("[measured] %s: %.0f s in %.1f s (%.0fx); formation rms %.4f max %.4f final %.4f m\n", what,
+              s.duration_s, s.wall_s, s.realtime_factor, s.formation_rms_error_m, s.formation_max_error_m,
+              s.formation_final_error_m);
+  if (s.offset_estimates > 0)
+    std::printf("[measured]   clock-offset estimates: worst error %.1f us over %lld rows\n",
+                s.max_offset_estimate_error_s * 1e6, static_cast<long long>(s.offset_estimates));
+  if (s.synchronised_events > 0)
+    std::printf("[measured]   manoeuvre starts: spread %.1f us in true time (%lld manoeuvres)\n",
+                s.event_skew_s * 1e6, static_cast<long long>(s.synchronised_events));
   for (const auto& sc : s.spacecraft)
     std::printf("[measured]   %s: propellant %.4f kg, max radius %.3f m, missed interrupts %lld\n",
                 sc.name.c_str(), sc.propellant_used_kg, sc.max_radius_m,
@@ -224,6 +227,32 @@ TEST(FctDesaturation, WheelMomentumIsDumpedWithThePlatformLevelAndTheRobotOnItsS
               "position within %.2f mm, %.1f g of air\n",
               last[static_cast<std::size_t>(wx)], last[static_cast<std::size_t>(wz)], tilt * 1e3, off * 1e3,
               s.spacecraft[0].propellant_used_kg * 1e3);
+}
+
+TEST(FctSafeMode, ARobotPastFiveMetresStopsThereInSafeMode) {
+  const fs::path out = Dir("wall");
+  const RunSummary s = RunScenario(FCT_TESTDATA "/wall.yaml", out);
+  ASSERT_EQ(s.spacecraft.size(), 1u);
+  const Csv t = ReadCsv(out / "telemetry" / "robot1.csv");
+  const int mode = t.Col("fsw.status.mode"), x = t.Col("q0"), y = t.Col("q1"), tn = t.Col("true_ns");
+  ASSERT_TRUE(mode >= 0 && x >= 0 && y >= 0 && tn >= 0);
+  ASSERT_FALSE(t.rows.empty());
+  double safe_at = -1;
+  for (const auto& r : t.rows) {
+    const bool safe = r[static_cast<std::size_t>(mode)] == 3;
+    if (safe && safe_at < 0) safe_at = r[static_cast<std::size_t>(tn)] * 1e-9;
+    if (safe_at >= 0) {
+      EXPECT_TRUE(safe) << "safe mode is kept";
+    }
+  }
+  const auto& last = t.rows.back();
+  const double r_end = std::hypot(last[static_cast<std::size_t>(x)], last[static_cast<std::size_t>(y)]);
+  EXPECT_GT(safe_at, 0);
+  EXPECT_LT(s.spacecraft[0].max_radius_m, 5.05);
+  EXPECT_GT(s.spacecraft[0].max_radius_m, 5.0);
+  EXPECT_FALSE(s.spacecraft[0].reached_wall);
+  std::printf("[measured] safe mode from %.1f s; farthest %.4f m, at the end %.4f m from the centre\n", safe_at,
+              s.spacecraft[0].max_radius_m, r_end);
 }
 
 }  // namespace
