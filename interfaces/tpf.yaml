@@ -88,6 +88,22 @@ blocks:
       - {name: tick, offset: 16, type: i64, map: tick}         # simulation tick of the sample
       - {name: sclk_ns, offset: 24, type: i64, map: sclk_ns}   # SCLK time tag, ns
       - {name: path, offset: 32, type: f64, map: path_m}
+  # Beam tracker (collector only): the angle tracker on the metrology beam, bearing of the
+  # combiner's beam port in the metrology node's axes (+z along the beam) and a coarse range.
+  - name: beam_tracker
+    kind: sensor
+    device: beam_tracker
+    optional: true
+    offset: 0x02c0
+    size: 64
+    fields:
+      - {name: count, offset: 8, type: u32, map: count}        # samples published
+      - {name: tick, offset: 16, type: i64, map: tick}         # simulation tick of the sample
+      - {name: sclk_ns, offset: 24, type: i64, map: sclk_ns}   # SCLK time tag, ns
+      - {name: range, offset: 32, type: f64, map: range_m}
+      - {name: bearing_x, offset: 40, type: f64, map: bearing.x}
+      - {name: bearing_y, offset: 48, type: f64, map: bearing.y}
+      - {name: bearing_z, offset: 56, type: f64, map: bearing.z}
   # Wheel tachometers, rad/s relative to the body.
   - name: wheel_tach
     kind: sensor
@@ -167,3 +183,42 @@ blocks:
       - {name: t16_mode, offset: 248, type: u32, device: t16, map: mode}
       - {name: t16_seq, offset: 252, type: u32, device: t16, map: seq}
       - {name: t16_pulse_us, offset: 256, type: u32, lsb: 1.0e-6, device: t16, map: pulse_width_s}
+  # The formation flight software's own telemetry (kind telemetry: written by the FSW,
+  # fsw/apps/tpf_formation, recorded by the simulator as fsw.status.<field> columns). Positions
+  # are relative to the leader (the combiner), inertial axes.
+  - name: status
+    kind: telemetry
+    offset: 0x0600
+    size: 256
+    fields:
+      - {name: mode, offset: 8, type: u32, map: mode}                      # 0 waiting, 1 coarse, 2 fine (metrology), 3 leader, 4 coasting
+      - {name: step, offset: 12, type: u32, map: step}                     # manoeuvres of the plan started
+      - {name: pos_x, offset: 16, type: f64, map: position_m.x}            # estimated p_self - p_leader, m
+      - {name: pos_y, offset: 24, type: f64, map: position_m.y}
+      - {name: pos_z, offset: 32, type: f64, map: position_m.z}
+      - {name: vel_x, offset: 40, type: f64, map: velocity_m_s.x}          # its rate, m/s
+      - {name: vel_y, offset: 48, type: f64, map: velocity_m_s.y}
+      - {name: vel_z, offset: 56, type: f64, map: velocity_m_s.z}
+      - {name: ref_x, offset: 64, type: f64, map: reference_m.x}           # reference p_self - p_leader, m
+      - {name: ref_y, offset: 72, type: f64, map: reference_m.y}
+      - {name: ref_z, offset: 80, type: f64, map: reference_m.z}
+      - {name: theta, offset: 88, type: f64, map: array_angle_rad}         # the plan's array angle
+      - {name: plan_time, offset: 96, type: f64, map: formation_time_s}    # the time the plan runs on
+      - {name: yaw_ref, offset: 104, type: f64, map: yaw_reference_rad}    # attitude reference yaw
+      - {name: att_err, offset: 112, type: f64, map: attitude_error_rad}   # |estimate vs reference|
+      - {name: clock_offset_0, offset: 120, type: i64, map: clock_offset_ns.0}  # spacecraft K's SCLK - own SCLK, ns
+      - {name: clock_offset_1, offset: 128, type: i64, map: clock_offset_ns.1}  # (a collector estimates the leader's)
+      - {name: clock_offset_2, offset: 136, type: i64, map: clock_offset_ns.2}
+      - {name: clock_offset_3, offset: 144, type: i64, map: clock_offset_ns.3}
+      - {name: clock_offset_4, offset: 152, type: i64, map: clock_offset_ns.4}
+      - {name: clock_valid, offset: 160, type: u32, map: clock_valid}          # bit K: clock_offset_K is valid
+      - {name: manoeuvres, offset: 164, type: u32, map: manoeuvres}            # manoeuvres started
+      - {name: manoeuvre_sclk_ns, offset: 168, type: i64, map: manoeuvre_start_sclk_ns}  # own SCLK of the last start
+      - {name: clock_drift_ppm, offset: 176, type: f64, map: clock_drift_ppm}  # rate of the leader's offset
+      - {name: sync_rtt, offset: 184, type: i64, map: round_trip_ns}           # last sync round trip
+      - {name: isc_received, offset: 192, type: u32, map: isc_received}
+      - {name: isc_sent, offset: 196, type: u32, map: isc_sent}
+      - {name: fine_count, offset: 200, type: u32, map: fine_measurements}     # metrology fixes used
+      - {name: wheel_momentum, offset: 208, type: f64, map: wheel_momentum_N_m_s}  # |net wheel momentum|
+      - {name: impulse, offset: 216, type: f64, map: impulse_N_s}              # thruster impulse commanded
+      - {name: thrust, offset: 224, type: f64, map: thrust_N}                  # |mean thruster force| this period

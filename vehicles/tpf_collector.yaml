@@ -103,3 +103,13 @@ devices:
   # Optical metrology along the beam to the combiner: 1 kHz, 5 nm (assumed: laser metrology of
   # interferometer paths is nm class). Off here: a scenario names the combiner and its port node.
   - {name: metrology, kind: optical_metrology, node: metrology, enabled: false, rate_hz: 1000, target_node: beam_port_px, noise_nm: 5}
+
+  # Beam tracker: the angle tracker (quad cell) on the metrology beam, giving the bearing of the
+  # combiner's beam port in the metrology node's axes (+z along the beam); with the metrology's
+  # path along the beam it fixes the full relative position (fsw/apps/tpf_formation). Assumed:
+  # 1 arcsec (4.85e-6 rad) 1 sigma per axis, 4x better than the observation mode's 0.067 arcmin
+  # bearing knowledge, as a quad cell on a nm-class metrology beam can be; a 5 deg half-angle
+  # field (the hand-off mode's 10 deg cone); 1 mm range (time of flight; the flight software
+  # takes the range from the metrology path); 10 Hz, the control rate. Off here: a scenario names
+  # the combiner and its port node.
+  - {name: beam_tracker, kind: relative_sensor, node: metrology, enabled: false, rate_hz: 10, target_node: beam_port_px, range_noise_m: 0.001, bearing_noise_rad: 4.85e-6, fov_half_angle_deg: 5, max_range_m: 1000}
