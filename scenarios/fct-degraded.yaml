@@ -3,14 +3,15 @@
 #   - ISC: 20 % of the messages lost at random on every link, and a 20 s radio outage from 470 s
 #     (the 480 s clock-sync burst and the first 5 s of the reconfiguration's command window, which
 #     opens 15 s before its start at 500 s, fall in it);
-#   - clocks at -80, 0 and +80 ppm, each 10 ms (and more) off (the rate estimate matters: 160 ppm
-#     between the followers is 3.2 ms per 20 s sync period);
+#   - clocks at -80 (the leader), 0 and +80 ppm, 10 to 30 ms apart (the rate estimate matters:
+#     robot3 gains 160 ppm on the leader, 3.2 ms per 20 s sync period);
 #   - robot2's thruster t01 (one of its +y pair and a yaw couple) down to 60 % thrust from 450 s;
 #   - gyro bias steps on robot3 (300 s, during the rotation) and robot1 (600 s, during the
 #     reconfiguration).
 # Delay bursts (+100 ms for a while) cannot be written in the scenario schema: an ISC link has one
 # fixed delay with Gaussian jitter, dropout windows and loss models, but no time-varying delay.
-# The flight software's round-trip gate against them is exercised by tests/fct (fct_clock_test).
+# The flight software's round-trip gate against them is tested on synthetic round trips in
+# tests/fct (fct_fsw_test, FctClock.*).
 name: fct-degraded
 description: FCT three-robot formation with ISC losses and an outage, drifting clocks, a weak thruster and gyro bias steps
 duration_s: 1800
