@@ -309,7 +309,9 @@ void AddRunCommand(CLI::App& app) {
   AddScenarioOptions(cmd, *a);
   cmd->add_option("--mode", a->mode, "lockstep | realtime (default: the scenario's)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
-  cmd->add_option("--threads", a->threads, "Lockstep worker threads (default: one per core)")
+  cmd->add_option(
+         "--threads", a->threads,
+         "Worker threads (default: lockstep one per 8 spacecraft up to one per core; real time one per core)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--processes", a->processes,
                 "One process per spacecraft (fast spacecraft) joined by a HYDRA server on loopback, as on "

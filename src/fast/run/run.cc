@@ -27,8 +27,14 @@ scenario::FormationSpec Resolve(const scenario::FormationSpec& spec, const RunOp
 core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions& o) {
   const scenario::FormationSpec spec = Resolve(in, o);
   SimulationOptions so;
-  so.threads =
-      o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // Lockstep hands each window (a few ticks) to the workers: for a few spacecraft the hand-over
+  // costs more than a second core gives (fct.yaml's 3 ms windows: 121x on one worker, 88x on two),
+  // so by default a worker per 8 spacecraft, up to one per core. Real time: one per core.
+  const int lockstep_workers = std::clamp(static_cast<int>((spec.spacecraft.size() + 7) / 8), 1, cores);
+  so.threads = o.threads > 0                                               ? o.threads
+               : spec.timing.mode == scenario::TimingSpec::Mode::kLockstep ? lockstep_workers
+                                                                           : cores;
   so.realtime_fifo = o.realtime_fifo;
   so.fsw.run_id = fmt::format("r{}", ::getpid());
   so.fsw.interfaces_dir = o.interfaces_dir;

@@ -29,7 +29,8 @@ struct RunOptions {
   std::optional<std::uint64_t> seed;
   std::optional<scenario::TimingSpec::Mode> mode;
   std::optional<scenario::TimingSpec::Timing> timing;
-  int threads = 0;  // lockstep worker threads; 0: one per core
+  int threads =
+      0;  // worker threads; 0: lockstep one per 8 spacecraft (up to one per core), real time one per core
   bool realtime_fifo = true;
   // Flight software: an executable that hosts a program as `EXE fsw PROGRAM ARGS...` (the `fast`
   // binary), needed for `fsw.host: process` and fsw_processes; every program as a process.
