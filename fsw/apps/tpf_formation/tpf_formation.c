@@ -63,7 +63,7 @@ typedef struct {
   /* vehicle data (the flight software's copy; defaults by role) */
   double mass, com[3], inertia[3];
   double rcs_arm, rcs_z, thrust, valve_extra_s, min_on_s;
-  double wheel_inertia, wheel_max_torque, wheel_bias;
+  double wheel_inertia, wheel_max_torque, wheel_bias, wheel_viscous, wheel_coulomb;
   double st_roll_deg;
   double metrology_node[3], port[3], acq_node[3], acq_target[3];
   /* tuning */
@@ -183,6 +183,8 @@ static const numeric_option kNumeric[] = {
     OPT("wheel-inertia-kg-m2", wheel_inertia, 1),
     OPT("wheel-max-torque-n-m", wheel_max_torque, 1),
     OPT("wheel-bias-rad-s", wheel_bias, 1),
+    OPT("wheel-viscous-n-m-s", wheel_viscous, 1),
+    OPT("wheel-coulomb-n-m", wheel_coulomb, 1),
     OPT("star-tracker-roll-deg", st_roll_deg, 1),
     OPT("metrology-node-m", metrology_node, 3),
     OPT("port-m", port, 3),
@@ -330,6 +332,8 @@ static int parse_args(int argc, char** argv, config* c) {
   set_default(&c->wheel_inertia, 0.08);
   set_default(&c->wheel_max_torque, 0.2);
   set_default(&c->wheel_bias, 100);
+  set_default(&c->wheel_viscous, 2.0e-5);
+  set_default(&c->wheel_coulomb, 0.005);
   set_default(&c->st_roll_deg, 30);
   set_default3(c->metrology_node, 1.1, 0, 0.3);
   if (c->port[0] == UNSET) {
@@ -452,7 +456,7 @@ int tpf_formation_main(int argc, char** argv) {
     int64_t sclk, tick, plan_ns;
     double dt, t_plan, w[3], qws[2][4], theta = 0, ref[3] = {0, 0, 0};
     double yaw, yaw_p, yaw_m, yaw_rate, yaw_acc, hw[3], att_err = 0, F_avg[3] = {0, 0, 0};
-    double tau_avg[3] = {0, 0, 0}, fcmd = 0, vref[3] = {0, 0, 0};
+    double tau_avg[3] = {0, 0, 0}, tau_thr[3] = {0, 0, 0}, fcmd = 0, vref[3] = {0, 0, 0};
     int have[2] = {0, 0}, got_fine = 0, got_coarse = 0, started = 0, met_fresh = 0;
     double z_fine[3], z_coarse[3], R_coarse[3][3];
     if (s == FSW_STOP) break;
@@ -677,7 +681,7 @@ int tpf_formation_main(int argc, char** argv) {
         tf_v_scale(F_W, a, c.mass);
         tf_q_irot(F_B, att.q, F_W);
         tf_v_scale(tau_unload, hw, -1.0 / c.unload_s);
-        (void)tf_rcs_allocate(&rcs, F_B, tau_unload, u);
+        tf_v_scale(tau_thr, tau_unload, tf_rcs_allocate(&rcs, F_B, tau_unload, u));
         tf_rcs_modulate(&rcs, u, on, F_avg, tau_avg);
         fcmd = tf_v_norm(F_avg);
         for (j = 0; j < 16; ++j) {
@@ -703,7 +707,7 @@ int tpf_formation_main(int argc, char** argv) {
        * is the formation's origin). */
       double zero[3] = {0, 0, 0}, tau_unload[3], u[8], on[16];
       tf_v_scale(tau_unload, hw, -1.0 / c.unload_s);
-      (void)tf_rcs_allocate(&rcs, zero, tau_unload, u);
+      tf_v_scale(tau_thr, tau_unload, tf_rcs_allocate(&rcs, zero, tau_unload, u));
       tf_rcs_modulate(&rcs, u, on, F_avg, tau_avg);
       for (j = 0; j < 16; ++j) {
         if (on[j] <= 0) continue;
@@ -733,15 +737,25 @@ int tpf_formation_main(int argc, char** argv) {
       tf_q_irot(ar_B, att.q, ar_W);
       tf_v_sub(we, att.w, wr_B);
       for (j = 0; j < 3; ++j) tau[j] = c.inertia[j] * (-kp * e[j] - kd * we[j] + ar_B[j]);
-      /* Gyroscopic terms w x (I w + h) and the thrusters' torque of the period fed forward. */
+      /* Gyroscopic terms w x (I w + h) and the torque asked of the thrusters (unloading) fed
+       * forward. Not the torque of this period's pulses: the modulator spreads a zero-torque
+       * force over pulses of different periods, whose torques average out within a few periods
+       * (0.05 arcsec of attitude each); feeding them forward would saturate the wheels. */
       for (j = 0; j < 3; ++j) Iw[j] = c.inertia[j] * att.w[j];
       tf_v_add(hsum, Iw, hw);
       tf_v_cross(gyro, att.w, hsum);
-      for (j = 0; j < 3; ++j) tau[j] += gyro[j] - tau_avg[j];
+      for (j = 0; j < 3; ++j) tau[j] += gyro[j] - tau_thr[j];
       /* Null-space speed (zero net momentum): hold (1,-1,1,-1)/2 . speed at 2 bias. */
       null_t = c.null_gain * c.wheel_inertia *
                (2 * c.wheel_bias - 0.5 * (speed[0] - speed[1] + speed[2] - speed[3]));
       tf_wheel_commands(tau, null_t, c.wheel_max_torque, tq);
+      /* Bearing friction fed forward (the vehicle's viscous and Coulomb figures). */
+      for (j = 0; j < 4; ++j) {
+        double f = c.wheel_viscous * speed[j] + c.wheel_coulomb * tanh(speed[j] / 0.01);
+        tq[j] += f;
+        if (tq[j] > c.wheel_max_torque) tq[j] = c.wheel_max_torque;
+        if (tq[j] < -c.wheel_max_torque) tq[j] = -c.wheel_max_torque;
+      }
       tpf_wheels_set_rw1_torque(wheels, tq[0]);
       tpf_wheels_set_rw2_torque(wheels, tq[1]);
       tpf_wheels_set_rw3_torque(wheels, tq[2]);
