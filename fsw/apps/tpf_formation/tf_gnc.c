@@ -330,7 +330,9 @@ void tf_kf_predict(tf_kf* k, const double accel[3], double dt) {
     P[m + 3][m] += q * dt * dt / 2.0;
     P[m + 3][m + 3] += q * dt;
   }
-  memcpy(k->P, P, sizeof P);
+  /* element by element: GCC 12 at -O3 misreads a memcpy of the 2-D array (-Wstringop-overflow) */
+  for (i = 0; i < 6; ++i)
+    for (j = 0; j < 6; ++j) k->P[i][j] = P[i][j];
 }
 
 double tf_kf_update(tf_kf* k, const double z[3], double Rm[3][3]) {
