@@ -240,10 +240,4 @@ const std::vector<FswEvent>& FswHost::events(int i) const {
   return e ? e->events : kNone;
 }
 
-const std::vector<std::string>& FswHost::args(int i) const {
-  static const std::vector<std::string> kNone;
-  const auto& e = entries_.at(static_cast<std::size_t>(i));
-  return e ? e->args : kNone;
-}
-
 }  // namespace fast::run

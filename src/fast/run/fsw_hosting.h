@@ -55,8 +55,6 @@ class FswHost {
   bool hosts(int spacecraft) const;
   std::int64_t missed_interrupts(int spacecraft) const;
   const std::vector<FswEvent>& events(int spacecraft) const;
-  // The command line of spacecraft i's program (argv[1..]), as started.
-  const std::vector<std::string>& args(int spacecraft) const;
 
   struct Entry;
 
