@@ -8,10 +8,10 @@
 #   - robot2's thruster t01 (one of its +y pair and a yaw couple) down to 60 % thrust from 450 s;
 #   - gyro bias steps on robot3 (300 s, during the rotation) and robot1 (600 s, during the
 #     reconfiguration).
-# Delay bursts (+100 ms for a while) cannot be written in the scenario schema: an ISC link has one
-# fixed delay with Gaussian jitter, dropout windows and loss models, but no time-varying delay.
-# The flight software's round-trip gate against them is tested on synthetic round trips in
-# tests/fct (fct_fsw_test, FctClock.*).
+#   - ISC delay bursts of +100 ms on every link: 183-192 s (the rotation's command window, which
+#     opens 15 s before its start at 200 s), 258-263 s (the 260 s clock-sync burst: its round trips
+#     take over 200 ms and the flight software's round-trip gate must refuse them), 495-520 s (the
+#     reconfiguration's start at 500 s and the 500 s sync, right after the outage) and 1100-1130 s.
 name: fct-degraded
 description: FCT three-robot formation with ISC losses and an outage, drifting clocks, a weak thruster and gyro bias steps
 duration_s: 1800
@@ -41,7 +41,9 @@ spacecraft:
     fsw: {program: fct_formation}
 isc:
   - {from: all, to: all, delay_ms: 5, jitter_ms: 0.5, drop_probability: 0.2,
-     dropouts: [{from_s: 470, to_s: 490}]}
+     dropouts: [{from_s: 470, to_s: 490}],
+     delay_bursts: [{from_s: 183, to_s: 192, extra_ms: 100}, {from_s: 258, to_s: 263, extra_ms: 100},
+                    {from_s: 495, to_s: 520, extra_ms: 100}, {from_s: 1100, to_s: 1130, extra_ms: 100}]}
 faults:
   - {at_s: 450, spacecraft: robot2, device: t01, kind: thrust_degraded, factor: 0.6}
   - {at_s: 300, spacecraft: robot3, device: gyro, kind: bias_step, value: [5.0e-5, -3.0e-5, 8.0e-5]}

@@ -23,13 +23,13 @@ using fast::run::RunSummary;
 // Issue 7's targets and the bands stated for the flight software (README, "FCT formation flight
 // software"). The scenario runs stop at 760 s, after both manoeuvres ([200, 400) s, [500, 700) s)
 // and 60 s of hold: the 30 minutes belong to the benchmark (scripts/bench scenarios).
-constexpr double kDuration = 760;          // s
-constexpr double kRmsTarget = 0.05;        // m, formation error RMS after settling (issue 7)
-constexpr double kMaxBand = 0.01;          // m, formation error max after settling (ours, both scenarios)
-constexpr double kWall = 6.095;            // m, the room's radius
-constexpr double kPropellantMin = 0.02;    // kg per robot over the run (acquisition alone is ~0.025)
-constexpr double kPropellantMax = 0.25;    // kg per robot (5.9 kg on board)
-constexpr double kThrusterMax = 0.05;      // kg from any one thruster's 0.367 kg tank
+constexpr double kDuration = 760;        // s
+constexpr double kRmsTarget = 0.05;      // m, formation error RMS after settling (issue 7)
+constexpr double kMaxBand = 0.01;        // m, formation error max after settling (ours, both scenarios)
+constexpr double kWall = 6.095;          // m, the room's radius
+constexpr double kPropellantMin = 0.02;  // kg per robot over the run (acquisition alone is ~0.025)
+constexpr double kPropellantMax = 0.25;  // kg per robot (5.9 kg on board)
+constexpr double kThrusterMax = 0.05;    // kg from any one thruster's 0.367 kg tank
 
 fs::path Dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("fct_test_" + name + "_" + std::to_string(::getpid()));
@@ -65,6 +65,37 @@ void Print(const char* what, const RunSummary& s) {
     std::printf("[measured]   %s: propellant %.4f kg, max radius %.3f m, missed interrupts %lld\n",
                 sc.name.c_str(), sc.propellant_used_kg, sc.max_radius_m,
                 static_cast<long long>(sc.fsw_missed_interrupts));
+}
+
+// A column of a telemetry CSV by name.
+struct Csv {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> rows;
+  int Col(const std::string& n) const {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == n) return static_cast<int>(i);
+    return -1;
+  }
+};
+
+Csv ReadCsv(const fs::path& p) {
+  Csv c;
+  std::ifstream f(p);
+  std::string line;
+  if (!std::getline(f, line)) return c;
+  {
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.names.push_back(cell.substr(0, cell.find(' ')));
+  }
+  while (std::getline(f, line)) {
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) row.push_back(cell.empty() ? 0 : std::stod(cell));
+    c.rows.push_back(std::move(row));
+  }
+  return c;
 }
 
 void CheckThrusters(const fs::path& out);
@@ -116,37 +147,14 @@ TEST(FctScenario, DegradedFormationHoldsAndClocksStaySynchronised) {
   EXPECT_EQ(s.synchronised_events, 2);
   EXPECT_GE(s.event_skew_s, 0);
   EXPECT_LT(s.event_skew_s, 2e-3);
-}
-
-// A column of a telemetry CSV by name.
-struct Csv {
-  std::vector<std::string> names;
-  std::vector<std::vector<double>> rows;
-  int Col(const std::string& n) const {
-    for (std::size_t i = 0; i < names.size(); ++i)
-      if (names[i] == n) return static_cast<int>(i);
-    return -1;
-  }
-};
-
-Csv ReadCsv(const fs::path& p) {
-  Csv c;
-  std::ifstream f(p);
-  std::string line;
-  if (!std::getline(f, line)) return c;
-  {
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) c.names.push_back(cell.substr(0, cell.find(' ')));
-  }
-  while (std::getline(f, line)) {
-    std::vector<double> row;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) row.push_back(cell.empty() ? 0 : std::stod(cell));
-    c.rows.push_back(std::move(row));
-  }
-  return c;
+  // The delay bursts (+100 ms each way) reached the clock sync: the leader measured round trips of
+  // over 200 ms (telemetry fsw.status.sync_rtt_ns), and the estimates above still held.
+  const Csv leader = ReadCsv(out / "telemetry" / "robot1.csv");
+  const int rtt = leader.Col("fsw.status.sync_rtt_ns");
+  ASSERT_GE(rtt, 0);
+  double worst_rtt = 0;
+  for (const auto& row : leader.rows) worst_rtt = std::max(worst_rtt, row[static_cast<std::size_t>(rtt)]);
+  EXPECT_GT(worst_rtt, 200e6);
 }
 
 // No thruster near empty: each robot's t01..t16 tanks at the end of the run.
@@ -179,7 +187,8 @@ TEST(FctClockOffset, LeaderEstimateWithin200usOfTheTruthAtEverySyncAfterTheFirst
   // so the truth is 10 ms exactly. Round-trip bursts at 0, 5 and 10 s and every 20 s; the estimate
   // is valid once its standard error is small: after the 10 s burst, before the first 20 s sync.
   const Csv t = ReadCsv(out / "telemetry" / "robot1.csv");
-  const int tn = t.Col("true_ns"), off = t.Col("fsw.status.clock_offset_1"), valid = t.Col("fsw.status.clock_valid");
+  const int tn = t.Col("true_ns"), off = t.Col("fsw.status.clock_offset_1"),
+            valid = t.Col("fsw.status.clock_valid");
   ASSERT_GE(tn, 0);
   ASSERT_GE(off, 0);
   ASSERT_GE(valid, 0);
@@ -197,8 +206,10 @@ TEST(FctClockOffset, LeaderEstimateWithin200usOfTheTruthAtEverySyncAfterTheFirst
   EXPECT_GT(checked, 1000);
   EXPECT_GE(first_valid, 5.0);
   EXPECT_LT(worst, 200e3) << "ns";
-  std::printf("[measured] leader's estimate of robot2's 10 ms offset: valid from %.2f s, worst error %.1f us over %d rows\n",
-              first_valid, worst * 1e-3, checked);
+  std::printf(
+      "[measured] leader's estimate of robot2's 10 ms offset: valid from %.2f s, worst error %.1f us over %d "
+      "rows\n",
+      first_valid, worst * 1e-3, checked);
 }
 
 TEST(FctDesaturation, WheelMomentumIsDumpedWithThePlatformLevelAndTheRobotOnItsSlot) {
@@ -223,10 +234,12 @@ TEST(FctDesaturation, WheelMomentumIsDumpedWithThePlatformLevelAndTheRobotOnItsS
   EXPECT_LT(off, 5e-3) << "m";
   ASSERT_EQ(s.spacecraft.size(), 1u);
   EXPECT_LT(s.spacecraft[0].propellant_used_kg, 0.1);
-  std::printf("[measured] desaturation: wheels %.1f and %.1f rad/s at 200 s (from -380 and 400), attitude within %.2f mrad, "
-              "position within %.2f mm, %.1f g of air\n",
-              last[static_cast<std::size_t>(wx)], last[static_cast<std::size_t>(wz)], tilt * 1e3, off * 1e3,
-              s.spacecraft[0].propellant_used_kg * 1e3);
+  std::printf(
+      "[measured] desaturation: wheels %.1f and %.1f rad/s at 200 s (from -380 and 400), attitude within "
+      "%.2f mrad, "
+      "position within %.2f mm, %.1f g of air\n",
+      last[static_cast<std::size_t>(wx)], last[static_cast<std::size_t>(wz)], tilt * 1e3, off * 1e3,
+      s.spacecraft[0].propellant_used_kg * 1e3);
 }
 
 TEST(FctSafeMode, ARobotPastFiveMetresStopsThereInSafeMode) {
@@ -251,8 +264,8 @@ TEST(FctSafeMode, ARobotPastFiveMetresStopsThereInSafeMode) {
   EXPECT_LT(s.spacecraft[0].max_radius_m, 5.05);
   EXPECT_GT(s.spacecraft[0].max_radius_m, 5.0);
   EXPECT_FALSE(s.spacecraft[0].reached_wall);
-  std::printf("[measured] safe mode from %.1f s; farthest %.4f m, at the end %.4f m from the centre\n", safe_at,
-              s.spacecraft[0].max_radius_m, r_end);
+  std::printf("[measured] safe mode from %.1f s; farthest %.4f m, at the end %.4f m from the centre\n",
+              safe_at, s.spacecraft[0].max_radius_m, r_end);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -162,6 +163,47 @@ TEST(IscWindows, DropoutWindowsDropExactlyTheMessagesSentInsideThem) {
   EXPECT_EQ(d[1999].fate, Fate::kDelivered);
   EXPECT_EQ(d[3000].fate, Fate::kDelivered);
   EXPECT_EQ(d[3000].deliver.ns, SimTime::Milliseconds(3003).ns);
+}
+
+// ---- delay bursts ----
+
+TEST(IscDelayBursts, BurstsAddTheirExtraToMessagesSentInsideAndFifoHoldsTheNextOnes) {
+  LinkParams p;
+  p.delay = SimTime::Milliseconds(5);
+  p.delay_bursts = {{SimTime::Seconds(2), SimTime::Seconds(3), SimTime::Milliseconds(100)},
+                    {SimTime::FromSeconds(2.5), SimTime::FromSeconds(2.6), SimTime::Milliseconds(20)}};
+  Link l = Make(p);
+  const auto d = Feed(l, 4000);  // one message per 1 ms tick
+  SimTime last{std::numeric_limits<std::int64_t>::min()};
+  for (int i = 0; i < 4000; ++i) {
+    const SimTime t = core::kTick * i;
+    SimTime extra{};
+    if (t >= SimTime::Seconds(2) && t < SimTime::Seconds(3)) extra += SimTime::Milliseconds(100);
+    if (t >= SimTime::FromSeconds(2.5) && t < SimTime::FromSeconds(2.6)) extra += SimTime::Milliseconds(20);
+    const auto& x = d[static_cast<std::size_t>(i)];
+    ASSERT_EQ(x.fate, Fate::kDelivered) << i;
+    ASSERT_EQ(x.burst.ns, extra.ns) << i;
+    // FIFO: a message drawn earlier than the last delivery is held to it.
+    const SimTime drawn = t + p.delay + extra;
+    ASSERT_EQ(x.held, drawn < last) << i;
+    last = std::max(last, drawn);
+    ASSERT_EQ(x.deliver.ns, last.ns) << i;
+  }
+  // After the burst, messages sent in [3.000, 3.098] s are held behind the last one sent inside it
+  // (sent 2.999 s, delivered 3.104 s); after the overlap, [2.600, 2.618] s behind 2.599 + 0.125 s.
+  EXPECT_EQ(d[3000].deliver.ns, SimTime::Milliseconds(3104).ns);
+  EXPECT_EQ(d[3098].deliver.ns, SimTime::Milliseconds(3104).ns);
+  EXPECT_FALSE(d[3099].held);
+  EXPECT_EQ(d[3099].deliver.ns, SimTime::Milliseconds(3104).ns);
+  EXPECT_EQ(d[3100].deliver.ns, SimTime::Milliseconds(3105).ns);
+  // Inside the overlap of the two bursts, the 20 ms one adds to the 100 ms one; at its end the link
+  // holds messages behind the last 125 ms one the same way.
+  EXPECT_EQ(d[2550].deliver.ns, SimTime::Milliseconds(2550 + 125).ns);
+  EXPECT_EQ(d[2600].deliver.ns, SimTime::Milliseconds(2599 + 125).ns);
+  EXPECT_EQ(l.stats().latency_max.ns, SimTime::Milliseconds(125).ns);
+  EXPECT_EQ(l.stats().latency_min.ns, SimTime::Milliseconds(5).ns);
+  EXPECT_EQ(l.MinDelay().ns, SimTime::Milliseconds(5).ns);  // bursts only lengthen the delay
+  EXPECT_EQ(l.stats().held, 99 + 19);
 }
 
 // ---- delay and jitter ----
@@ -524,6 +566,12 @@ TEST(IscNetwork, BadParametersAreRefusedNamingTheKey) {
   p = {};
   p.dropouts = {{SimTime::Seconds(2), SimTime::Seconds(1)}};
   EXPECT_EQ(err(p), "isc link 0 -> 1: dropouts[0] ends before it starts (1000000000 ns < 2000000000 ns)");
+  p = {};
+  p.delay_bursts = {{SimTime::Seconds(1), SimTime::Seconds(2), SimTime{-5}}};
+  EXPECT_EQ(err(p), "isc link 0 -> 1: delay_bursts[0]: extra must be >= 0 (got -5 ns)");
+  p.delay_bursts = {{SimTime::Seconds(1), SimTime::Seconds(2), SimTime{5}},
+                    {SimTime::Seconds(2), SimTime::Seconds(1), SimTime{5}}};
+  EXPECT_EQ(err(p), "isc link 0 -> 1: delay_bursts[1] ends before it starts (1000000000 ns < 2000000000 ns)");
 }
 
 }  // namespace

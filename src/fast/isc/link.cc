@@ -106,6 +106,14 @@ core::Result<Link> Link::Create(const LinkParams& p, const LinkKey& key) {
     if (p.dropouts[i].to < p.dropouts[i].from)
       return bad(fmt::format("dropouts[{}] ends before it starts ({} ns < {} ns)", i, p.dropouts[i].to.ns,
                              p.dropouts[i].from.ns));
+  for (std::size_t i = 0; i < p.delay_bursts.size(); ++i) {
+    const DelayBurst& b = p.delay_bursts[i];
+    if (b.to < b.from)
+      return bad(
+          fmt::format("delay_bursts[{}] ends before it starts ({} ns < {} ns)", i, b.to.ns, b.from.ns));
+    if (b.extra.ns < 0)
+      return bad(fmt::format("delay_bursts[{}]: extra must be >= 0 (got {} ns)", i, b.extra.ns));
+  }
   const auto& ge = p.gilbert_elliott;
   for (auto [name, v] : {std::pair{"drop_probability", p.drop_probability},
                          std::pair{"gilbert_elliott.p_good_bad", ge.p_good_bad},
@@ -194,6 +202,13 @@ bool Link::InWindow(SimTime sent) const {
   return false;
 }
 
+SimTime Link::BurstDelay(SimTime sent) const {
+  SimTime extra{};
+  for (const DelayBurst& b : p_.delay_bursts)
+    if (sent >= b.from && sent < b.to) extra = extra + b.extra;
+  return extra;
+}
+
 Decision Link::Route(std::uint64_t seq, SimTime sent, std::size_t bytes, PositionSource* positions) {
   FAST_CHECK(!s_.any || seq > s_.last_seq, "isc: messages on a link must be presented in sequence order");
   s_.any = true;
@@ -230,7 +245,8 @@ Decision Link::Route(std::uint64_t seq, SimTime sent, std::size_t bytes, Positio
     }
   }
   d.jitter = DrawJitter(seq);
-  d.deliver = sent + p_.delay + d.light_time + d.jitter;
+  d.burst = BurstDelay(sent);
+  d.deliver = sent + p_.delay + d.burst + d.light_time + d.jitter;
   if (!p_.allow_reorder && d.deliver < s_.last_deliver) {
     d.deliver = s_.last_deliver;
     d.held = true;

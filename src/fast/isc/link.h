@@ -10,8 +10,10 @@
 //   3. window: a message sent (true time) inside a dropout window [from, to) is lost (kWindow);
 //   4. random: independent loss with probability drop_probability (kRandom);
 //   5. burst: Gilbert-Elliott loss: loss_good or loss_bad in the chain's state (kBurst);
-//   6. delivered at sent + delay + light time (range / c at send time) + jitter, and never before
-//      an earlier delivered message of the link (FIFO) unless allow_reorder.
+//   6. delivered at sent + delay + burst delay + light time (range / c at send time) + jitter, and
+//      never before an earlier delivered message of the link (FIFO) unless allow_reorder. The burst
+//      delay is the extra of every delay burst whose [from, to) holds the send time (overlapping
+//      bursts add): a congested or re-routed link, e.g. +100 ms for a few seconds.
 //
 // Determinism: every draw is a pure function of (run seed, from, to, the sender's sequence number,
 // draw index), from a counter-based Philox stream (devices/random.h): not of a shared generator's
@@ -66,6 +68,11 @@ struct GilbertElliott {
   double MeanBadRun() const { return 1.0 / p_bad_good; }
 };
 
+// A delay burst: messages sent at true time in [from, to) take `extra` longer (>= 0).
+struct DelayBurst {
+  SimTime from, to, extra;
+};
+
 enum class JitterShape { kGaussian, kUniform };
 
 struct LinkParams {
@@ -77,6 +84,7 @@ struct LinkParams {
   bool light_time = false;               // add range / c, range between the two at send time
   double min_range_m = 0;                // light time: the closest the two come (bounds MinDelay)
   std::vector<Window> dropouts;          // any order, may overlap
+  std::vector<DelayBurst> delay_bursts;  // any order, may overlap (extras add)
   double drop_probability = 0;           // independent loss per message, [0, 1]
   GilbertElliott gilbert_elliott;        // each probability in [0, 1]; p_bad_good > 0
   int max_bytes = 512;                   // larger messages are refused, >= 1
@@ -119,6 +127,7 @@ struct Decision {
   Fate fate = Fate::kDelivered;
   SimTime deliver;     // true delivery time (kDelivered)
   SimTime light_time;  // its light-time part
+  SimTime burst;       // its delay-burst part
   SimTime jitter;      // the jitter drawn
   bool held = false;   // moved later by FIFO
   bool bad = false;    // the burst chain's state for this message
@@ -181,6 +190,7 @@ class Link {
   bool RateAllows(SimTime sent) const;
   void RateAccept(SimTime sent);
   bool InWindow(SimTime sent) const;
+  SimTime BurstDelay(SimTime sent) const;
 
   LinkParams p_;
   LinkKey key_;

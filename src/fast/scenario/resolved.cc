@@ -56,6 +56,17 @@ class Writer {
     out << YAML::EndSeq;
   }
 
+  void DelayBursts(const char* k, const std::vector<DelayBurstSpec>& w) {
+    Key(k);
+    out << YAML::BeginSeq;
+    for (const auto& x : w) {
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "from_s" << YAML::Value << Num(x.from_s)
+          << YAML::Key << "to_s" << YAML::Value << Num(x.to_s) << YAML::Key << "extra_ms" << YAML::Value
+          << Num(x.extra_ms) << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
+
   void Environment(const EnvironmentSpec& e) {
     Key("environment");
     out << YAML::BeginMap;
@@ -163,6 +174,7 @@ class Writer {
     Number("jitter_ms", l.jitter_ms);
     Bool("light_time", l.light_time);
     Windows("dropouts", l.dropouts);
+    DelayBursts("delay_bursts", l.delay_bursts);
     Number("drop_probability", l.drop_probability);
     Key("gilbert_elliott");
     out << YAML::BeginMap;

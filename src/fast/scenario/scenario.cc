@@ -190,6 +190,25 @@ std::vector<WindowSpec> ReadWindows(const View& s) {
   return out;
 }
 
+std::vector<DelayBurstSpec> ReadDelayBursts(const View& s) {
+  std::vector<DelayBurstSpec> out;
+  for (const View& w : s.Items()) {
+    if (!w.CheckMap()) continue;
+    DelayBurstSpec x;
+    w.Require("from_s");
+    w.Require("to_s");
+    w.Require("extra_ms");
+    if (w.Read("from_s", x.from_s) & w.Read("to_s", x.to_s)) {
+      if (x.from_s < 0)
+        w.ErrorAt("from_s", fmt::format("expected a time >= 0, got {}", w.Get("from_s").text()));
+      if (!(x.from_s < x.to_s)) w.Error("expected from_s < to_s");
+    }
+    ReadNonNegative(w, "extra_ms", x.extra_ms);
+    out.push_back(x);
+  }
+  return out;
+}
+
 struct Loader {
   Document doc;
   FormationSpec spec;
@@ -633,6 +652,7 @@ struct Loader {
       ReadNonNegative(l, "jitter_ms", link.jitter_ms);
       l.Read("light_time", link.light_time);
       link.dropouts = ReadWindows(l.Get("dropouts"));
+      link.delay_bursts = ReadDelayBursts(l.Get("delay_bursts"));
       ReadProbability(l, "drop_probability", link.drop_probability);
       View ge = l.Get("gilbert_elliott");
       if (ge.present() && ge.CheckMap()) {

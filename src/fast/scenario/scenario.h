@@ -127,6 +127,11 @@ struct WindowSpec {
   double from_s = 0, to_s = 0;  // [from, to) of true time
   bool operator==(const WindowSpec&) const = default;
 };
+struct DelayBurstSpec {
+  double from_s = 0, to_s = 0;  // [from, to) of true time of sending
+  double extra_ms = 0;          // added to the delay of every message sent inside
+  bool operator==(const DelayBurstSpec&) const = default;
+};
 struct GilbertElliottSpec {  // two-state burst loss; inert with the defaults
   double p_good_bad = 0;     // per message, good -> bad
   double p_bad_good = 1;     // per message, bad -> good
@@ -135,13 +140,14 @@ struct GilbertElliottSpec {  // two-state burst loss; inert with the defaults
   bool operator==(const GilbertElliottSpec&) const = default;
 };
 struct IscLinkSpec {
-  std::string from;                  // a spacecraft, or "all"
-  std::string to;                    // a spacecraft, or "all" (every other one)
-  double delay_ms = 0;               // fixed delay
-  double jitter_ms = 0;              // 1 sigma, added to the delay (never before the send)
-  bool light_time = false;           // add range / c
-  std::vector<WindowSpec> dropouts;  // no delivery inside
-  double drop_probability = 0;       // independent loss per message
+  std::string from;                          // a spacecraft, or "all"
+  std::string to;                            // a spacecraft, or "all" (every other one)
+  double delay_ms = 0;                       // fixed delay
+  double jitter_ms = 0;                      // 1 sigma, added to the delay (never before the send)
+  bool light_time = false;                   // add range / c
+  std::vector<WindowSpec> dropouts;          // no delivery inside
+  std::vector<DelayBurstSpec> delay_bursts;  // extra delay inside (overlapping bursts add)
+  double drop_probability = 0;               // independent loss per message
   GilbertElliottSpec gilbert_elliott;
   int max_bytes = 512;     // larger messages are refused (spacecraft::kMaxMessageBytes)
   double max_rate_hz = 0;  // messages per second above this are dropped; 0: unlimited

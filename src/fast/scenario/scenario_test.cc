@@ -585,6 +585,25 @@ TEST(ScenarioErrors, UnknownSpacecraft) {
             kS + ":8:5: key 'isc[1]': the link from 'a' to 'b' is already given by isc[0]");
 }
 
+TEST(Scenario, IscDelayBurstsAreReadAndResolved) {
+  auto s = ParseScenario(kTwo +
+                             "isc:\n  - {from: all, to: all, delay_ms: 5, delay_bursts: [{from_s: 100, to_s: "
+                             "102.5, extra_ms: 100}, {from_s: 300, to_s: 301, extra_ms: 0.25}]}\n",
+                         kS);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  ASSERT_EQ(s->isc[0].delay_bursts.size(), 2u);
+  EXPECT_EQ(s->isc[0].delay_bursts[0], (DelayBurstSpec{100, 102.5, 100}));
+  EXPECT_EQ(s->isc[0].delay_bursts[1], (DelayBurstSpec{300, 301, 0.25}));
+  auto back = ParseScenario(WriteResolved(*s), "/tmp/elsewhere/scenario.resolved.yaml");
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back->isc[0].delay_bursts, s->isc[0].delay_bursts);
+  EXPECT_EQ(ScenarioError(kTwo +
+                          "isc:\n  - {from: a, to: b, delay_bursts: [{from_s: 1, to_s: 2, extra_ms: -1}]}\n"),
+            kS + ":7:68: key 'isc[0].delay_bursts[0].extra_ms': expected a number >= 0, got -1");
+  EXPECT_EQ(ScenarioError(kTwo + "isc:\n  - {from: a, to: b, delay_bursts: [{from_s: 1, to_s: 2}]}\n"),
+            kS + ":7:37: key 'isc[0].delay_bursts[0].extra_ms': missing required key");
+}
+
 TEST(ScenarioErrors, UnknownDevice) {
   EXPECT_EQ(
       ScenarioError(kTwo + "faults:\n  - {at_s: 1, spacecraft: a, device: gyr, kind: dropout}\n"),

@@ -76,6 +76,9 @@ isc::LinkParams IscLinks::ToLinkParams(const IscLinkSpec& l) {
   p.light_time = l.light_time;
   for (const auto& w : l.dropouts)
     p.dropouts.push_back({SimTime::FromSeconds(w.from_s), SimTime::FromSeconds(w.to_s)});
+  for (const auto& b : l.delay_bursts)
+    p.delay_bursts.push_back({SimTime::FromSeconds(b.from_s), SimTime::FromSeconds(b.to_s),
+                              SimTime::FromSeconds(b.extra_ms * 1e-3)});
   p.drop_probability = l.drop_probability;
   p.gilbert_elliott = {.p_good_bad = l.gilbert_elliott.p_good_bad,
                        .p_bad_good = l.gilbert_elliott.p_bad_good,

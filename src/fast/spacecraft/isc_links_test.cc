@@ -198,6 +198,7 @@ TEST(IscLinks, FromScenarioExpandsAllAndConvertsUnits) {
   one.to = "alpha";
   one.delay_ms = 100;
   one.dropouts = {{2, 3}};
+  one.delay_bursts = {{100, 102.5, 100}, {300, 301, 0.25}};
   one.drop_probability = 0.2;
   one.gilbert_elliott = {.p_good_bad = 0.01, .p_bad_good = 0.3, .loss_good = 0, .loss_bad = 0.9};
   one.max_bytes = 256;
@@ -222,6 +223,12 @@ TEST(IscLinks, FromScenarioExpandsAllAndConvertsUnits) {
   ASSERT_EQ(b.dropouts.size(), 1u);
   EXPECT_EQ(b.dropouts[0].from.ns, 2000000000);
   EXPECT_EQ(b.dropouts[0].to.ns, 3000000000);
+  ASSERT_EQ(b.delay_bursts.size(), 2u);
+  EXPECT_EQ(b.delay_bursts[0].from.ns, 100'000'000'000);
+  EXPECT_EQ(b.delay_bursts[0].to.ns, 102'500'000'000);
+  EXPECT_EQ(b.delay_bursts[0].extra.ns, 100'000'000);
+  EXPECT_EQ(b.delay_bursts[1].extra.ns, 250'000);
+  EXPECT_EQ((*links)->MinDelay(1, 0).ns, 100'000'000);  // bursts only lengthen the delay
   EXPECT_EQ(b.drop_probability, 0.2);
   EXPECT_EQ(b.gilbert_elliott.loss_bad, 0.9);
   EXPECT_EQ(b.max_bytes, 256);
