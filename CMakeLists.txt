@@ -42,6 +42,8 @@ endif()
 
 include(cmake/FastTargets.cmake)
 
+# The viewer page (issue 8): web/ bundled into viewer.html by Node.js (target fast_web; skipped without it).
+add_subdirectory(web)
 add_subdirectory(src/fast)
 add_subdirectory(fsw)
 add_subdirectory(apps)

@@ -1,0 +1,35 @@
+# Browser tests of the viewer (issue 8), label `browser`: Debian's Chromium (/usr/bin/chromium)
+# driven headless by playwright-core (web/node_modules) from node. Screenshots are kept in
+# ${CMAKE_CURRENT_BINARY_DIR}/artifacts. Skipped, with a message, without the viewer page (fast_web),
+# Chromium or playwright-core.
+#   browser_page     the page alone against a synthesised run document (fixture.mjs) served by node:
+#                    replay of 3 robots (canvas, series, slider, follow, no outside request), 30
+#                    spacecraft in space, a simulated live stream (advance, pause, resume, stop)
+#   browser_fct_run  (setup) fast run scenarios/fct.yaml --duration 30 into fct-run/
+#   browser_replay   fast view fct-run --port 0: canvas not blank, one series per robot, the slider
+#                    moves time and robots, the robots start where fct.yaml puts them
+#   browser_report   fct-run/report.html from file:// with no server: summary table, every plot drawn
+#   browser_live     fast run scenarios/fct.yaml --view: streamed time advances, pause holds it,
+#                    resume advances it, stop ends the run
+set(FAST_CHROMIUM /usr/bin/chromium CACHE FILEPATH "Chromium for the browser tests")
+set(_skip "")
+if(NOT FAST_WEB_VIEWER_HTML)
+  set(_skip "the viewer page is not built (fast_web skipped)")
+elseif(NOT EXISTS ${FAST_CHROMIUM})
+  set(_skip "${FAST_CHROMIUM} not found (package chromium, scripts/setup)")
+elseif(NOT EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core/package.json)
+  set(_skip "web/node_modules/playwright-core missing (scripts/setup runs npm ci --prefix web)")
+endif()
+if(_skip)
+  message(STATUS "browser tests: skipped: ${_skip}")
+  return()
+endif()
+
+set(_dir ${CMAKE_CURRENT_SOURCE_DIR})
+set(_art ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
+set(_env "FAST_CHROMIUM=${FAST_CHROMIUM};FAST_WEB_DIR=${PROJECT_SOURCE_DIR}/web")
+
+add_test(NAME browser_page
+         COMMAND ${FAST_NODE} ${_dir}/page.test.mjs --viewer ${FAST_WEB_VIEWER_HTML} --artifacts ${_art})
+set_tests_properties(browser_page PROPERTIES LABELS browser TIMEOUT 120 ENVIRONMENT "${_env}")
+
