@@ -60,6 +60,23 @@ double FormationError(const scenario::FormationSpec& spec, const std::vector<con
   return std::sqrt(sum / n);
 }
 
+// The scenario's links, recording every message presented to them (isc/<sender>.csv).
+class RecordingLinks final : public spacecraft::LinkModel {
+ public:
+  RecordingLinks(std::unique_ptr<spacecraft::LinkModel> links, std::vector<IscRecord>* out)
+      : links_(std::move(links)), out_(out) {}
+  bool Route(spacecraft::Message& m) override {
+    const bool ok = links_->Route(m);
+    out_->push_back({m.sent_true.ns, m.from, m.to, ok, ok ? m.deliver_true.ns : -1});
+    return ok;
+  }
+  SimTime MinDelay(std::uint32_t from, std::uint32_t to) const override { return links_->MinDelay(from, to); }
+
+ private:
+  std::unique_ptr<spacecraft::LinkModel> links_;
+  std::vector<IscRecord>* out_;
+};
+
 // Samples every track has (the lost ones aside).
 std::size_t CommonSamples(const std::vector<const Track*>& tracks, const std::vector<char>& lost) {
   std::size_t n = SIZE_MAX;
@@ -127,7 +144,7 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
     auto l = spacecraft::IscLinks::FromScenario(spec, pos->get());
     if (!l.ok()) return core::Error{fmt::format("{}: {}", spec.file, l.error().message)};
     sim->positions_ = std::move(*pos);
-    f.SetLinks(std::move(*l));
+    f.SetLinks(std::make_unique<RecordingLinks>(std::move(*l), &sim->isc_));
     sim->has_links_ = true;
   }
   // Devices after every spacecraft is in the formation, so relative sensors resolve their targets.
@@ -221,7 +238,8 @@ double Simulation::LatestFormationError() const {
 }
 
 core::Status Simulation::Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
-                             const std::function<bool()>& stop) {
+                             const std::function<bool()>& stop, const std::function<bool(SimTime)>& observe,
+                             double observe_period_s) {
   spacecraft::Formation& f = *f_;
   const SimTime duration = SimTime::FromSeconds(spec_.duration_s);
   const std::int64_t t0 = spacecraft::MonotonicNs();
@@ -242,6 +260,7 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
     double period = duration.seconds();
     if (progress) period = std::min(period, progress_period_s);
     if (stop) period = std::min(period, 1.0);
+    if (observe) period = std::min(period, observe_period_s);
     const std::int64_t chunk = std::max<std::int64_t>(1, SimTime::FromSeconds(period).ns / w) * w;
     for (SimTime at{0}; at < duration;) {
       if (stop && stop()) {
@@ -252,6 +271,10 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
       status = f.RunLockstep(at);
       if (!status.ok()) break;
       report(at);
+      if (observe && !observe(at)) {
+        if (at < duration) ended_early_ = at;
+        break;
+      }
     }
   } else {
     mode_ = "realtime";
@@ -259,6 +282,8 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
     status = f.RunRealtime(duration, &rep);
     if (status.ok()) {
       overruns_ = rep.overruns;
+      spacecraft_overruns_ = rep.spacecraft_overruns;
+      first_overruns_ = rep.first_overruns;
       lateness_p99_us_ = rep.lateness.p99_us;
       report(duration);
     }
@@ -296,6 +321,13 @@ ProcessPart Simulation::Collect() const {
     ss.messages_delivered = sc.delivered();
     ss.fsw = host_->hosts(i);
     ss.fsw_missed_interrupts = host_->missed_interrupts(i);
+    const auto ui = static_cast<std::size_t>(i);
+    if (ui < spacecraft_overruns_.size()) ss.overruns = spacecraft_overruns_[ui];
+    if (ui < first_overruns_.size())
+      for (const auto& o : first_overruns_[ui])
+        part.events.push_back({o.true_time.ns, sc.name(), "overrun",
+                               fmt::format("{{\"late_us\": {}}}",
+                                           telemetry::JsonNumber(static_cast<double>(o.late_ns) * 1e-3))});
     for (const auto& e : host_->events(i))
       part.events.push_back({e.true_ns, sc.name(), e.kind,
                              fmt::format("{{\"message\": {}}}", telemetry::JsonString(e.message))});
@@ -377,6 +409,22 @@ core::Status Simulation::WriteTelemetry(const fs::path& dir, telemetry::Sha256* 
   for (int i : local_) {
     const auto& sc = fm.at(i);
     auto w = telemetry::WriteCsv(dir / "telemetry" / (sc.name() + ".csv"), sc.telemetry(), digest);
+    if (!w.ok()) return w;
+  }
+  return {};
+}
+
+core::Status Simulation::WriteIsc(const fs::path& dir) const {
+  if (!has_links_) return {};
+  std::error_code ec;
+  fs::create_directories(dir / "isc", ec);
+  if (ec) return core::Error{fmt::format("{}: cannot create: {}", (dir / "isc").string(), ec.message())};
+  for (int i : local_) {
+    std::string csv = "sent_true_ns,from,to,delivered,deliver_true_ns\n";
+    for (const auto& r : isc_)
+      if (static_cast<int>(r.from) == i)
+        csv += fmt::format("{},{},{},{},{}\n", r.sent_true_ns, r.from, r.to, r.delivered ? 1 : 0, r.deliver_true_ns);
+    auto w = telemetry::WriteFile(dir / "isc" / (f_->name_of(i) + ".csv"), csv);
     if (!w.ok()) return w;
   }
   return {};

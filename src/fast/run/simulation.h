@@ -85,8 +85,17 @@ class Simulation {
   // Runs to the scenario's duration: lockstep in chunks whole windows long (so neither progress nor
   // stop checks move a window boundary), or real time (one process only). `stop` is checked between
   // chunks; true ends the run early and Run returns the error "interrupted".
+  // `observe` (lockstep), called after every chunk of at most observe_period_s, returning false
+  // ends the run there, successfully (ended_early() says when).
   core::Status Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
-                   const std::function<bool()>& stop = {});
+                   const std::function<bool()>& stop = {}, const std::function<bool(core::SimTime)>& observe = {},
+                   double observe_period_s = 0.05);
+  // When an observer ended the run before its duration (-1: it ran to its end).
+  core::SimTime ended_early() const { return ended_early_; }
+  // Every ISC message the local spacecraft presented to a link, in routing order.
+  const std::vector<IscRecord>& isc_records() const { return isc_; }
+  // isc/<name>.csv of every local spacecraft that sent on a link (its messages as presented).
+  core::Status WriteIsc(const std::filesystem::path& dir) const;
   // Stops the flight software and, split, says done to the peers. Run calls it.
   core::Status Finish();
   // The parts of the local spacecraft (after Run).
@@ -111,11 +120,15 @@ class Simulation {
   std::unique_ptr<FswHost> host_;
   std::vector<Track> tracks_;
   std::vector<telemetry::Event> lost_events_;
+  std::vector<IscRecord> isc_;  // written by the links' Route (exchange thread, or under its lock)
+  core::SimTime ended_early_{-1};
   bool has_links_ = false;
   bool finished_ = false;
   std::string mode_ = "lockstep";
   double wall_s_ = 0;
   std::int64_t overruns_ = 0;
+  std::vector<std::int64_t> spacecraft_overruns_;                 // real time, per spacecraft
+  std::vector<std::vector<spacecraft::Overrun>> first_overruns_;  // the first of them (events)
   double lateness_p99_us_ = 0;
 };
 

@@ -598,6 +598,9 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
   wall_origin_ns_ = wall0;
   std::vector<std::vector<std::int64_t>> lateness(static_cast<std::size_t>(workers));
   std::vector<std::int64_t> overruns(static_cast<std::size_t>(workers), 0), ticks(overruns);
+  // Each spacecraft is ticked by one worker only: these need no lock.
+  rep.spacecraft_overruns.assign(sc_.size(), 0);
+  rep.first_overruns.assign(sc_.size(), {});
   std::vector<std::string> fifo_msg(static_cast<std::size_t>(workers));
   std::vector<char> fifo_ok(static_cast<std::size_t>(workers), 0);
   const std::int64_t window_ticks = window_.ns / core::kTick.ns;
@@ -642,7 +645,13 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
         sc.outbox().clear();
         board_.Publish(sc.id());
       }
-      if (MonotonicNs() > wall0 + sc.next_true_time().ns) ++overruns[static_cast<std::size_t>(w)];
+      const std::int64_t over = MonotonicNs() - (wall0 + sc.next_true_time().ns);
+      if (over > 0) {
+        ++overruns[static_cast<std::size_t>(w)];
+        ++rep.spacecraft_overruns[static_cast<std::size_t>(pick)];
+        auto& first = rep.first_overruns[static_cast<std::size_t>(pick)];
+        if (first.size() < RealtimeReport::kOverrunsRecorded) first.push_back({t, over});
+      }
     }
   };
   const std::int64_t start = MonotonicNs();

@@ -134,9 +134,19 @@ struct FormationOptions {
   int fifo_priority = 80;
 };
 
+// A tick whose work ended after the spacecraft's next tick was due.
+struct Overrun {
+  SimTime true_time;         // of the tick that overran
+  std::int64_t late_ns = 0;  // how far past the next tick's deadline its work ended
+};
+
 struct RealtimeReport {
   LatenessStats lateness;  // over every wake of every worker
   std::int64_t overruns = 0;
+  // Per spacecraft (index as at()): its overruns, and the first kOverrunsRecorded of them.
+  static constexpr std::size_t kOverrunsRecorded = 20;
+  std::vector<std::int64_t> spacecraft_overruns;
+  std::vector<std::vector<Overrun>> first_overruns;
   std::int64_t ticks = 0;
   double wall_s = 0;
   RealtimeSetup setup;

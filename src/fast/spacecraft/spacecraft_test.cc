@@ -214,5 +214,62 @@ TEST(Realtime, PacesTicksByTheWallClockAndCountsThem) {
   }
 }
 
+// A device whose sample takes `stall` of wall time every `period` ticks from tick `from`: ticks
+// that overrun.
+class Stall : public devices::Device {
+ public:
+  Stall(int period, std::int64_t from, std::int64_t stall_ns)
+      : Device(
+            {.name = "stall", .node = "", .device_id = 99, .rate = {.divider = period, .phase = period - 1}},
+            -1),
+        from_(from),
+        stall_ns_(stall_ns) {}
+  bool Sample(const integrate::MultibodySystem&, std::int64_t tick) override {
+    if (tick < from_) return true;
+    const std::int64_t until = MonotonicNs() + stall_ns_;
+    while (MonotonicNs() < until) {
+    }
+    return true;
+  }
+  core::Status ScheduleFault(const devices::Fault&) override { return core::Error{"stall: no faults"}; }
+
+ private:
+  std::int64_t from_, stall_ns_;
+};
+
+TEST(Realtime, OverrunsAreCountedForTheSpacecraftWhoseTickOverran) {
+  FormationOptions fo;
+  fo.threads = 3;  // one worker each: a stall delays no one else
+  fo.fifo = false;
+  fo.lock_memory = false;
+  Formation f(fo);
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(f.Add(Make(Options(static_cast<std::uint32_t>(i), Timing::kGlobal))).ok());
+  // Spacecraft 1 stalls 30 ms at ticks 199 and 299: each such tick and the ~29 after it, catching
+  // up, end after their next tick was due.
+  f.at(1).AddDevice(std::make_shared<Stall>(100, 150, 30'000'000));
+  ASSERT_TRUE(f.Start().ok());
+  RealtimeReport warm;  // the first 100 ms take the start's page faults and thread start-up
+  ASSERT_TRUE(f.RunRealtime(SimTime::Milliseconds(100), &warm).ok());
+  RealtimeReport rep;
+  ASSERT_TRUE(f.RunRealtime(SimTime::Milliseconds(400), &rep).ok());
+  ASSERT_EQ(rep.spacecraft_overruns.size(), 3u);
+  ASSERT_EQ(rep.first_overruns.size(), 3u);
+  EXPECT_EQ(rep.spacecraft_overruns[0] + rep.spacecraft_overruns[1] + rep.spacecraft_overruns[2],
+            rep.overruns);
+  EXPECT_GE(rep.spacecraft_overruns[1], 2 * 25);
+  ASSERT_EQ(rep.first_overruns[1].size(),
+            std::min<std::size_t>(RealtimeReport::kOverrunsRecorded,
+                                  static_cast<std::size_t>(rep.spacecraft_overruns[1])));
+  // The first stall is among the recorded ones, 29 ms past the next tick's deadline at least.
+  bool stall = false;
+  for (const Overrun& o : rep.first_overruns[1])
+    if (o.true_time == SimTime::Milliseconds(199)) {
+      stall = true;
+      EXPECT_GE(o.late_ns, 29'000'000);
+    }
+  EXPECT_TRUE(stall);
+}
+
 }  // namespace
 }  // namespace fast::spacecraft
