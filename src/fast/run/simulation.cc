@@ -283,7 +283,7 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
     if (status.ok()) {
       overruns_ = rep.overruns;
       spacecraft_overruns_ = rep.spacecraft_overruns;
-      first_overruns_ = rep.first_overruns;
+      overrun_episodes_ = rep.overrun_episodes;
       lateness_p99_us_ = rep.lateness.p99_us;
       report(duration);
     }
@@ -323,11 +323,12 @@ ProcessPart Simulation::Collect() const {
     ss.fsw_missed_interrupts = host_->missed_interrupts(i);
     const auto ui = static_cast<std::size_t>(i);
     if (ui < spacecraft_overruns_.size()) ss.overruns = spacecraft_overruns_[ui];
-    if (ui < first_overruns_.size())
-      for (const auto& o : first_overruns_[ui])
-        part.events.push_back({o.true_time.ns, sc.name(), "overrun",
-                               fmt::format("{{\"late_us\": {}}}",
-                                           telemetry::JsonNumber(static_cast<double>(o.late_ns) * 1e-3))});
+    if (ui < overrun_episodes_.size())
+      for (const auto& o : overrun_episodes_[ui])
+        part.events.push_back({o.from.ns, sc.name(), "overrun",
+                               fmt::format("{{\"ticks\": {}, \"until_s\": {}, \"worst_late_us\": {}}}",
+                                           o.ticks, telemetry::JsonNumber(o.to.seconds()),
+                                           telemetry::JsonNumber(static_cast<double>(o.worst_ns) * 1e-3))});
     for (const auto& e : host_->events(i))
       part.events.push_back({e.true_ns, sc.name(), e.kind,
                              fmt::format("{{\"message\": {}}}", telemetry::JsonString(e.message))});
@@ -423,7 +424,8 @@ core::Status Simulation::WriteIsc(const fs::path& dir) const {
     std::string csv = "sent_true_ns,from,to,delivered,deliver_true_ns\n";
     for (const auto& r : isc_)
       if (static_cast<int>(r.from) == i)
-        csv += fmt::format("{},{},{},{},{}\n", r.sent_true_ns, r.from, r.to, r.delivered ? 1 : 0, r.deliver_true_ns);
+        csv += fmt::format("{},{},{},{},{}\n", r.sent_true_ns, r.from, r.to, r.delivered ? 1 : 0,
+                           r.deliver_true_ns);
     auto w = telemetry::WriteFile(dir / "isc" / (f_->name_of(i) + ".csv"), csv);
     if (!w.ok()) return w;
   }

@@ -88,8 +88,8 @@ class Simulation {
   // `observe` (lockstep), called after every chunk of at most observe_period_s, returning false
   // ends the run there, successfully (ended_early() says when).
   core::Status Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
-                   const std::function<bool()>& stop = {}, const std::function<bool(core::SimTime)>& observe = {},
-                   double observe_period_s = 0.05);
+                   const std::function<bool()>& stop = {},
+                   const std::function<bool(core::SimTime)>& observe = {}, double observe_period_s = 0.05);
   // When an observer ended the run before its duration (-1: it ran to its end).
   core::SimTime ended_early() const { return ended_early_; }
   // Every ISC message the local spacecraft presented to a link, in routing order.
@@ -127,8 +127,8 @@ class Simulation {
   std::string mode_ = "lockstep";
   double wall_s_ = 0;
   std::int64_t overruns_ = 0;
-  std::vector<std::int64_t> spacecraft_overruns_;                 // real time, per spacecraft
-  std::vector<std::vector<spacecraft::Overrun>> first_overruns_;  // the first of them (events)
+  std::vector<std::int64_t> spacecraft_overruns_;                   // real time, per spacecraft
+  std::vector<std::vector<spacecraft::Overrun>> overrun_episodes_;  // the worst episodes (events)
   double lateness_p99_us_ = 0;
 };
 

@@ -600,7 +600,25 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
   std::vector<std::int64_t> overruns(static_cast<std::size_t>(workers), 0), ticks(overruns);
   // Each spacecraft is ticked by one worker only: these need no lock.
   rep.spacecraft_overruns.assign(sc_.size(), 0);
-  rep.first_overruns.assign(sc_.size(), {});
+  rep.overrun_episodes.assign(sc_.size(), {});
+  std::vector<Overrun> open(sc_.size());  // the episode going on (ticks == 0: none)
+  auto close = [&](std::size_t i) {
+    Overrun& e = open[i];
+    if (e.ticks == 0) return;
+    auto& kept = rep.overrun_episodes[i];
+    if (kept.size() < RealtimeReport::kOverrunsRecorded) {
+      kept.push_back(e);
+    } else {
+      auto least = std::min_element(kept.begin(), kept.end(), [](const Overrun& a, const Overrun& b) {
+        return a.worst_ns < b.worst_ns;
+      });
+      if (least->worst_ns < e.worst_ns) {
+        kept.erase(least);
+        kept.push_back(e);
+      }
+    }
+    e = {};
+  };
   std::vector<std::string> fifo_msg(static_cast<std::size_t>(workers));
   std::vector<char> fifo_ok(static_cast<std::size_t>(workers), 0);
   const std::int64_t window_ticks = window_.ns / core::kTick.ns;
@@ -646,11 +664,17 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
         board_.Publish(sc.id());
       }
       const std::int64_t over = MonotonicNs() - (wall0 + sc.next_true_time().ns);
+      const auto ip = static_cast<std::size_t>(pick);
       if (over > 0) {
         ++overruns[static_cast<std::size_t>(w)];
-        ++rep.spacecraft_overruns[static_cast<std::size_t>(pick)];
-        auto& first = rep.first_overruns[static_cast<std::size_t>(pick)];
-        if (first.size() < RealtimeReport::kOverrunsRecorded) first.push_back({t, over});
+        ++rep.spacecraft_overruns[ip];
+        Overrun& e = open[ip];
+        if (e.ticks == 0) e.from = t;
+        e.to = t;
+        ++e.ticks;
+        e.worst_ns = std::max(e.worst_ns, over);
+      } else {
+        close(ip);
       }
     }
   };
@@ -658,6 +682,11 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
   std::vector<std::thread> threads;
   for (int w = 0; w < workers; ++w) threads.emplace_back(worker, w);
   for (auto& t : threads) t.join();
+  for (std::size_t i = 0; i < sc_.size(); ++i) {
+    close(i);
+    std::sort(rep.overrun_episodes[i].begin(), rep.overrun_episodes[i].end(),
+              [](const Overrun& a, const Overrun& b) { return a.from < b.from; });
+  }
   rep.wall_s = static_cast<double>(MonotonicNs() - start) * 1e-9;
   std::vector<std::int64_t> all;
   for (auto& l : lateness) all.insert(all.end(), l.begin(), l.end());

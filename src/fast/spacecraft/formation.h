@@ -134,19 +134,22 @@ struct FormationOptions {
   int fifo_priority = 80;
 };
 
-// A tick whose work ended after the spacecraft's next tick was due.
+// Overruns (a tick whose work ended after the spacecraft's next tick was due) come in episodes:
+// consecutive ticks of one spacecraft that each overran (a stall, then the ticks catching up).
 struct Overrun {
-  SimTime true_time;         // of the tick that overran
-  std::int64_t late_ns = 0;  // how far past the next tick's deadline its work ended
+  SimTime from, to;           // true times of the episode's first and last tick
+  std::int64_t ticks = 0;     // how many ticks overran
+  std::int64_t worst_ns = 0;  // the most any of them ended past its next tick's deadline
 };
 
 struct RealtimeReport {
   LatenessStats lateness;  // over every wake of every worker
   std::int64_t overruns = 0;
-  // Per spacecraft (index as at()): its overruns, and the first kOverrunsRecorded of them.
+  // Per spacecraft (index as at()): its overruns, and its kOverrunsRecorded worst episodes (by
+  // worst_ns; in time order).
   static constexpr std::size_t kOverrunsRecorded = 20;
   std::vector<std::int64_t> spacecraft_overruns;
-  std::vector<std::vector<Overrun>> first_overruns;
+  std::vector<std::vector<Overrun>> overrun_episodes;
   std::int64_t ticks = 0;
   double wall_s = 0;
   RealtimeSetup setup;

@@ -254,20 +254,28 @@ TEST(Realtime, OverrunsAreCountedForTheSpacecraftWhoseTickOverran) {
   RealtimeReport rep;
   ASSERT_TRUE(f.RunRealtime(SimTime::Milliseconds(400), &rep).ok());
   ASSERT_EQ(rep.spacecraft_overruns.size(), 3u);
-  ASSERT_EQ(rep.first_overruns.size(), 3u);
+  ASSERT_EQ(rep.overrun_episodes.size(), 3u);
   EXPECT_EQ(rep.spacecraft_overruns[0] + rep.spacecraft_overruns[1] + rep.spacecraft_overruns[2],
             rep.overruns);
   EXPECT_GE(rep.spacecraft_overruns[1], 2 * 25);
-  ASSERT_EQ(rep.first_overruns[1].size(),
-            std::min<std::size_t>(RealtimeReport::kOverrunsRecorded,
-                                  static_cast<std::size_t>(rep.spacecraft_overruns[1])));
-  // The first stall is among the recorded ones, 29 ms past the next tick's deadline at least.
-  bool stall = false;
-  for (const Overrun& o : rep.first_overruns[1])
-    if (o.true_time == SimTime::Milliseconds(199)) {
-      stall = true;
-      EXPECT_GE(o.late_ns, 29'000'000);
-    }
+  // Both stalls are among its worst episodes: each 29 ms past the next tick's deadline at least,
+  // and the ticks after it catching up.
+  int stalls = 0;
+  std::int64_t ticks = 0;
+  for (const Overrun& o : rep.overrun_episodes[1]) {
+    ticks += o.ticks;
+    for (int k : {199, 299})
+      if (o.from <= SimTime::Milliseconds(k) && SimTime::Milliseconds(k) <= o.to) {
+        ++stalls;
+        EXPECT_GE(o.worst_ns, 29'000'000);
+        EXPECT_GE(o.ticks, 25);
+      }
+  }
+  EXPECT_LE(ticks, rep.spacecraft_overruns[1]);
+  EXPECT_LE(rep.overrun_episodes[1].size(), RealtimeReport::kOverrunsRecorded);
+  for (std::size_t k = 1; k < rep.overrun_episodes[1].size(); ++k)
+    EXPECT_LT(rep.overrun_episodes[1][k - 1].to, rep.overrun_episodes[1][k].from);
+  const bool stall = stalls == 2;
   EXPECT_TRUE(stall);
 }
 
