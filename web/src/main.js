@@ -102,6 +102,7 @@ class Viewer {
     $('scenario').dataset.scenario = $('scenario').textContent;
     $('mode').textContent = this.source;
     $('mode').dataset.mode = this.source;
+    document.body.dataset.mode = this.source;
     $('play').addEventListener('click', () => this.setPlaying(!this.playing));
     const slider = $('slider');
     slider.addEventListener('input', () => {
@@ -226,7 +227,7 @@ class Viewer {
 
   fps() {
     const r = this.renders;
-    if (r.length < 2) return 0;
+    if (r.length < 2 || performance.now() - r[r.length - 1] > 500) return 0;
     return Math.round(((r.length - 1) * 1000) / (r[r.length - 1] - r[0]) * 10) / 10;
   }
 

@@ -1,11 +1,12 @@
 // The 3D view: the FCT room's floor and wall or deep space with stars; each spacecraft's bodies as
-// boxes (one InstancedMesh for every body of every spacecraft), thruster plumes (one InstancedMesh),
+// boxes (one merged geometry for every body of every spacecraft), thruster plumes (one merged geometry),
 // trails (one LineSegments whose fragments after the displayed time are discarded), ISC links (solid
 // lines, dashed while dropping), name labels. Camera: OrbitControls, or following one spacecraft.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { colorOf } from './colors.js';
 import { frameAt, bodyPosition } from './timeline.js';
+import { MergedCopies } from './merged.js';
 
 const Y = new THREE.Vector3(0, 1, 0);
 // Trail segments drawn at most (all spacecraft): 3 robots keep ~33 min of trail, 100 spacecraft 60 s
@@ -126,7 +127,7 @@ export class Scene3D {
 
     if (this.room) {
       this.scene.background = new THREE.Color(0x20242c);
-      const floor = new THREE.Mesh(new THREE.CircleGeometry(wallR, 96), new THREE.MeshLambertMaterial({ color: 0x8d929c }));
+      const floor = new THREE.Mesh(new THREE.CircleGeometry(wallR, 96), new THREE.MeshBasicMaterial({ color: 0x7d828c }));
       this.scene.add(floor);
       const grid = new THREE.GridHelper(Math.ceil(wallR) * 2, Math.ceil(wallR) * 2, 0x5c6270, 0x70757f);
       grid.rotation.x = Math.PI / 2;
@@ -141,9 +142,10 @@ export class Scene3D {
       const wallGeo = new THREE.CylinderGeometry(wallR, wallR, 0.6, 96, 1, true);
       wallGeo.rotateX(Math.PI / 2);
       wallGeo.translate(0, 0, 0.3);
-      const wall = new THREE.Mesh(wallGeo, new THREE.MeshLambertMaterial({ color: 0xc9b458, transparent: true, opacity: 0.18, side: THREE.DoubleSide, depthWrite: false }));
+      const wall = new THREE.Mesh(wallGeo, new THREE.MeshBasicMaterial({ color: 0xc9b458, transparent: true, opacity: 0.18, side: THREE.DoubleSide, depthWrite: false }));
       this.scene.add(wall);
-      this.home = { target: new THREE.Vector3(0, 0, 0.5), eye: new THREE.Vector3(0, -wallR * 1.25, wallR * 1.05) };
+      const d = Math.max(2.5 * r, 0.8 * wallR);
+      this.home = { target: new THREE.Vector3(0, 0, 0.3), eye: new THREE.Vector3(0, -d * 1.15, d * 0.95) };
     } else {
       this.scene.background = new THREE.Color(0x02030a);
       const n = 2500;
@@ -179,20 +181,17 @@ export class Scene3D {
     this.bodyIndex = []; // instance -> spacecraft
     let nb = 0;
     for (const sc of doc.spacecraft) nb += sc.bodies.length;
-    this.bodies = new THREE.InstancedMesh(new THREE.BoxGeometry(1, 1, 1), new THREE.MeshLambertMaterial({ color: 0xffffff }), Math.max(1, nb));
-    this.bodies.frustumCulled = false;
-    this.bodies.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+    this.bodies = new MergedCopies(new THREE.BoxGeometry(1, 1, 1), nb, new THREE.MeshLambertMaterial({ color: 0xffffff, vertexColors: true }), { colors: true });
     const col = new THREE.Color();
     doc.spacecraft.forEach((sc, i) => {
       col.set(colorOf(i));
       sc.bodies.forEach((b, bi) => {
         const c = col.clone().multiplyScalar(bi === 0 ? 1 : 0.75 + 0.25 * (bi % 2));
-        this.bodies.setColorAt(this.bodyIndex.length, c);
+        this.bodies.setColor(this.bodyIndex.length, c);
         this.bodyIndex.push(i);
       });
     });
-    this.bodies.count = nb;
-    this.scene.add(this.bodies);
+    this.scene.add(this.bodies.mesh);
 
     // Thruster plumes: a cone, apex at the thruster, along the exhaust (-direction), length by duty.
     let nt = 0;
@@ -200,12 +199,9 @@ export class Scene3D {
     const cone = new THREE.ConeGeometry(0.35, 1, 10, 1, true);
     cone.translate(0, -0.5, 0);
     cone.rotateX(Math.PI); // apex at the origin, opening along +y
-    this.plumes = new THREE.InstancedMesh(cone, new THREE.MeshBasicMaterial({ color: 0xff8a1f, transparent: true, opacity: 0.85, depthWrite: false }), Math.max(1, nt));
-    this.plumes.frustumCulled = false;
-    this.plumes.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
-    this.plumes.count = nt;
+    this.plumes = new MergedCopies(cone, nt, new THREE.MeshBasicMaterial({ color: 0xff8a1f, transparent: true, opacity: 0.85, depthWrite: false, side: THREE.DoubleSide }), { normals: false });
     this.plumeLen = this.room ? 0.4 : size * 0.8;
-    this.scene.add(this.plumes);
+    this.scene.add(this.plumes.mesh);
     // Per-thruster constant rotation (cone +y onto -direction) and position.
     this.thr = doc.spacecraft.map((sc) => (sc.thrusters || []).map((th) => ({
       body: th.body || 0,
@@ -364,7 +360,7 @@ export class Scene3D {
       sc.bodies.forEach((b, k) => {
         const ok = f.i >= 0 && sf && sf.bodies[k] && bodyPosition(sf, k, f, p3);
         if (!ok) {
-          this.bodies.setMatrixAt(bi++, this.hidden);
+          this.bodies.set(bi++, this.hidden);
           bq.push(null);
           bp.push(null);
           return;
@@ -379,27 +375,26 @@ export class Scene3D {
         }
         q.normalize();
         v.set(p3[0], p3[1], p3[2]);
-        s.set(b.box_m[0], b.box_m[1], b.box_m[2]);
-        m.compose(v, q, s);
-        this.bodies.setMatrixAt(bi++, m);
         bq.push(q.clone());
         bp.push(v.clone());
+        // The box about the body's centre of mass (com_m, in the body's frame) where the document gives it.
+        if (b.com_m) v.add(this.tmp.set(b.com_m[0], b.com_m[1], b.com_m[2]).applyQuaternion(q));
+        s.set(b.box_m[0], b.box_m[1], b.box_m[2]);
+        m.compose(v, q, s);
+        this.bodies.set(bi++, m);
       });
       this.scPos[i] = bp[0] ? [bp[0].x, bp[0].y, bp[0].z] : null;
       const thrust = sf && f.i >= 0 ? sf.thrust && sf.thrust[f.i] : null;
       (this.thr[i] || []).forEach((th, k) => {
         const duty = thrust ? thrust[k] || 0 : 0;
         const qb = bq[th.body];
-        if (!(duty > 0) || !qb) {
-          this.plumes.setMatrixAt(ti++, this.hidden);
-          return;
-        }
+        if (!(duty > 0) || !qb) return; // only the firing thrusters are instances (count below)
         v.copy(th.pos).applyQuaternion(qb).add(bp[th.body]);
         this.q2.copy(qb).multiply(th.rot);
         const len = this.plumeLen * (0.35 + 0.65 * Math.min(1, duty));
         s.set(this.plumeLen * 0.35, len, this.plumeLen * 0.35);
         m.compose(v, this.q2, s);
-        this.plumes.setMatrixAt(ti++, m);
+        this.plumes.set(ti++, m);
       });
       if (this.labels[i]) {
         const top = bp[bp.length - 1] || bp[0];
@@ -409,8 +404,9 @@ export class Scene3D {
         } else this.labels[i].visible = false;
       }
     });
-    this.bodies.instanceMatrix.needsUpdate = true;
-    this.plumes.instanceMatrix.needsUpdate = true;
+    this.bodies.commit(bi);
+    this.plumes.commit(ti);
+    this.firing = ti;
 
     // Links: from the centre of one spacecraft's bodies to the other's.
     const centre = (i) => {
@@ -486,13 +482,19 @@ export class Scene3D {
     this.dirty = true;
   }
 
-  /** The spacecraft under the pointer (canvas coordinates), or -1. */
+  /** The spacecraft nearest the pointer (canvas coordinates) within 24 px, or -1. */
   pick(x, y) {
-    const ray = new THREE.Raycaster();
-    ray.setFromCamera(new THREE.Vector2((x / this.w) * 2 - 1, -(y / this.h) * 2 + 1), this.camera);
-    this.bodies.computeBoundingSphere();
-    const hit = ray.intersectObject(this.bodies, false)[0];
-    return hit && hit.instanceId !== undefined ? this.bodyIndex[hit.instanceId] : -1;
+    let best = -1;
+    let bestD = 24;
+    const v = new THREE.Vector3();
+    this.scPos.forEach((p, i) => {
+      if (!p) return;
+      v.set(p[0], p[1], p[2]).project(this.camera);
+      if (v.z > 1) return;
+      const d = Math.hypot((v.x + 1) * 0.5 * this.w - x, (1 - v.y) * 0.5 * this.h - y);
+      if (d < bestD) { bestD = d; best = i; }
+    });
+    return best;
   }
 
   /** Draws the scene when something changed since the last time (or always with force); true if drawn. */
