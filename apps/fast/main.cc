@@ -8,6 +8,7 @@
 #include "fsw_command.h"
 #include "run_command.h"
 #include "server_command.h"
+#include "view_command.h"
 
 int main(int argc, char** argv) {
   // `fast fsw PROGRAM ARGS...`: the program's arguments are its own, not ours to parse.
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
     fast::apps::AddDemoCommand(app);
     fast::apps::AddServerCommands(app);
     fast::apps::AddRunCommand(app);
+    fast::apps::AddViewCommand(app);
     CLI11_PARSE(app, argc, argv);
     return 0;
   } catch (const std::exception& e) {

@@ -17,6 +17,8 @@
 
 #include "fast/run/processes.h"
 #include "fast/run/run.h"
+#include "fast/view/live.h"
+#include "fast/view/report.h"
 
 namespace fast::apps {
 namespace {
@@ -55,6 +57,11 @@ struct RunArgs {
   std::string name, server = "127.0.0.1:7400", run, host_id, interfaces;
   double progress_lines = 0;  // > 0: machine-readable progress every this many simulated seconds
   double connect_timeout_s = 30, peer_timeout_s = 10;
+  // fast run --view
+  bool view = false, view_keep = false;
+  int view_port = 0;
+  std::string view_address = "127.0.0.1";
+  double view_pace = 1;
 };
 
 std::string Fixed(double v, int digits, const char* unit) {
@@ -82,6 +89,21 @@ run::RunOptions Options(const RunArgs& a, const scenario::FormationSpec& spec) {
   o.interfaces_dir = a.interfaces;
   o.stop = &g_stop;
   return o;
+}
+
+// RUN_DIR/report.html (the viewer page with the run document inlined, or a plain page when the
+// viewer was not built).
+int WriteReport(const std::filesystem::path& dir) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto w = view::WriteReport(dir);
+  if (!w.ok()) {
+    std::fprintf(stderr, "fast: report.html: %s\n", w.message().c_str());
+    return 1;
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("report: %s (%.2f s)%s\n", (dir / "report.html").string().c_str(), s,
+              view::ViewerBuilt() ? "" : " without plots: the viewer page was not built");
+  return 0;
 }
 
 // The end-of-run table.
@@ -140,6 +162,33 @@ int RunMain(const RunArgs& a) {
       std::fflush(stdout);
     };
   }
+  // --view: the page served live; its pause / resume / stop go through HYDRA's run control.
+  std::unique_ptr<view::LiveView> live;
+  if (a.view) {
+    const scenario::FormationSpec resolved = run::Resolve(*spec, o);
+    if (a.processes || resolved.timing.mode != scenario::TimingSpec::Mode::kLockstep) {
+      std::fprintf(stderr,
+                   "fast run: --view needs an embedded lockstep run (not --processes, not realtime)\n");
+      return 2;
+    }
+    view::LiveOptions lo;
+    lo.address = a.view_address;
+    lo.port = static_cast<std::uint16_t>(a.view_port);
+    lo.pace = a.view_pace;
+    lo.stop = &g_stop;
+    auto v = view::LiveView::Start(resolved, lo);
+    if (!v.ok()) {
+      std::fprintf(stderr, "fast run: --view: %s\n", v.error().message.c_str());
+      return 1;
+    }
+    live = std::move(*v);
+    if (!view::ViewerBuilt()) std::fprintf(stderr, "fast run: --view: %s\n", view::kViewerNotBuilt);
+    std::printf("viewer: %s\n", live->url().c_str());
+    std::fflush(stdout);
+    o.observe = [lv = live.get()](const run::LiveState& s) {
+      return lv->Observe(s.sim_s, s.telemetry, *s.isc);
+    };
+  }
   const auto t0 = std::chrono::steady_clock::now();
   core::Result<run::RunSummary> r = core::Error{""};
   if (a.processes) {
@@ -155,6 +204,7 @@ int RunMain(const RunArgs& a) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (tty) std::printf("\n");
   if (!r.ok()) {
+    if (live) live->Finish({}, "null");
     std::fprintf(stderr, "fast run: %s\n", r.error().message.c_str());
     return r.error().message == "interrupted" ? 130 : 1;
   }
@@ -162,7 +212,22 @@ int RunMain(const RunArgs& a) {
       *r, o.out_dir,
       a.processes ? fmt::format(", {} spacecraft processes, {:.3f} s wall in all", r->spacecraft.size(), wall)
                   : std::string());
-  return 0;
+  const int report = WriteReport(o.out_dir);
+  if (live) {
+    live->Finish(o.out_dir, run::SummaryJson(*r));
+    const auto st = live->stats();
+    const double span = st.last_frame_wall_s - st.first_frame_wall_s;
+    std::printf("viewer: %lld frames sent (%.1f per second of wall time), %lld document frames\n",
+                static_cast<long long>(st.frames_sent),
+                span > 0 ? static_cast<double>(st.frames_sent - 1) / span : 0.0,
+                static_cast<long long>(st.doc_frames));
+    if (a.view_keep) {
+      std::printf("viewer: the run is over; serving %s until Ctrl-C\n", live->url().c_str());
+      std::fflush(stdout);
+      while (!g_stop.load()) ::usleep(100'000);
+    }
+  }
+  return report;
 }
 
 int SpacecraftMain(const RunArgs& a) {
@@ -217,7 +282,7 @@ int MergeMain(const std::string& dir) {
     return 1;
   }
   PrintSummary(*r, dir, ", merged");
-  return 0;
+  return WriteReport(dir);
 }
 
 // One word for bash (single quotes).
@@ -316,6 +381,16 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_flag("--processes", a->processes,
                 "One process per spacecraft (fast spacecraft) joined by a HYDRA server on loopback, as on "
                 "several hosts (lockstep only)");
+  cmd->add_flag("--view", a->view,
+                "Serve the viewer live while the run goes (prints 'viewer: URL'); pause, resume and stop "
+                "from the page");
+  cmd->add_option("--view-port", a->view_port, "--view: TCP port (0: chosen)")->check(CLI::Range(0, 65535));
+  cmd->add_option("--view-address", a->view_address, "--view: address to listen on (default loopback only)");
+  cmd->add_option("--view-pace", a->view_pace,
+                  "--view: simulated seconds per wall second (1: real time, 0: as fast as it runs)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--view-keep", a->view_keep, "--view: keep serving after the run ends, until Ctrl-C");
   cmd->callback([a] { std::exit(RunMain(*a)); });
 
   auto s = std::make_shared<RunArgs>();

@@ -9,7 +9,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hydra/CMakeLists.txt)
   add_subdirectory(hydra)
 endif()
 # Layers added as they are built (issue 4 onwards); each guarded so a partial tree configures.
-foreach(_layer sclk isc rmem spacecraft scenario telemetry run)
+foreach(_layer sclk isc rmem spacecraft scenario telemetry run view)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_layer}/CMakeLists.txt)
     add_subdirectory(${_layer})
   endif()

@@ -536,6 +536,8 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   telemetry::Sha256 digest;
   auto w = s->WriteTelemetry(o.out_dir, &digest);
   if (!w.ok()) return w.error();
+  auto wi = s->WriteIsc(o.out_dir);
+  if (!wi.ok()) return wi.error();
   const std::string hex = digest.HexDigest();
   for (auto st : {Ensure(o.out_dir / "parts"),
                   WriteAtomically(o.out_dir / "parts" / (p.name + ".samples.csv"),

@@ -40,18 +40,39 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
   so.fsw.interfaces_dir = o.interfaces_dir;
   so.fsw.process_host = o.fsw_process_host;
   so.fsw.force_processes = o.fsw_processes;
+  if (o.observe && spec.timing.mode != scenario::TimingSpec::Mode::kLockstep)
+    return core::Error{"a live view needs lockstep mode (a real-time run cannot wait for it)"};
   auto sim = Simulation::Build(spec, std::move(so));
   if (!sim.ok()) return sim.error();
   std::function<bool()> stop;
   if (o.stop) stop = [flag = o.stop] { return flag->load(); };
-  auto ran = (*sim)->Run(o.progress, o.progress_period_s, stop);
+  std::function<bool(core::SimTime)> observe;
+  if (o.observe)
+    observe = [&o, s = sim->get()](core::SimTime at) {
+      LiveState st;
+      st.sim_s = at.seconds();
+      auto& f = s->formation();
+      for (int i = 0; i < f.size(); ++i) st.telemetry.push_back(f.is_local(i) ? &f.at(i).telemetry() : nullptr);
+      st.isc = &s->isc_records();
+      return o.observe(st);
+    };
+  auto ran = (*sim)->Run(o.progress, o.progress_period_s, stop, observe, o.observe_period_s);
   if (!ran.ok()) return ran.error();
   telemetry::Sha256 digest;
   auto w = (*sim)->WriteTelemetry(o.out_dir, &digest);
   if (!w.ok()) return w.error();
+  auto wi = (*sim)->WriteIsc(o.out_dir);
+  if (!wi.ok()) return wi.error();
   telemetry::EventLog events;
   RunSummary sum = Summarize(spec, {(*sim)->Collect()}, &events);
   sum.telemetry_sha256 = digest.HexDigest();
+  if (const core::SimTime end = (*sim)->ended_early(); end.ns >= 0) {  // stopped by its observer
+    sum.duration_s = end.seconds();
+    sum.realtime_factor = sum.wall_s > 0 ? sum.duration_s / sum.wall_s : 0;
+    events.Add({end.ns, "", "stopped", fmt::format("{{\"at_s\": {}, \"duration_s\": {}}}",
+                                                   telemetry::JsonNumber(end.seconds()),
+                                                   telemetry::JsonNumber(spec.duration_s))});
+  }
   auto files = WriteRunFiles(o.out_dir, spec, sum, events);
   if (!files.ok()) return files.error();
   return sum;

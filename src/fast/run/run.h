@@ -23,6 +23,24 @@ struct Progress {
   double formation_error_m = -1;  // the latest sample; < 0: no formation plan
 };
 
+// One ISC message as presented to a link (RUN_DIR/isc/<sender>.csv, one line per message:
+// sent_true_ns,from,to,delivered,deliver_true_ns, spacecraft by index): when it was sent, between
+// whom, and whether the link gave it a delivery time (-1: dropped).
+struct IscRecord {
+  std::int64_t sent_true_ns = 0;
+  std::uint32_t from = 0, to = 0;
+  bool delivered = false;
+  std::int64_t deliver_true_ns = -1;
+  bool operator==(const IscRecord&) const = default;
+};
+
+// What a live observer (RunOptions::observe) sees between chunks of a lockstep run.
+struct LiveState {
+  double sim_s = 0;                                      // simulated so far
+  std::vector<const spacecraft::Telemetry*> telemetry;   // per spacecraft (null: not in this process)
+  const std::vector<IscRecord>* isc = nullptr;           // every message routed so far, in routing order
+};
+
 struct RunOptions {
   std::filesystem::path out_dir;  // created if missing
   std::optional<double> duration_s;
@@ -43,6 +61,13 @@ struct RunOptions {
   // Set (e.g. by SIGINT): the run stops at its next chunk (1 s of simulated time at most), stops
   // its flight software and removes its blocks, and Run returns the error "interrupted".
   const std::atomic<bool>* stop = nullptr;
+  // Live observation (fast run --view; lockstep only): called from the running thread after every
+  // chunk of at most observe_period_s simulated seconds, while the formation waits (chunks are whole
+  // windows, so results do not change). It may block: a paused run waits in it. False ends the run
+  // there as if that were its duration: the run directory is written with what ran (summary
+  // duration_s says how far it got; events.jsonl has a "stopped" event).
+  std::function<bool(const LiveState&)> observe;
+  double observe_period_s = 0.05;
 };
 
 struct SpacecraftSummary {

@@ -1,0 +1,101 @@
+// The live view of a running scenario (fast run --view): the viewer page served while the run goes,
+// the document so far at /api/run ("live": true), frames pushed over /ws at most 30 times a second
+// of wall time, and the page's pause / resume / stop carried through HYDRA's run control: an
+// in-process HYDRA server on loopback and a client of it whose run-control callback is the run's
+// gate. The run thread calls Observe between its chunks; Observe paces the run (sim seconds per
+// wall second), blocks while the run state is paused and returns false once it is stopped.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "fast/core/error.h"
+#include "fast/hydra/client.h"
+#include "fast/hydra/server.h"
+#include "fast/scenario/scenario.h"
+#include "fast/view/document.h"
+#include "fast/view/server.h"
+
+namespace fast::view {
+
+struct LiveOptions {
+  std::string address = "127.0.0.1";
+  std::uint16_t port = 0;
+  // Simulated seconds per wall second (1: real time); 0: as fast as the run goes.
+  double pace = 1.0;
+  double max_frame_rate_hz = 30;
+  std::string page;  // the viewer page (empty: the embedded one, or a note that it was not built)
+  // Set (Ctrl-C): a paused or paced run is let go, so that the run sees it at its next chunk.
+  const std::atomic<bool>* stop = nullptr;
+};
+
+struct LiveStats {
+  std::int64_t observed = 0;                             // Observe calls
+  std::int64_t frames_sent = 0;                          // frame messages broadcast
+  std::int64_t doc_frames = 0;                           // frames of the document (<= 2 per simulated second)
+  double first_frame_wall_s = 0, last_frame_wall_s = 0;  // monotonic, of the first and last frame sent
+  std::int64_t state_changes = 0;
+};
+
+class LiveView {
+ public:
+  static core::Result<std::unique_ptr<LiveView>> Start(const scenario::FormationSpec& resolved,
+                                                       LiveOptions o);
+  ~LiveView();
+  LiveView(const LiveView&) = delete;
+  LiveView& operator=(const LiveView&) = delete;
+
+  std::string url() const { return server_->url(); }
+  Server& server() { return *server_; }
+  hydra::RunState run_state() const;
+  // The HYDRA server's address (host:port) whose run control drives the run.
+  std::string hydra_address() const { return hydra_server_->address(); }
+
+  // From the run thread between chunks: `sim_s` simulated so far, every spacecraft's telemetry
+  // (not written to while Observe runs; null: not in this process) and the ISC records so far.
+  // Samples the new rows, pushes a frame when one is due, paces, waits while paused. False: stop.
+  bool Observe(double sim_s, const std::vector<const spacecraft::Telemetry*>& telemetry,
+               const std::vector<IscRecord>& isc);
+  // The run is over: its run directory written (the document is rebuilt from it, events included,
+  // "live": false) or not (`run_dir` empty). Sends the summary and the stopped state.
+  void Finish(const std::filesystem::path& run_dir, const std::string& summary_json);
+
+  LiveStats stats() const;
+
+ private:
+  LiveView() = default;
+  void OnRunControl(hydra::RunState s);
+  bool Interrupted() const;
+  std::string StateMessage() const;  // under mu_
+  std::string OnMessage(const std::string& text);
+  std::shared_ptr<const std::string> Document();
+
+  LiveOptions o_;
+  std::unique_ptr<Sampler> doc_sampler_, stream_sampler_;
+  std::vector<Frame> frames_;
+  std::size_t next_row_ = 0;              // the next telemetry row to sample for the document
+  std::vector<std::size_t> series_sent_;  // points of each series already streamed
+  std::shared_ptr<const std::string> page_;
+  std::shared_ptr<const std::string> final_doc_;
+  std::string summary_json_ = "null";
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  hydra::RunState state_ = hydra::RunState::kRunning;
+  bool finished_ = false;
+  double sim_s_ = 0;
+  std::int64_t wall0_ns_ = 0, paused_ns_ = 0, last_frame_ns_ = 0;
+  LiveStats stats_;
+
+  std::unique_ptr<hydra::Server> hydra_server_;
+  std::unique_ptr<hydra::Client> hydra_client_;
+  std::unique_ptr<Server> server_;  // last: its handlers use the rest
+};
+
+}  // namespace fast::view
