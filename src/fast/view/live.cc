@@ -216,7 +216,10 @@ bool LiveView::Observe(double sim_s, const std::vector<const spacecraft::Telemet
       }
       const std::int64_t now = MonoNs();
       const auto min_gap = static_cast<std::int64_t>(1e9 / std::max(1.0, o_.max_frame_rate_hz));
-      if (stats_.frames_sent == 0 || now - last_frame_ns_ >= min_gap) {
+      // A frame when one is due and there is a row it has not shown.
+      if ((stats_.frames_sent == 0 || now - last_frame_ns_ >= min_gap) &&
+          (stats_.frames_sent == 0 || rows - 1 > last_stream_row_)) {
+        last_stream_row_ = rows - 1;
         auto f = stream_sampler_->Sample(telemetry, rows - 1, isc, false);
         if (f.ok()) {
           std::string series;

@@ -80,6 +80,7 @@ class LiveView {
   std::unique_ptr<Sampler> doc_sampler_, stream_sampler_;
   std::vector<Frame> frames_;
   std::size_t next_row_ = 0;              // the next telemetry row to sample for the document
+  std::size_t last_stream_row_ = 0;       // the row of the last frame streamed
   std::vector<std::size_t> series_sent_;  // points of each series already streamed
   std::shared_ptr<const std::string> page_;
   std::shared_ptr<const std::string> final_doc_;

@@ -66,6 +66,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   void Run(http::request<http::string_body> req) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(64 * 1024);
+    ws_.auto_fragment(false);  // one frame per message
     ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) { self->OnAccept(ec); });
   }
 
