@@ -21,6 +21,15 @@ target_compile_options(fast_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                                -Wold-style-cast -Wconversion -Wno-sign-conversion)
 if(FAST_WERROR)
   target_compile_options(fast_warnings INTERFACE -Werror)
+  # GCC 12 at -O3 reports library code (std::string, std::vector copies inlined into ours) under
+  # these flow-sensitive warnings where nothing overflows (GCC bugs 105329, 105651, 107852); three
+  # such reports broke the release build (-O3) while the dev build (-O2) was clean. They stay
+  # warnings there, not errors.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    foreach(_w restrict stringop-overflow array-bounds)
+      target_compile_options(fast_warnings INTERFACE $<$<CONFIG:Release>:-Wno-error=${_w}>)
+    endforeach()
+  endif()
 endif()
 if(FAST_SANITIZE)
   string(REPLACE ";" "," _san "${FAST_SANITIZE}")
