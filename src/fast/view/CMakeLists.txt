@@ -32,8 +32,11 @@ target_compile_definitions(fast_view PRIVATE FAST_VIEWER_HTML_PATH="${FAST_VIEWE
 set_source_files_properties(viewer_embed.cc PROPERTIES OBJECT_DEPENDS ${FAST_VIEWER_HTML_COPY})
 add_dependencies(fast_view fast_view_html)
 
-fast_test(view_test SOURCES document_test.cc report_test.cc server_test.cc live_test.cc DEPS FAST::view FAST::run)
+fast_test(view_test SOURCES document_test.cc report_test.cc server_test.cc live_test.cc command_test.cc
+          DEPS FAST::view FAST::run)
 if(TARGET view_test)
   target_link_libraries(view_test PRIVATE Boost::headers yaml-cpp)
-  target_compile_definitions(view_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(view_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                               FAST_EXECUTABLE="$<TARGET_FILE:fast>")
+  add_dependencies(view_test fast)
 endif()
