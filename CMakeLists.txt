@@ -50,6 +50,8 @@ if(FAST_BUILD_TESTS)
 endif()
 
 include(cmake/FastTargets.cmake)
+# The flight software's PowerPC build (issue 9): found here, made by fsw/ (fsw_ppc_build).
+include(cmake/FswPpc.cmake)
 
 # The viewer page (issue 8): web/ bundled into viewer.html by Node.js (target fast_web; skipped without it).
 add_subdirectory(web)

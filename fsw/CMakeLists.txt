@@ -2,13 +2,45 @@
 # linked against the HAL and the generated register headers only: no target here links a FAST::
 # layer or has src/ on its include path, and fsw_no_simulator_headers fails if any file under
 # fsw/ includes a simulator header.
-if(NOT TARGET fast_rmem_gen)
-  message(FATAL_ERROR "fsw/ needs the register-header generator (src/fast/rmem)")
+#
+# Built twice from the same sources (issue 9): for the host, as part of the FAST build, and for
+# the flight processor, 32-bit big-endian PowerPC, as a project of its own (this file as the
+# top-level CMakeLists.txt, from cmake/FswPpc.cmake with the toolchain cmake/powerpc-linux-gnu.cmake:
+# FSW_CROSS), given the host build's generated register headers (FSW_GENERATED_DIR). Floating point
+# is the same on both: IEEE double, every operation rounded once (-ffp-contract=off, no fast-math,
+# FLT_EVAL_METHOD 0) and the transcendental functions of hal/fsw_math.h.
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  cmake_minimum_required(VERSION 3.25)
+  project(FAST_FSW LANGUAGES C)
+  set(FSW_CROSS ON)
+  option(FAST_WERROR "Treat warnings as errors" OFF)
+  set(FSW_GENERATED_DIR "" CACHE PATH "The host build's generated register headers (<name>_rmem.h)")
+  set(FSW_INTERFACES_DIR "" CACHE PATH "interfaces/ (one fsw_iface_<name> per file)")
+  if(NOT FSW_GENERATED_DIR OR NOT FSW_INTERFACES_DIR)
+    message(FATAL_ERROR "fsw/ as a project of its own needs -DFSW_GENERATED_DIR and -DFSW_INTERFACES_DIR "
+                        "(cmake/FswPpc.cmake passes them)")
+  endif()
+  file(GLOB _fsw_ifaces ${FSW_INTERFACES_DIR}/*.yaml)
+  foreach(_y IN LISTS _fsw_ifaces)
+    get_filename_component(_n ${_y} NAME_WE)
+    add_library(fsw_iface_${_n} INTERFACE)
+    target_include_directories(fsw_iface_${_n} INTERFACE ${FSW_GENERATED_DIR})
+  endforeach()
+else()
+  set(FSW_CROSS OFF)
+  if(NOT TARGET fast_rmem_gen)
+    message(FATAL_ERROR "fsw/ needs the register-header generator (src/fast/rmem)")
+  endif()
 endif()
 
 add_library(fsw_warnings INTERFACE)
 target_compile_options(fsw_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
                                               -Wstrict-prototypes -Wmissing-prototypes)
+# The floating-point settings of every flight-software file, host and PowerPC alike: no
+# contraction into fused multiply-add (x86-64 has FMA on CPUs built with it, PowerPC always) and
+# no fast-math; with fsw_math.h this gives the same bits on both (README, "Flight software on PowerPC").
+add_library(fsw_fp INTERFACE)
+target_compile_options(fsw_fp INTERFACE -ffp-contract=off -fno-fast-math)
 if(FAST_WERROR)
   target_compile_options(fsw_warnings INTERFACE -Werror)
 endif()
@@ -16,10 +48,10 @@ endif()
 # fsw_c_target(TARGET): C11 without extensions (the HAL defines _GNU_SOURCE where it needs Linux).
 function(fsw_c_target t)
   set_target_properties(${t} PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-  target_link_libraries(${t} PRIVATE fsw_warnings)
+  target_link_libraries(${t} PRIVATE fsw_warnings fsw_fp)
 endfunction()
 
-add_library(fsw_hal STATIC hal/fsw_hal.c)
+add_library(fsw_hal STATIC hal/fsw_hal.c hal/fsw_math.c)
 target_include_directories(fsw_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/hal)
 fsw_c_target(fsw_hal)
 
@@ -93,7 +125,36 @@ list(TRANSFORM _apps PREPEND fsw_app_ OUTPUT_VARIABLE _app_libs)
 target_link_libraries(fsw_registry PUBLIC ${_app_libs})
 fsw_c_target(fsw_registry)
 
+# The flight software's halves of the byte-order and math tests, on both builds (the host ones are
+# run by ctest below and src/fast/rmem/ppc_test.cc, the PowerPC ones under qemu-ppc).
+add_executable(fsw_byte_order tests/fsw_byte_order.c)
+target_link_libraries(fsw_byte_order PRIVATE fsw_hal fsw_iface_test_rig)
+fsw_c_target(fsw_byte_order)
+add_executable(fsw_math_test tests/fsw_math_test.c)
+target_link_libraries(fsw_math_test PRIVATE fsw_hal m)
+fsw_c_target(fsw_math_test)
+
+if(FSW_CROSS)
+  # fsw-ppc PROGRAM ARGS...: every program above in one static binary (fsw_programs.c).
+  add_executable(fsw-ppc fsw_programs.c)
+  target_link_libraries(fsw-ppc PRIVATE fsw_registry)
+  fsw_c_target(fsw-ppc)
+  set_target_properties(fsw-ppc fsw_byte_order fsw_math_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  return()
+endif()
+
+# The PowerPC build of this folder (cmake/FswPpc.cmake; nothing when the cross compiler is absent).
+fsw_ppc_build()
+
 if(FAST_BUILD_TESTS)
+  # fsw_math against the C library (2 ulp), and the same bits from the PowerPC build under qemu-ppc.
+  add_test(NAME fsw_math_test COMMAND fsw_math_test)
+  add_test(NAME fsw_math_same_bits_on_powerpc
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/same_bits.sh $<TARGET_FILE:fsw_math_test>
+                   ${FAST_FSW_PPC_DIR}/fsw_math_test "${FAST_QEMU_PPC_PATH}")
+  set_tests_properties(fsw_math_test PROPERTIES LABELS fsw)
+  set_tests_properties(fsw_math_same_bits_on_powerpc PROPERTIES LABELS "fsw;ppc" SKIP_RETURN_CODE 77)
+
   # Every file under fsw/ (fixtures aside) is scanned for simulator includes; the scan itself is
   # shown to catch one on a fixture.
   add_test(NAME fsw_no_simulator_headers

@@ -6,6 +6,10 @@
 //   busy             FSW process, both sides busy-poll (rate_damping --spin, WaitMode::kSpin)
 //   blocking-thread  the same program as a thread of the simulator process (the embedded default)
 //   busy-thread
+//   blocking-ppc     the same program from the PowerPC build (fsw-ppc) under qemu-ppc, as `fast run`
+//                    starts it for `fsw: {arch: ppc}` (issue 9): futexes across the emulator
+//   busy-ppc         the same, both sides busy-polling
+//                    (the -ppc rows are left out, with a note, when the build has no PowerPC FSW)
 //
 //   bench_fsw [--json PATH] [--roundtrips N]
 //
@@ -59,7 +63,13 @@ double Pct(std::vector<std::int64_t>& v, double q) {
   return static_cast<double>(v[k]) / 1000.0;
 }
 
-Row Measure(const rm::Layout& layout, const std::string& label, rm::FswMode mode, bool spin, int roundtrips) {
+bool PpcAvailable() {
+  return FAST_FSW_PPC_BUILT && ::access(FAST_FSW_PPC_PROGRAM, X_OK) == 0 && std::string(FAST_QEMU_PPC).size() &&
+         ::access(FAST_QEMU_PPC, X_OK) == 0;
+}
+
+Row Measure(const rm::Layout& layout, const std::string& label, rm::FswMode mode, bool spin, int roundtrips,
+            bool ppc = false) {
   Row row;
   row.wait = label;
   const std::string name = fmt::format("/fast.bench{}.{}.rmem", getpid(), label);
@@ -77,6 +87,10 @@ Row Measure(const rm::Layout& layout, const std::string& label, rm::FswMode mode
   launch.program = FSW_RATE_DAMPING;
   launch.args = {"--block", name, "--interface", "test_rig", "--gain", "20"};
   if (spin) launch.args.push_back("--spin");
+  if (ppc) {  // QEMU -cpu 750 fsw-ppc rate_damping ARGS... (src/fast/run/fsw_hosting.h, FswPpcCommand)
+    launch.args.insert(launch.args.begin(), {"-cpu", "750", FAST_FSW_PPC_PROGRAM, "rate_damping"});
+    launch.program = FAST_QEMU_PPC;
+  }
   Pin(0, 1);  // a thread inherits this: the FSW thread runs on CPU 1, the simulator then moves to 0
   auto fsw = rm::FswInstance::Start(launch);
   Pin(0, 0);
@@ -138,6 +152,12 @@ int main(int argc, char** argv) {
   rows.push_back(Measure(*layout, "busy", rm::FswMode::kProcess, true, roundtrips));
   rows.push_back(Measure(*layout, "blocking-thread", rm::FswMode::kThread, false, roundtrips));
   rows.push_back(Measure(*layout, "busy-thread", rm::FswMode::kThread, true, roundtrips));
+  if (PpcAvailable()) {
+    rows.push_back(Measure(*layout, "blocking-ppc", rm::FswMode::kProcess, false, roundtrips, true));
+    rows.push_back(Measure(*layout, "busy-ppc", rm::FswMode::kProcess, true, roundtrips, true));
+  } else {
+    std::printf("blocking-ppc, busy-ppc: skipped (no PowerPC flight software in this build, or no qemu-ppc)\n");
+  }
   std::string out = "[\n";
   int status = 0;
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -152,7 +172,7 @@ int main(int argc, char** argv) {
     out += fmt::format(
         "  {{\"wait\": \"{}\", \"fsw\": \"{}\", \"p50_us\": {:.3f}, \"p99_us\": {:.3f}, \"p999_us\": {:.3f}, "
         "\"max_us\": {:.3f}, \"roundtrips\": {}, \"timeouts\": {}}}{}\n",
-        r.wait, r.wait.ends_with("-thread") ? "thread" : "process", r.p50_us, r.p99_us, r.p999_us, r.max_us,
+        r.wait, r.wait.ends_with("-thread") ? "thread" : r.wait.ends_with("-ppc") ? "ppc-process" : "process", r.p50_us, r.p99_us, r.p999_us, r.max_us,
         r.roundtrips, r.timeouts, i + 1 < rows.size() ? "," : "");
   }
   out += "]\n";

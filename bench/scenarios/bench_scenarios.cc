@@ -101,6 +101,8 @@ int main(int argc, char** argv) {
       {"fct.yaml", "embedded-lockstep", {}},
       {"fct.yaml", "processes-lockstep", {"--processes"}},
       {"formation5.yaml", "embedded-lockstep", {}},
+      // fct.yaml with every robot's flight software from the PowerPC build under qemu-ppc (issue 9).
+      {"fct-ppc.yaml", "embedded-ppc", {}},
   };
   const fs::path tmp = fs::temp_directory_path() / fmt::format("fast_bench_scenarios_{}", ::getpid());
   std::string out = "[\n";

@@ -9,7 +9,7 @@
  * same way is a clock step (the line restarts from the two, keeping the rate). The estimate is
  * valid once the points span min_span_s and the line's standard error, extrapolated horizon_s past
  * the newest point, is below valid_sigma_ns. */
-#include <math.h>
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <string.h>
 
 #include "fct_formation.h"

@@ -9,7 +9,7 @@
  *   4. the status telemetry block.
  * Followers start a manoeuvre at the SCLK time the leader commands (the leader's start converted
  * with its estimate of their clock offset: one true start on every robot). */
-#include <math.h>
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <stdio.h>
 #include <string.h>
 

@@ -1,6 +1,6 @@
 /* The FCT formation program's command line and formation reference (fct_formation.h). */
 #include <errno.h>
-#include <math.h>
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

@@ -41,7 +41,7 @@
  * thrust alone). */
 #include "tpf_formation.h"
 
-#include <math.h>
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>

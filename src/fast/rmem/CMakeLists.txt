@@ -42,3 +42,23 @@ if(TARGET fsw_closed_loop_test)
                                                           FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
   add_dependencies(fsw_closed_loop_test rate_damping)
 endif()
+
+# The PowerPC build of the flight software under qemu-ppc (issue 9): byte order, the closed loop,
+# a killed process. Label ppc; skips without the cross compiler or qemu-ppc (cmake/FswPpc.cmake).
+fast_test(ppc_test SOURCES ppc_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS "ppc;rmem")
+if(TARGET ppc_test)
+  if(FAST_FSW_PPC)
+    set(_ppc_built 1)
+  else()
+    set(_ppc_built 0)
+  endif()
+  target_compile_definitions(ppc_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>"
+                                              FSW_BYTE_ORDER="$<TARGET_FILE:fsw_byte_order>"
+                                              FAST_FSW_PPC_DIR="${FAST_FSW_PPC_DIR}" FAST_FSW_PPC_BUILT=${_ppc_built}
+                                              FAST_QEMU_PPC="${FAST_QEMU_PPC_PATH}")
+  add_dependencies(ppc_test rate_damping fsw_byte_order)
+  if(FAST_FSW_PPC)
+    add_dependencies(ppc_test fsw_ppc)
+  endif()
+endif()

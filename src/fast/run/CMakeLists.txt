@@ -6,6 +6,15 @@ fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc
 # files (processes.h) are read with yaml-cpp.
 target_link_libraries(fast_run PRIVATE fsw_registry yaml-cpp)
 target_compile_definitions(fast_run PRIVATE FAST_INTERFACES_DIR="${PROJECT_SOURCE_DIR}/interfaces")
+# fsw: {arch: ppc} (issue 9): the build's PowerPC flight software and qemu-ppc (cmake/FswPpc.cmake).
+if(FAST_FSW_PPC)
+  set(_fsw_ppc_built 1)
+else()
+  set(_fsw_ppc_built 0)
+endif()
+set_property(SOURCE fsw_hosting.cc APPEND PROPERTY COMPILE_DEFINITIONS
+             FAST_FSW_PPC_PROGRAM="${FAST_FSW_PPC_PROGRAM}" FAST_FSW_PPC_BUILT=${_fsw_ppc_built}
+             FAST_QEMU_PPC="${FAST_QEMU_PPC_PATH}")
 fast_test(run_test SOURCES run_test.cc DEPS FAST::run)
 if(TARGET run_test)
   target_compile_definitions(run_test PRIVATE FAST_RUN_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata"

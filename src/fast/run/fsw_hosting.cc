@@ -2,6 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
 #include <system_error>
 
 #include "fast/rmem/fsw_host.h"
@@ -12,6 +16,17 @@
 
 #ifndef FAST_INTERFACES_DIR
 #define FAST_INTERFACES_DIR ""
+#endif
+// The build's PowerPC flight software and emulator (cmake/FswPpc.cmake); FAST_FSW_PPC_BUILT is 1
+// when this build made it.
+#ifndef FAST_FSW_PPC_PROGRAM
+#define FAST_FSW_PPC_PROGRAM ""
+#endif
+#ifndef FAST_FSW_PPC_BUILT
+#define FAST_FSW_PPC_BUILT 0
+#endif
+#ifndef FAST_QEMU_PPC
+#define FAST_QEMU_PPC ""
 #endif
 
 namespace fast::run {
@@ -86,7 +101,57 @@ core::Result<fs::path> InterfaceFile(const scenario::SpacecraftSpec& s, const Fs
                   s.vehicle->name, tried)};
 }
 
+// An executable file named `name` in a folder of PATH, or "".
+fs::path OnPath(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::string dirs = path != nullptr ? path : "/usr/local/bin:/usr/bin:/bin";
+  for (std::size_t at = 0; at <= dirs.size();) {
+    const std::size_t end = std::min(dirs.find(':', at), dirs.size());
+    const fs::path p = fs::path(dirs.substr(at, end - at)) / name;
+    if (end > at && ::access(p.c_str(), X_OK) == 0) return p;
+    at = end + 1;
+  }
+  return {};
+}
+
+std::string Env(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr ? v : "";
+}
+
 }  // namespace
+
+core::Result<FswPpcTools> FindFswPpcTools(const FswHostOptions& o) {
+  FswPpcTools t;
+  t.program = !o.ppc_program.empty() ? o.ppc_program : fs::path(Env("FAST_FSW_PPC"));
+  if (t.program.empty()) t.program = FAST_FSW_PPC_PROGRAM;
+  if (t.program.empty() || ::access(t.program.c_str(), X_OK) != 0) {
+    const char* why =
+        FAST_FSW_PPC_BUILT ? "build it: cmake --build BUILD_DIR"
+                           : "this build has no PowerPC flight software: install the cross compiler "
+                             "(scripts/setup: gcc-powerpc-linux-gnu, libc6-dev-powerpc-cross) and configure again";
+    return core::Error{fmt::format(
+        "flight software for arch ppc: no PowerPC flight-software binary{} ({}; or name one with FAST_FSW_PPC)",
+        t.program.empty() ? std::string() : " at " + t.program.string(), why)};
+  }
+  t.qemu = !o.qemu_ppc.empty() ? o.qemu_ppc : fs::path(Env("FAST_QEMU_PPC"));
+  if (t.qemu.empty() && ::access(FAST_QEMU_PPC, X_OK) == 0) t.qemu = FAST_QEMU_PPC;
+  if (t.qemu.empty()) t.qemu = OnPath("qemu-ppc");
+  if (t.qemu.empty() || ::access(t.qemu.c_str(), X_OK) != 0)
+    return core::Error{fmt::format(
+        "flight software for arch ppc: no qemu-ppc{} (install qemu-user: scripts/setup; or name it with "
+        "FAST_QEMU_PPC)",
+        t.qemu.empty() ? std::string(" on PATH") : " at " + t.qemu.string())};
+  return t;
+}
+
+std::vector<std::string> FswPpcCommand(const FswPpcTools& t, const std::string& program,
+                                       const std::vector<std::string>& args) {
+  // -cpu 750: the paper's flight processor, and what the binary is built for (-mcpu=750).
+  std::vector<std::string> c = {t.qemu.string(), "-cpu", "750", t.program.string(), program};
+  c.insert(c.end(), args.begin(), args.end());
+  return c;
+}
 
 core::Result<std::vector<std::string>> FswArguments(const scenario::FormationSpec& spec, int i,
                                                     const std::string& block, const std::string& interface) {
@@ -140,10 +205,15 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
   for (std::size_t i = 0; i < sc.size(); ++i) {
     const auto& s = spec.spacecraft[i];
     if (s.fsw.program.empty() || sc[i] == nullptr) continue;  // none, or run by another process
-    if (s.fsw.arch != scenario::FswSpec::Arch::kNative)
-      return core::Error{
-          fmt::format("spacecraft '{}': flight software for arch ppc is not built yet (issue 9)", s.name)};
-    const bool process = o.force_processes || s.fsw.host == scenario::FswSpec::Host::kProcess;
+    const bool ppc = s.fsw.arch == scenario::FswSpec::Arch::kPpc;
+    FswPpcTools tools;
+    if (ppc) {
+      auto t = FindFswPpcTools(o);
+      if (!t.ok()) return core::Error{fmt::format("spacecraft '{}': {}", s.name, t.error().message)};
+      tools = *t;
+    }
+    // PowerPC flight software is always a process (the emulator's).
+    const bool process = ppc || o.force_processes || s.fsw.host == scenario::FswSpec::Host::kProcess;
     const fsw_entry entry = fsw_find_program(s.fsw.program.c_str());
     if (entry == nullptr) {
       std::string known;
@@ -155,7 +225,7 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
           fmt::format("spacecraft '{}': unknown flight-software program '{}' (this build has: {})", s.name,
                       s.fsw.program, known)};
     }
-    if (process && o.process_host.empty())
+    if (process && !ppc && o.process_host.empty())
       return core::Error{
           fmt::format("spacecraft '{}': flight software as a process needs the fast executable", s.name)};
     auto e = std::make_unique<Entry>();
@@ -191,7 +261,12 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
 
     rmem::FswLaunch launch;
     launch.name = s.fsw.program;
-    if (process) {
+    if (ppc) {
+      launch.mode = rmem::FswMode::kProcess;
+      auto c = FswPpcCommand(tools, s.fsw.program, e->args);
+      launch.program = c.front();
+      launch.args.assign(c.begin() + 1, c.end());
+    } else if (process) {
       launch.mode = rmem::FswMode::kProcess;
       launch.program = o.process_host;
       launch.args = {"fsw", s.fsw.program};

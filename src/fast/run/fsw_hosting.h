@@ -9,6 +9,11 @@
 //            --manoeuvre reconfigure:AT:DUR:x0,y0,z0,x1,...]   (the scenario's formation plan)
 //           [--rate TASK:HZ ...]                                  (fsw.rates_hz)
 //           [--KEY VALUE ...]                                     (fsw.parameters; lists joined by ',')
+// A spacecraft whose flight software is built for the flight processor (`fsw: {arch: ppc}`, issue
+// 9) runs the same program, with the same command line, from the PowerPC build of fsw/ under
+// user-mode emulation, always as a process of its own:
+//   QEMU -cpu 750 FSW_PPC PROGRAM ARGS...    (FSW_PPC: <build>/fsw/ppc/fsw-ppc, cmake/FswPpc.cmake)
+// with the same interrupts, mailboxes, crash detection and clean-up as a native process.
 #pragma once
 
 #include <cstdint>
@@ -29,7 +34,22 @@ struct FswHostOptions {
   std::filesystem::path interfaces_dir;  // "": next to the vehicle files (../interfaces), else the build's
   std::string process_host;              // an executable that runs `HOST fsw PROGRAM ARGS...` (host: process)
   bool force_processes = false;          // every program as its own process
+  // arch: ppc. "": the environment's FAST_FSW_PPC / FAST_QEMU_PPC, else the build's (FswPpcTools).
+  std::filesystem::path ppc_program;  // the PowerPC multi-program binary, fsw-ppc
+  std::filesystem::path qemu_ppc;     // qemu-ppc (package qemu-user)
 };
+
+// Where the PowerPC flight software and its emulator are, for arch: ppc: the options' paths, else
+// the environment (FAST_FSW_PPC, FAST_QEMU_PPC), else the build's (<build>/fsw/ppc/fsw-ppc, and
+// the qemu-ppc that configure found, else qemu-ppc on PATH). An error names what is missing and
+// how to get it.
+struct FswPpcTools {
+  std::filesystem::path program, qemu;
+};
+core::Result<FswPpcTools> FindFswPpcTools(const FswHostOptions& o);
+// The launch of program `program` with arguments `args` on PowerPC: QEMU -cpu 750 FSW_PPC PROGRAM ARGS...
+std::vector<std::string> FswPpcCommand(const FswPpcTools& t, const std::string& program,
+                                       const std::vector<std::string>& args);
 
 struct FswEvent {
   std::int64_t true_ns = 0;

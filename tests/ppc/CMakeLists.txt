@@ -1,0 +1,19 @@
+# Flight software on the flight processor through `fast run` (issue 9): scenarios whose spacecraft
+# say `fsw: {arch: ppc}`, their FSW the PowerPC build of fsw/ under qemu-ppc. Label ppc; each test
+# skips only when this build has no PowerPC flight software (no cross compiler) or no qemu-ppc.
+#   ppc_scenario_test   rate damping (bit-identical to native), the FCT formation with the leader
+#                       on PowerPC (fct_one_ppc.yaml), a killed PowerPC FSW process (fsw_lost),
+#                       scenarios/fct.yaml with every robot on PowerPC against native (digest)
+fast_test(ppc_scenario_test SOURCES ppc_scenario_test.cc DEPS FAST::run LABELS "ppc;integration")
+if(TARGET ppc_scenario_test)
+  if(FAST_FSW_PPC)
+    set(_ppc_built 1)
+    add_dependencies(ppc_scenario_test fsw_ppc)
+  else()
+    set(_ppc_built 0)
+  endif()
+  target_compile_definitions(ppc_scenario_test PRIVATE
+                             PPC_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}" FAST_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios"
+                             FAST_RUN_TESTDATA="${PROJECT_SOURCE_DIR}/src/fast/run/testdata"
+                             FAST_FSW_PPC_BUILT=${_ppc_built})
+endif()
