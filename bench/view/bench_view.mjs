@@ -3,6 +3,7 @@
 // For each count: a synthesised run (3: FCT robots in the room; more: spacecraft in deep space), played
 // at 10x with every animation frame drawn; fps sampled every 0.5 s after 1.5 s of warm-up; the median.
 import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import { fixtureServer, launch, options, sleep, waitReady } from '../../tests/browser/lib.mjs';
 import { makeDocument } from '../../tests/browser/fixture.mjs';
@@ -37,7 +38,7 @@ try {
         const ext = gl && gl.getExtension('WEBGL_debug_renderer_info');
         return { canvas: [c.width, c.height], renderer: gl ? String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER)) : 'none', t: window.fastViewer.time() };
       });
-      const row = { spacecraft: n, fps: median(samples), environment: kind, bodies: n * doc.spacecraft[0].bodies.length, thrusters: n * doc.spacecraft[0].thrusters.length, links: doc.links.length, canvas_px: info.canvas, renderer: info.renderer, samples };
+      const row = { spacecraft: n, fps: Math.round(median(samples) * 10) / 10, environment: kind, bodies: n * doc.spacecraft[0].bodies.length, thrusters: n * doc.spacecraft[0].thrusters.length, links: doc.links.length, canvas_px: info.canvas, renderer: info.renderer, samples, load_average_1min: Math.round(os.loadavg()[0] * 100) / 100 };
       rows.push(row);
       console.log(`bench_view: ${n} spacecraft (${kind}): median ${row.fps} fps over ${seconds} s, canvas ${info.canvas.join('x')}, ${info.renderer}`);
     } finally {

@@ -33,3 +33,20 @@ add_test(NAME browser_page
          COMMAND ${FAST_NODE} ${_dir}/page.test.mjs --viewer ${FAST_WEB_VIEWER_HTML} --artifacts ${_art})
 set_tests_properties(browser_page PROPERTIES LABELS browser TIMEOUT 120 ENVIRONMENT "${_env}")
 
+# Through the real server and report (the `fast view` layer of issue 8): only where it is built.
+if(TARGET fast_view)
+  set(_run ${CMAKE_CURRENT_BINARY_DIR}/fct-run)
+  add_test(NAME browser_fct_run
+           COMMAND $<TARGET_FILE:fast> run ${PROJECT_SOURCE_DIR}/scenarios/fct.yaml --duration 30 --out ${_run})
+  set_tests_properties(browser_fct_run PROPERTIES LABELS browser TIMEOUT 120 FIXTURES_SETUP browser_fct)
+  add_test(NAME browser_replay
+           COMMAND ${FAST_NODE} ${_dir}/replay.test.mjs --fast $<TARGET_FILE:fast> --run-dir ${_run} --artifacts ${_art})
+  add_test(NAME browser_report
+           COMMAND ${FAST_NODE} ${_dir}/report.test.mjs --run-dir ${_run} --artifacts ${_art})
+  set_tests_properties(browser_replay browser_report PROPERTIES LABELS browser TIMEOUT 120 ENVIRONMENT "${_env}"
+                       FIXTURES_REQUIRED browser_fct)
+  add_test(NAME browser_live
+           COMMAND ${FAST_NODE} ${_dir}/live.test.mjs --fast $<TARGET_FILE:fast> --scenario ${PROJECT_SOURCE_DIR}/scenarios/fct.yaml
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/fct-live --artifacts ${_art})
+  set_tests_properties(browser_live PROPERTIES LABELS browser TIMEOUT 120 ENVIRONMENT "${_env}")
+endif()

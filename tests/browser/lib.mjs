@@ -44,7 +44,10 @@ export async function launch({ width = 1400, height = 900 } = {}) {
   return {
     context, page, errors, requests,
     async close() {
+      const t0 = Date.now();
+      await page.goto('about:blank', { timeout: 5000 }).catch(() => {});
       await context.close().catch(() => {});
+      if (process.env.FAST_BROWSER_DEBUG) console.log(`browser closed in ${Date.now() - t0} ms`);
       fs.rmSync(profile, { recursive: true, force: true });
     },
   };

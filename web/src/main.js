@@ -253,6 +253,7 @@ class Viewer {
       try { m = JSON.parse(e.data); } catch { return; }
       if (m.type === 'frame') this.onFrame(m);
       else if (m.type === 'state') { this.runState = m.run_state; this.showState(); }
+      else if (m.type === 'error') message(`server: ${m.message || 'error'}`);
       else if (m.type === 'summary') { this.doc.summary = m.summary; renderSummary($('summary'), m.summary); }
     };
     ws.onclose = () => {
