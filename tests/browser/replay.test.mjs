@@ -45,6 +45,14 @@ await runSteps('browser_replay', [
   ['plots: one series per robot, every plot drawn', async () => {
     await checkPlots(page, { spacecraft: 3, links: 6 });
     await checkPlotsDrawn(page, opt.artifacts, 'replay');
+    // The ISC plot's cumulative counts end at the run's totals (summary.json's isc).
+    const isc = await page.evaluate(() => {
+      const d = window.fastViewer.viewer.doc;
+      const end = (kind) => d.series.filter((s) => s.plot === 'isc' && s.label.endsWith(` ${kind}`)).reduce((n, s) => n + s.y[s.y.length - 1], 0);
+      return { sent: end('sent'), delivered: end('delivered'), summary: d.summary.isc };
+    });
+    check(isc.sent === isc.summary.sent && isc.sent > 0, `ISC sent: plot ends at ${isc.sent}, summary ${isc.summary.sent}`);
+    check(isc.delivered === isc.summary.delivered, `ISC delivered: plot ends at ${isc.delivered}, summary ${isc.summary.delivered}`);
   }],
   ['the slider moves the displayed time and the robots', async () => {
     await checkSlider(page, { minMove: 0.01 });
