@@ -13,4 +13,5 @@ file(CONFIGURE OUTPUT ${_script} CONTENT [[#!/bin/sh
 exec "@FAST_NODE@" "@CMAKE_CURRENT_SOURCE_DIR@/bench_view.mjs" --viewer "@FAST_WEB_VIEWER_HTML@" "$@"
 ]] @ONLY)
 file(CHMOD ${_script} PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
-add_custom_target(bench_view DEPENDS fast_web SOURCES bench_view.mjs)
+add_custom_target(bench_view SOURCES bench_view.mjs)
+add_dependencies(bench_view fast_web)

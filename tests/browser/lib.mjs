@@ -292,7 +292,12 @@ export function fixtureServer(viewerHtml, doc, { live = false, rate = 10 } = {})
     server.listen(0, '127.0.0.1', () => {
       resolve({
         url: `http://127.0.0.1:${server.address().port}/`,
-        close: () => new Promise((r) => { clearInterval(timer); for (const c of clients) c.destroy(); server.close(() => r()); }),
+        close: () => new Promise((r) => {
+          clearInterval(timer);
+          for (const c of clients) c.destroy();
+          server.close(() => r());
+          server.closeAllConnections();
+        }),
       });
     });
   });

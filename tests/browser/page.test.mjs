@@ -42,6 +42,17 @@ await runSteps('browser_page', [
     await checkSlider(page);
     await page.screenshot({ path: art('page-room.png') });
   }],
+  ['room fixture: links dashed while dropping, plumes while firing', async () => {
+    // fixture.mjs: every third link drops over (50 %, 60 %) of the run; thrusters fire in bursts.
+    const at = (t) => page.evaluate((x) => { window.fastViewer.setTime(x); return [window.fastViewer.linksDropping(), window.fastViewer.plumes()]; }, t);
+    const [d10] = await at(10);
+    const [d66] = await at(66);
+    check(d10 === 0, `no link dropping at 10 s (${d10})`);
+    check(d66 === 2, `2 of the 4 links dropping at 66 s (${d66})`);
+    let firing = 0;
+    for (const t of [5, 17, 29, 41]) firing = Math.max(firing, (await at(t))[1]);
+    check(firing > 0, `plumes drawn (${firing})`);
+  }],
   ['room fixture: play advances the time, follow keeps the robot in view', async () => {
     await page.evaluate(() => window.fastViewer.setTime(10));
     await page.click('#play');

@@ -347,6 +347,7 @@ async function start() {
       runState: () => v.runState,
       positions: () => v.doc.spacecraft.map((s, i) => ({ name: s.name, position: v.scene.scPos[i] ? v.scene.scPos[i].slice() : null })),
       linksDropping: () => v.scene.linksDropping,
+      plumes: () => v.scene.plumes.count,
       fps: () => v.fps(),
       // Milliseconds of the page's own work per drawn frame (posing and submitting the scene), averaged.
       frameMs: () => Math.round((v.jsMs || 0) * 100) / 100,

@@ -175,11 +175,15 @@ export class Plots {
   marker(item) {
     const u = item.plot;
     if (!u || !item.now) return;
+    // The plotting area's size from uPlot's box (canvas pixels), not from the DOM: reading
+    // clientWidth here would force a layout of the page on every time step.
+    const w = u.bbox.width / uPlot.pxRatio;
+    const h = u.bbox.height / uPlot.pxRatio;
     const x = u.valToPos(this.t, 'x');
-    const ok = Number.isFinite(x) && x >= 0 && x <= u.over.clientWidth + 0.5;
+    const ok = Number.isFinite(x) && x >= 0 && x <= w + 0.5;
     item.now.style.display = ok ? 'block' : 'none';
     item.now.style.left = `${x}px`;
-    item.now.style.height = `${u.over.clientHeight}px`;
+    item.now.style.height = `${h}px`;
   }
 
   setTime(t) {
