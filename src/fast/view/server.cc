@@ -171,7 +171,21 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     http::request<http::string_body> req = parser_->release();
     const std::string route = Route(std::string_view(req.target().data(), req.target().size()));
     if (route == "/ws" && websocket::is_upgrade(req)) {
-      std::make_shared<WsSession>(server_, stream_.release_socket())->Run(std::move(req));
+      // Only the page we served may drive the run: a browser sends the page's origin, and another
+      // site's page (cross-site WebSocket hijacking) has another one.
+      const auto origin = req[http::field::origin];
+      const std::string own = "http://" + std::string(req[http::field::host]);
+      if (origin.empty() || std::string_view(origin.data(), origin.size()) == own) {
+        std::make_shared<WsSession>(server_, stream_.release_socket())->Run(std::move(req));
+        return;
+      }
+      server_->Count(&ServerCounters::forbidden);
+      auto res = std::make_shared<http::response<http::string_body>>(http::status::forbidden, req.version());
+      res->set(http::field::content_type, "text/plain");
+      res->body() = "forbidden: another origin\n";
+      res->keep_alive(false);
+      res->prepare_payload();
+      Send(res, true);
       return;
     }
     auto res = std::make_shared<http::response<http::string_body>>();

@@ -2,8 +2,9 @@
 // page (viewer.html), GET /api/run the run document, /ws the live stream (web/PROTOCOL.md). Every
 // other target, "..", percent-encoded or absolute-URI requests included, is 404: it serves its
 // page and the run's document, never a file. Methods other than GET and HEAD are 405. A request it
-// cannot parse gets 400 and its connection is closed (counted). Binds 127.0.0.1 unless given an
-// address.
+// cannot parse gets 400 and its connection is closed (counted). A WebSocket upgrade whose Origin is
+// not the server's own (another site's page in the user's browser) is 403. Binds 127.0.0.1 unless
+// given an address.
 #pragma once
 
 #include <cstdint>
@@ -33,6 +34,7 @@ struct ServerCounters {
   std::int64_t not_found = 0;    // 404
   std::int64_t bad_method = 0;   // 405
   std::int64_t malformed = 0;    // unparsable (400, connection closed)
+  std::int64_t forbidden = 0;    // WebSocket upgrades from another origin (403)
   std::int64_t ws_sessions = 0;  // WebSocket connections accepted
   std::int64_t ws_messages = 0;  // messages received from them
   std::int64_t ws_dropped = 0;   // clients dropped for not reading

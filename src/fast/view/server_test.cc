@@ -217,6 +217,20 @@ TEST(ServerStart, BadAddressAndBusyPort) {
   EXPECT_EQ(second.error().message.rfind("cannot listen on 127.0.0.1:", 0), 0u) << second.error().message;
 }
 
+TEST_F(ServerTest, WebSocketFromAnotherOriginIsForbidden) {
+  const std::string port = std::to_string(server_->port());
+  const std::string upgrade =
+      "GET /ws HTTP/1.1\r\nHost: 127.0.0.1:" + port +
+      "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+      "Sec-WebSocket-Version: 13\r\n";
+  EXPECT_EQ(StatusLine(Exchange(server_->port(), upgrade + "Origin: http://evil.example\r\n\r\n")),
+            "HTTP/1.1 403 Forbidden");
+  EXPECT_EQ(server_->counters().forbidden, 1);
+  EXPECT_EQ(StatusLine(Exchange(server_->port(), upgrade + "Origin: http://127.0.0.1:" + port + "\r\n\r\n")),
+            "HTTP/1.1 101 Switching Protocols");
+  EXPECT_EQ(server_->counters().forbidden, 1);
+}
+
 TEST_F(ServerTest, WebSocketGreetingRepliesAndBroadcast) {
   namespace asio = boost::asio;
   namespace websocket = boost::beast::websocket;
