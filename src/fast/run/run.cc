@@ -52,7 +52,8 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
       LiveState st;
       st.sim_s = at.seconds();
       auto& f = s->formation();
-      for (int i = 0; i < f.size(); ++i) st.telemetry.push_back(f.is_local(i) ? &f.at(i).telemetry() : nullptr);
+      for (int i = 0; i < f.size(); ++i)
+        st.telemetry.push_back(f.is_local(i) ? &f.at(i).telemetry() : nullptr);
       st.isc = &s->isc_records();
       return o.observe(st);
     };
@@ -69,9 +70,9 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
   if (const core::SimTime end = (*sim)->ended_early(); end.ns >= 0) {  // stopped by its observer
     sum.duration_s = end.seconds();
     sum.realtime_factor = sum.wall_s > 0 ? sum.duration_s / sum.wall_s : 0;
-    events.Add({end.ns, "", "stopped", fmt::format("{{\"at_s\": {}, \"duration_s\": {}}}",
-                                                   telemetry::JsonNumber(end.seconds()),
-                                                   telemetry::JsonNumber(spec.duration_s))});
+    events.Add({end.ns, "", "stopped",
+                fmt::format("{{\"at_s\": {}, \"duration_s\": {}}}", telemetry::JsonNumber(end.seconds()),
+                            telemetry::JsonNumber(spec.duration_s))});
   }
   auto files = WriteRunFiles(o.out_dir, spec, sum, events);
   if (!files.ok()) return files.error();

@@ -36,9 +36,9 @@ struct IscRecord {
 
 // What a live observer (RunOptions::observe) sees between chunks of a lockstep run.
 struct LiveState {
-  double sim_s = 0;                                      // simulated so far
-  std::vector<const spacecraft::Telemetry*> telemetry;   // per spacecraft (null: not in this process)
-  const std::vector<IscRecord>* isc = nullptr;           // every message routed so far, in routing order
+  double sim_s = 0;                                     // simulated so far
+  std::vector<const spacecraft::Telemetry*> telemetry;  // per spacecraft (null: not in this process)
+  const std::vector<IscRecord>* isc = nullptr;          // every message routed so far, in routing order
 };
 
 struct RunOptions {
