@@ -67,6 +67,10 @@ core::Result<std::unique_ptr<LiveView>> LiveView::Start(const scenario::Formatio
   hydra::ClientOptions co;
   co.name = "fast-run-view";
   co.server = v->hydra_server_->address();
+  // A long lease: with the default 200 ms a loaded machine (a software-rendering browser beside the
+  // run) can starve the heartbeat, the server then drops the client as dead and every later pause,
+  // resume or stop from the page goes unanswered.
+  co.lease_ns = 10'000'000'000;
   auto hc = hydra::Client::Connect(co);
   if (!hc.ok()) return core::Error{fmt::format("run control (HYDRA client): {}", hc.error().message)};
   v->hydra_client_ = std::move(*hc);
