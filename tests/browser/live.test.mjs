@@ -3,10 +3,8 @@
 // again, Stop ends the run (the process exits). Screenshot kept.
 //   node live.test.mjs --fast FAST --scenario scenarios/fct.yaml --out DIR --artifacts DIR
 //
-// Known defect of the server side (reported): now and then a run's control messages all go
-// unanswered (the page's message is sent, frames keep coming, no `state` reply). When the first Pause
-// gets no answer in 5 s, the whole live session is started again (at most 3 sessions, each retry
-// printed); every assertion must hold within one session.
+// One session, no retry: Pause must be answered within 5 s. (Runs once lost every control message
+// when the run-control HYDRA client's 200 ms lease starved under load; it now holds a 10 s lease.)
 import fs from 'node:fs';
 import path from 'node:path';
 import { check, launch, options, runSteps, sleep, spawnViewer, stop, waitReady } from './lib.mjs';
@@ -58,16 +56,7 @@ async function session() {
 let times = null;
 await runSteps('browser_live', [
   ['fast run --view: the streamed time advances, pause holds it, resume advances it', async () => {
-    for (let k = 1; k <= 3; k++) {
-      try {
-        times = await session();
-        return;
-      } catch (e) {
-        if (!(e instanceof ControlLost) || k === 3) throw e;
-        console.log(`warning: session ${k}: ${e.message} (known server defect): starting the live run again`);
-        await stop(run.proc);
-      }
-    }
+    times = await session();
   }],
   ['the live page draws the robots and their series', async () => {
     check(times, 'a live session ran');
