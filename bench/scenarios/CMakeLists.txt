@@ -5,3 +5,7 @@ target_link_libraries(bench_scenarios PRIVATE fmt::fmt fast_warnings)
 target_compile_definitions(bench_scenarios PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                    FAST_EXECUTABLE="$<TARGET_FILE:fast>")
 add_dependencies(bench_scenarios fast)
+# The fct-ppc.yaml row runs the PowerPC flight software: build it with the benchmark when it can be.
+if(TARGET fsw_ppc)
+  add_dependencies(bench_scenarios fsw_ppc)
+endif()
