@@ -93,6 +93,15 @@ core::Status WriteRunFiles(const fs::path& dir, const scenario::FormationSpec& s
   return {};
 }
 
+std::string IscCsv(const std::vector<IscRecord>& records, int from) {
+  std::string out = std::string(kIscCsvHeader) + "\n";
+  for (const auto& r : records)
+    if (from < 0 || static_cast<int>(r.from) == from)
+      out += fmt::format("{},{},{},{},{}\n", r.sent_true_ns, r.from, r.to, r.delivered ? 1 : 0,
+                         r.deliver_true_ns);
+  return out;
+}
+
 std::string SummaryJson(const RunSummary& s) {
   using telemetry::JsonNumber;
   using telemetry::JsonString;

@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fast/core/error.h"
@@ -33,6 +34,9 @@ struct IscRecord {
   std::int64_t deliver_true_ns = -1;
   bool operator==(const IscRecord&) const = default;
 };
+inline constexpr std::string_view kIscCsvHeader = "sent_true_ns,from,to,delivered,deliver_true_ns";
+// The isc/<sender>.csv text (header line included) of the records sent by `from` (-1: every record).
+std::string IscCsv(const std::vector<IscRecord>& records, int from = -1);
 
 // What a live observer (RunOptions::observe) sees between chunks of a lockstep run.
 struct LiveState {

@@ -421,12 +421,7 @@ core::Status Simulation::WriteIsc(const fs::path& dir) const {
   fs::create_directories(dir / "isc", ec);
   if (ec) return core::Error{fmt::format("{}: cannot create: {}", (dir / "isc").string(), ec.message())};
   for (int i : local_) {
-    std::string csv = "sent_true_ns,from,to,delivered,deliver_true_ns\n";
-    for (const auto& r : isc_)
-      if (static_cast<int>(r.from) == i)
-        csv += fmt::format("{},{},{},{},{}\n", r.sent_true_ns, r.from, r.to, r.delivered ? 1 : 0,
-                           r.deliver_true_ns);
-    auto w = telemetry::WriteFile(dir / "isc" / (f_->name_of(i) + ".csv"), csv);
+    auto w = telemetry::WriteFile(dir / "isc" / (f_->name_of(i) + ".csv"), IscCsv(isc_, i));
     if (!w.ok()) return w;
   }
   return {};

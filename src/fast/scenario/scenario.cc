@@ -173,18 +173,22 @@ bool ReadProbability(const View& v, std::string_view key, double& out) {
   return true;
 }
 
+// `from_s` and `to_s` of a map (both required): a span [from, to) of true time, 0 <= from < to.
+void ReadSpan(const View& w, double& from_s, double& to_s) {
+  w.Require("from_s");
+  w.Require("to_s");
+  if (w.Read("from_s", from_s) & w.Read("to_s", to_s)) {
+    if (from_s < 0) w.ErrorAt("from_s", fmt::format("expected a time >= 0, got {}", w.Get("from_s").text()));
+    if (!(from_s < to_s)) w.Error("expected from_s < to_s");
+  }
+}
+
 std::vector<WindowSpec> ReadWindows(const View& s) {
   std::vector<WindowSpec> out;
   for (const View& w : s.Items()) {
     if (!w.CheckMap()) continue;
     WindowSpec x;
-    w.Require("from_s");
-    w.Require("to_s");
-    if (w.Read("from_s", x.from_s) & w.Read("to_s", x.to_s)) {
-      if (x.from_s < 0)
-        w.ErrorAt("from_s", fmt::format("expected a time >= 0, got {}", w.Get("from_s").text()));
-      if (!(x.from_s < x.to_s)) w.Error("expected from_s < to_s");
-    }
+    ReadSpan(w, x.from_s, x.to_s);
     out.push_back(x);
   }
   return out;
@@ -195,14 +199,8 @@ std::vector<DelayBurstSpec> ReadDelayBursts(const View& s) {
   for (const View& w : s.Items()) {
     if (!w.CheckMap()) continue;
     DelayBurstSpec x;
-    w.Require("from_s");
-    w.Require("to_s");
+    ReadSpan(w, x.from_s, x.to_s);
     w.Require("extra_ms");
-    if (w.Read("from_s", x.from_s) & w.Read("to_s", x.to_s)) {
-      if (x.from_s < 0)
-        w.ErrorAt("from_s", fmt::format("expected a time >= 0, got {}", w.Get("from_s").text()));
-      if (!(x.from_s < x.to_s)) w.Error("expected from_s < to_s");
-    }
     ReadNonNegative(w, "extra_ms", x.extra_ms);
     out.push_back(x);
   }

@@ -599,14 +599,6 @@ core::Result<spacecraft::Telemetry> ReadTelemetryCsv(const fs::path& path) {
   return t;
 }
 
-std::string IscCsv(const std::vector<IscRecord>& records) {
-  std::string out = "sent_true_ns,from,to,delivered,deliver_true_ns\n";
-  for (const auto& r : records)
-    out +=
-        fmt::format("{},{},{},{},{}\n", r.sent_true_ns, r.from, r.to, r.delivered ? 1 : 0, r.deliver_true_ns);
-  return out;
-}
-
 core::Result<std::vector<IscRecord>> ReadIscCsv(const fs::path& path) {
   auto text = ReadText(path);
   if (!text.ok()) return text.error();
@@ -617,7 +609,7 @@ core::Result<std::vector<IscRecord>> ReadIscCsv(const fs::path& path) {
   while (std::getline(in, l)) {
     ++line;
     if (line == 1) {
-      if (l != "sent_true_ns,from,to,delivered,deliver_true_ns")
+      if (l != run::kIscCsvHeader)
         return core::Error{fmt::format("{}:1: not an ISC record header", path.string())};
       continue;
     }

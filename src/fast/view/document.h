@@ -165,7 +165,7 @@ core::Result<RunData> ReadRun(const std::filesystem::path& dir);
 core::Result<spacecraft::Telemetry> ReadTelemetryCsv(const std::filesystem::path& path);
 // isc/<sender>.csv: sent_true_ns,from,to,delivered,deliver_true_ns.
 core::Result<std::vector<IscRecord>> ReadIscCsv(const std::filesystem::path& path);
-std::string IscCsv(const std::vector<IscRecord>& records);
+using run::IscCsv;  // the writer, in the run layer
 // events.jsonl lines as events of the document.
 core::Result<std::vector<EventItem>> ReadEvents(const std::filesystem::path& path);
 
