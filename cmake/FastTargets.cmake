@@ -47,7 +47,7 @@ endfunction()
 # `yaml-cpp`). A layer that links an imported target of any other package, or one of our targets
 # that is not an installed layer, is left out of the package with a message, so the export never
 # refers to what it lacks. The config finds only the packages the installed layers link.
-set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt spdlog Threads yaml-cpp)
+set(FAST_PACKAGE_DEPENDENCIES Eigen3 SUNDIALS fmt Threads yaml-cpp)
 
 # The imported targets visible in a directory: its own and those of the directories above it (a
 # find_package in a layer's directory makes targets the top level, where the package is decided,

@@ -1,4 +1,4 @@
-# Reflective-memory interface definition (issue 6, issue 9): the register map the flight software
+# Reflective-memory interface definition: the register map the flight software
 # sees, as on the vehicle's VME-era hardware. One file per vehicle type; fast_rmem_gen makes the
 # flight software's C header from it and the simulator reads the same file, so both sides share
 # every offset and the layout hash proves it when the block is opened.

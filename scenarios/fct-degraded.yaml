@@ -1,4 +1,4 @@
-# The FCT formation of scenarios/fct.yaml on a degraded testbed (issue 7): the same three robots,
+# The FCT formation of scenarios/fct.yaml on a degraded testbed: the same three robots,
 # plan and flight software, with
 #   - ISC: 20 % of the messages lost at random on every link, and a 20 s radio outage from 470 s
 #     (the 480 s clock-sync burst and the first 5 s of the reconfiguration's command window, which

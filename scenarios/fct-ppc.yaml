@@ -1,4 +1,4 @@
-# scenarios/fct.yaml with every robot's flight software built for the flight processor (issue 9):
+# scenarios/fct.yaml with every robot's flight software built for the flight processor:
 # fct_formation from the PowerPC build of fsw/ (<build>/fsw/ppc/fsw-ppc, static 32-bit big-endian,
 # -mcpu=750) run by `fast run` under qemu-ppc, one emulated process per robot, against the same
 # reflective memory. Everything else is fct.yaml's (tests/ppc/ppc_scenario_test.cc checks that the

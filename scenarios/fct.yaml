@@ -1,4 +1,4 @@
-# JPL Formation Control Testbed (issue 7): three FCT robots on the 12.19 m flat floor flying a
+# JPL Formation Control Testbed: three FCT robots on the 12.19 m flat floor flying a
 # triangle of 1.5 m radius about the room's centre under the formation flight software
 # fsw/apps/fct_formation (a thread of the simulation per robot). They start at rest 0.4 m off their
 # slots (acquisition, about 60 s; the error statistics start at 120 s), hold the triangle, rotate it

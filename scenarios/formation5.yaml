@@ -1,4 +1,4 @@
-# TPF-I-class formation (issue 7): one combiner (the leader) and four collectors in a stretched X,
+# TPF-I-class formation: one combiner (the leader) and four collectors in a stretched X,
 # deep space, each spacecraft with its flexible sunshade, running the formation flight software
 # fsw/apps/tpf_formation as a thread of the simulation. The array is held for 600 s (the first
 # 300 s are acquisition and settling), then rotated 30 deg about the starlight (+z) over 1200 s,

@@ -133,7 +133,7 @@ devices:
     about_boresight_noise_arcsec: 40       # assumed
     bias_arcsec: [0, 0, 0]
 
-  # Relative sensor (issue 7: each robot has one): range and bearing to another robot, all round.
+  # Relative sensor (each robot has one): range and bearing to another robot, all round.
   # Off here; a scenario enables it and names its target (devices.relative_sensor.target_spacecraft,
   # target_node).
   - name: relative_sensor

@@ -1,4 +1,4 @@
-// The benchmark formation of issue 4: n rigid spacecraft, each with an IMU (100 Hz), a star tracker
+// The benchmark formation: n rigid spacecraft, each with an IMU (100 Hz), a star tracker
 // (10 Hz) and 12 thrusters (one continuous propellant state each), and a flight-software stand-in
 // at a 10 Hz RTI that fires a thruster pair on the IMU's rate. Shared by bench_lockstep and
 // bench_realtime.

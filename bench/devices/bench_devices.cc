@@ -1,4 +1,4 @@
-// Device benchmark (issue 3): cost per sample of each device type, and the whole device set of one
+// Device benchmark: cost per sample of each device type, and the whole device set of one
 // Formation Control Testbed robot at its rates against that robot's bare dynamics step.
 //
 // Robot (assumed figures: /work/shared/reference/parameters.md publishes none): a 300 kg translation

@@ -1,4 +1,4 @@
-// Flight-software interrupt round trip (issue 6): the simulator publishes the gyro block, sets the
+// Flight-software interrupt round trip: the simulator publishes the gyro block, sets the
 // SCLK register and raises the RTI; the flight software (fsw/apps/rate_damping, the real program)
 // wakes, reads the gyro under its sequence lock, writes the wheel commands and acknowledges; the
 // simulator's wait for that acknowledgement ends the round trip. One row per way of waiting:
@@ -7,7 +7,7 @@
 //   blocking-thread  the same program as a thread of the simulator process (the embedded default)
 //   busy-thread
 //   blocking-ppc     the same program from the PowerPC build (fsw-ppc) under qemu-ppc, as `fast run`
-//                    starts it for `fsw: {arch: ppc}` (issue 9): futexes across the emulator
+//                    starts it for `fsw: {arch: ppc}`: futexes across the emulator
 //   busy-ppc         the same, both sides busy-polling
 //                    (the -ppc rows are left out, with a note, when the build has no PowerPC FSW)
 //

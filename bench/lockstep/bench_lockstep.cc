@@ -1,4 +1,4 @@
-// Lockstep speed (issue 4): real-time factor of 1, 3, 10 and 100 rigid spacecraft (IMU, star tracker,
+// Lockstep speed: real-time factor of 1, 3, 10 and 100 rigid spacecraft (IMU, star tracker,
 // 12 thrusters each, 1 kHz ticks, RK4), on the machine's worker threads with the lookahead window,
 // against the same run on one thread and with a barrier on every tick (window = 1 tick). Medians of
 // --repeats runs.

@@ -1,4 +1,4 @@
-// Real-time tick quality (issue 4): 1 kHz ticks paced by the wall clock for --seconds (60) with 3
+// Real-time tick quality: 1 kHz ticks paced by the wall clock for --seconds (60) with 3
 // and with 5 spacecraft (global timing), and 5 with local timing (each on its own drifting SCLK).
 // Reports the wake lateness p50/p99/p99.9/max over every tick and the overruns (ticks whose work ended
 // after the next tick was due), and whether mlockall and SCHED_FIFO were granted.

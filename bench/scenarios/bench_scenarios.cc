@@ -1,4 +1,4 @@
-// The ready scenarios run whole (issue 7): `fast run` (the real command, as a user runs it) on each
+// The ready scenarios run whole: `fast run` (the real command, as a user runs it) on each
 // configuration below, `--repeats N` times (median quoted), reading realtime_factor and wall_s from
 // the run's summary.json. Configurations whose scenario file is not in this tree are skipped, and
 // one that fails is reported with its exit status and fails the benchmark.
@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
       {"fct.yaml", "embedded-lockstep", {}},
       {"fct.yaml", "processes-lockstep", {"--processes"}},
       {"formation5.yaml", "embedded-lockstep", {}},
-      // fct.yaml with every robot's flight software from the PowerPC build under qemu-ppc (issue 9).
+      // fct.yaml with every robot's flight software from the PowerPC build under qemu-ppc.
       {"fct-ppc.yaml", "embedded-ppc", {}},
   };
   const fs::path tmp = fs::temp_directory_path() / fmt::format("fast_bench_scenarios_{}", ::getpid());

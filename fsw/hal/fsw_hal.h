@@ -1,4 +1,4 @@
-/* The flight-software HAL (issue 6, DESIGN.md section 5): what flight software uses to reach its
+/* The flight-software HAL (DESIGN.md section 5): what flight software uses to reach its
  * devices through a reflective-memory block, exactly as it would reach the hardware's registers.
  * C11, no simulator header, no allocation, no global state (several FSW instances may run as
  * threads of one process), builds for the host and for 32-bit big-endian PowerPC alike.

@@ -1,4 +1,4 @@
-/* The flight software's transcendental functions (issue 9): sin, cos, atan2 and exp written in
+/* The flight software's transcendental functions: sin, cos, atan2 and exp written in
  * plain IEEE-754 double arithmetic (+, -, *, / and exact conversions; no libm call, no FPU
  * instruction beyond those), so a program computes the same bits on every target it is built for:
  * the host (x86-64) and the flight processor (32-bit big-endian PowerPC), thread, process or

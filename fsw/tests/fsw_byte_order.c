@@ -1,4 +1,4 @@
-/* The flight software's half of the byte-order test (issue 9; src/fast/rmem/ppc_test.cc): built
+/* The flight software's half of the byte-order test (src/fast/rmem/ppc_test.cc): built
  * for the host and for PowerPC from this one source, run against a block of
  * interfaces/test_rig.yaml that the simulator side has filled (regs.word = 0x01020304, gyro.rate_x
  * = 1.0). Reads both through the HAL and the generated accessors, writes 0x01020304 into

@@ -1,4 +1,4 @@
-// scenarios/fct.yaml as `fast run` runs it (issue 7): embedded lockstep and `--processes` lockstep
+// scenarios/fct.yaml as `fast run` runs it: embedded lockstep and `--processes` lockstep
 // (one spacecraft process and one flight-software process per robot, the HYDRA server in
 // `fast run`) give the same telemetry_sha256; two embedded runs with one seed give the same; another
 // seed gives another. The first 60 s: acquisition and three clock-sync rounds (20, 40, 60 s) with

@@ -1,6 +1,6 @@
 // The FCT scenarios through the run layer (fast::run::Run), with the formation flight software
-// (fsw/apps/fct_formation) hosted as threads: issue 7's targets for scenarios/fct.yaml and
-// scenarios/fct-degraded.yaml, and issue 6's clock-offset test (clock_offset.yaml).
+// (fsw/apps/fct_formation) hosted as threads: the targets for scenarios/fct.yaml and
+// scenarios/fct-degraded.yaml, and the clock-offset test (clock_offset.yaml).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -24,7 +24,7 @@ using fast::run::RunSummary;
 // software"). The scenario runs stop at 760 s, after both manoeuvres ([200, 400) s, [500, 700) s)
 // and 60 s of hold: the 30 minutes belong to the benchmark (scripts/bench scenarios).
 constexpr double kDuration = 760;        // s
-constexpr double kRmsTarget = 0.05;      // m, formation error RMS after settling (issue 7)
+constexpr double kRmsTarget = 0.05;      // m, formation error RMS after settling
 constexpr double kMaxBand = 0.01;        // m, formation error max after settling (ours, both scenarios)
 constexpr double kWall = 6.095;          // m, the room's radius
 constexpr double kPropellantMin = 0.02;  // kg per robot over the run (acquisition alone is ~0.025)

@@ -1,4 +1,4 @@
-// The five-spacecraft TPF-I formation (issue 7): scenarios/formation5.yaml run by fast::run::Run
+// The five-spacecraft TPF-I formation: scenarios/formation5.yaml run by fast::run::Run
 // with its flight software (fsw/apps/tpf_formation, threads of the test process).
 //  - With optical metrology (path along the beam + the beam tracker's bearing) the formation error
 //    after the scenario's settling time (300 s) is under 1 cm RMS, and under 1 cm at every sample

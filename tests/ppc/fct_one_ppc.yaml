@@ -1,4 +1,4 @@
-# One robot's flight software on the flight processor (issue 9; tests/ppc/ppc_scenario_test.cc):
+# One robot's flight software on the flight processor (tests/ppc/ppc_scenario_test.cc):
 # scenarios/fct.yaml's three robots, shortened to 300 s with one 30 deg rotation, the leader
 # (robot1) running fct_formation from the PowerPC build under qemu-ppc, the two followers native
 # threads. The leader's clock-sync pings, its manoeuvre command and the followers' replies all pass

@@ -1,4 +1,4 @@
-// Flight software on the flight processor through the run layer (issue 9): `fsw: {arch: ppc}`
+// Flight software on the flight processor through the run layer: `fsw: {arch: ppc}`
 // starts the program from the PowerPC build of fsw/ (<build>/fsw/ppc/fsw-ppc) under qemu-ppc, with
 // the same command line as the native program (FswArguments), as a process of its own.
 //   - rate damping (src/fast/run/testdata/rate_damping.yaml) on PowerPC closes the loop with the
@@ -164,7 +164,7 @@ TEST(PpcScenario, FormationHoldsWithTheLeaderOnPowerPcAndTwoNativeFollowers) {
               s.formation_rms_error_m, s.formation_max_error_m, s.max_offset_estimate_error_s * 1e6,
               s.event_skew_s * 1e6);
   ASSERT_TRUE(s.formation);
-  EXPECT_LT(s.formation_rms_error_m, 0.05);  // issue 7's target, as tests/fct
+  EXPECT_LT(s.formation_rms_error_m, 0.05);  // the target of tests/fct
   EXPECT_LT(s.formation_max_error_m, 0.01);
   EXPECT_GT(s.formation_samples, 0);
   ASSERT_EQ(s.spacecraft.size(), 3u);

@@ -1,4 +1,4 @@
-/* FCT formation flight software (issue 7): formation keeping and synchronised manoeuvres of the
+/* FCT formation flight software: formation keeping and synchronised manoeuvres of the
  * JPL Formation Control Testbed robots (vehicles/fct_robot.yaml, interfaces/fct_robot.yaml).
  *
  *   fct_formation --block NAME --interface fct_robot --id K --count N --rti-hz R --leader L

@@ -1,4 +1,4 @@
-/* tpf_formation: TPF-I formation flight software (issue 7). One program for every spacecraft of
+/* tpf_formation: TPF-I formation flight software. One program for every spacecraft of
  * the formation; the spacecraft whose id is --leader is the combiner, the others collectors.
  *
  *   tpf_formation --block NAME --interface tpf --id K --count N --rti-hz R --leader L

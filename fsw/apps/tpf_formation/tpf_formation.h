@@ -1,4 +1,4 @@
-/* tpf_formation: flight software of the TPF-I formation (issue 7; scenarios/formation5.yaml). One
+/* tpf_formation: flight software of the TPF-I formation (scenarios/formation5.yaml). One
  * program serves the combiner (the formation leader: attitude on the array's rotation, the
  * formation's time reference, clock-sync replies and its attitude error over ISC) and the
  * collectors (clock sync to the leader, relative navigation from optical metrology + its beam

@@ -1,4 +1,4 @@
-// Actuators with continuous states integrated with the dynamics (issue 3): reaction wheel and
+// Actuators with continuous states integrated with the dynamics: reaction wheel and
 // thruster. Each is a Device (sampled for telemetry at its rate) and an integrate::ContinuousModel;
 // Attach(sys) registers its states before the first Advance. Commands written between ticks take
 // effect in DeviceSet::PrepareStep of the next tick.

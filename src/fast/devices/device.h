@@ -3,7 +3,7 @@
 // why), and is const afterwards except for its state (a copyable struct) and its commands.
 //
 // Scheduling: a device samples on the ticks (1 ms, core::kTick) where tick % divider == phase.
-// One tick of the executive (a later issue drives it) is, in this order:
+// One tick of the executive (spacecraft/spacecraft.h) is, in this order:
 //   1. DeviceSet::Sample(sys, tick): every due device, in the order they were added, reads the
 //      state at the start of the tick and writes its output sample;
 //   2. flight software reads samples and writes commands;

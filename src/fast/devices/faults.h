@@ -1,4 +1,4 @@
-// Faults scheduled by time (issue 3). A fault is active over [start, end) of simulated time; a
+// Faults scheduled by time. A fault is active over [start, end) of simulated time; a
 // sensor fault changes every sample taken at or after start, an actuator fault every tick that
 // starts at or after start. Each device keeps its own schedule and a log of when each fault took
 // effect and ended (preallocated when the fault is scheduled: the step loop allocates nothing).

@@ -1,4 +1,4 @@
-// Inertial sensors: gyro triad, accelerometer triad and the IMU that carries both (issue 3).
+// Inertial sensors: gyro triad, accelerometer triad and the IMU that carries both.
 //
 // Per axis, at sample k with period T (the device's rate), the reading is
 //   y = Q(sat((I + diag(scale_factor) + M) x + b + b_gm + b_rw + n_white))

@@ -1,4 +1,4 @@
-// Sensors of another spacecraft (issue 3): a relative sensor (range and bearing to a node of
+// Sensors of another spacecraft: a relative sensor (range and bearing to a node of
 // another spacecraft, with noise and a field of view) and optical metrology (inter-spacecraft
 // range along a line of sight at high rate, nanometre-class noise; the TPF-I optics role).
 // Both read the other spacecraft through a RelativeStateSource only on their own sample ticks,
@@ -19,7 +19,7 @@ struct RemoteNodeState {
   Vec3 v_W = Vec3::Zero();
 };
 
-// Serves other spacecraft's node states. A later issue serves them over the network.
+// Serves other spacecraft's node states (spacecraft::RelativeBoard, in process or over HYDRA).
 class RelativeStateSource {
  public:
   virtual ~RelativeStateSource() = default;

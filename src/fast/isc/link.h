@@ -1,4 +1,4 @@
-// The inter-spacecraft communication (ISC) link model (issue 6, paper Section III.C): what happens
+// The inter-spacecraft communication (ISC) link model (paper Section III.C): what happens
 // to a message on one directed link (from, to) between leaving the sender and reaching the receiver.
 // Link effects are physics and live here, never in a HYDRA connector (DESIGN.md section 1), so every
 // transport gives the same simulated behaviour.

@@ -1,4 +1,4 @@
-// The closed-loop rig of the flight-software tests (issue 6; issue 9's PowerPC variant): a rigid
+// The closed-loop rig of the flight-software tests: a rigid
 // body with a gyro, three wheels and two thrusters (interfaces/test_rig.yaml), driven for 1000
 // ticks with rate_damping as a thread, a process or (ppc_test.cc) a PowerPC process under
 // qemu-ppc; the analytic closed loop is in closed_loop_test.cc. Needs FAST_SOURCE_DIR and

@@ -1,4 +1,4 @@
-// Flight software closing the attitude loop through the reflective memory (issue 6): the rate
+// Flight software closing the attitude loop through the reflective memory: the rate
 // damping program (fsw/apps/rate_damping.c) as its own process and as a thread of the simulation,
 // a killed flight-software process, a hung one.
 //

@@ -1,4 +1,4 @@
-// The register layout of a reflective-memory block (issue 6, issue 9; paper Section II.B;
+// The register layout of a reflective-memory block (paper Section II.B;
 // DESIGN.md section 5), as read from an interface-definition file (interfaces/<vehicle>.yaml, see
 // interface_file.h) and shared with the flight software through the generated C header
 // (rmem_gen.cc). Every register is big-endian, as on the VME-era flight hardware, with an explicit

@@ -1,4 +1,4 @@
-// The simulator's side of a reflective-memory block (issue 6; paper Sections II.B and IV.A): a POSIX
+// The simulator's side of a reflective-memory block (paper Sections II.B and IV.A): a POSIX
 // shared-memory object laid out by an interface file (layout.h), created owner-only by the
 // simulation and opened by the flight software through the HAL (fsw/hal/fsw_hal.h).
 //

@@ -1,9 +1,9 @@
-// The flight software built for the flight processor (issue 9): the PowerPC build of fsw/ (static
+// The flight software built for the flight processor: the PowerPC build of fsw/ (static
 // 32-bit big-endian executables, cmake/FswPpc.cmake) run under qemu-ppc against this process's
 // reflective memory.
 //   - byte order: 0x01020304 written by the simulator's side, read by the HAL of the host build
 //     and of the PowerPC build; 0x01020304 written by each, the bytes in memory 01 02 03 04;
-//   - the attitude loop of issue 6 (closed_loop_test.cc) closed by rate_damping on PowerPC: the
+//   - the attitude loop of closed_loop_test.cc closed by rate_damping on PowerPC: the
 //     rate falls as the sampled loop predicts, and the telemetry is the native thread's bit for bit;
 //   - a PowerPC flight-software process killed mid-run is detected and reported like a native one.
 // Label ppc. Skipped only when this build has no PowerPC flight software (no cross compiler) or

@@ -207,7 +207,7 @@ TEST(Memory, NamesComeFromRunAndSpacecraft) {
             "reflective memory: run id '' must be 1 to 64 characters of [A-Za-z0-9_-]");
 }
 
-// ---- (e) byte order (issue 9)
+// ---- (e) byte order
 
 TEST(Memory, RegistersAreBigEndianFromEitherSide) {
   const std::string name = Name("endian");

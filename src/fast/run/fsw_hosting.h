@@ -1,4 +1,4 @@
-// Flight software of a run (issue 6, issue 7): for each spacecraft whose scenario names a
+// Flight software of a run: for each spacecraft whose scenario names a
 // program, its reflective-memory block (from the interface file of its vehicle type), the bridge
 // between the block and the spacecraft's devices, and the program itself, started as a thread of
 // this process (the embedded default; the program found by name in the build's registry,

@@ -1,4 +1,4 @@
-// A scenario run as one process per spacecraft (issue 7): `fast spacecraft` runs one spacecraft of
+// A scenario run as one process per spacecraft: `fast spacecraft` runs one spacecraft of
 // the scenario (its vehicle, devices, clock and flight software, hosted as in the embedded run) as
 // its process's part of a split formation (spacecraft/formation.h) joined to the other processes
 // over HYDRA (spacecraft/hydra_peers.h: shm on one host, dds between hosts), in lockstep; `fast run

@@ -1,4 +1,4 @@
-// Runs a scenario (issue 7): builds one spacecraft simulation per spacecraft of a FormationSpec
+// Runs a scenario: builds one spacecraft simulation per spacecraft of a FormationSpec
 // (its vehicle model, initial state, devices with the scenario's overrides and faults, clock and
 // timing), drives them as a spacecraft::Formation in lockstep or real time, and writes the run
 // directory: telemetry/<spacecraft>.csv, events.jsonl, scenario.resolved.yaml and summary.json.

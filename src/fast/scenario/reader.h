@@ -1,4 +1,4 @@
-// The strict YAML reader of scenario and vehicle files (issue 7).
+// The strict YAML reader of scenario and vehicle files.
 //
 // Every value is read through a View: a read-only handle on one node of a loaded file that knows
 // the file, the line and column, and the key path ("bodies[2].joint.type") of that node. Typed

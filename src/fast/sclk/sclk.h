@@ -1,4 +1,4 @@
-// Spacecraft clocks (issue 4, paper Section IV, DESIGN.md section 2). A spacecraft's SCLK is an
+// Spacecraft clocks (paper Section IV, DESIGN.md section 2). A spacecraft's SCLK is an
 // oscillator that ticks every 1 ms of its own time: tick n falls at true time
 //   tau_n = n * tick / (1 + drift) + jitter_n,
 // and at tick n the flight-software-readable register holds

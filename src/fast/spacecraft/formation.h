@@ -1,4 +1,4 @@
-// Many spacecraft simulations driven together (issue 4, DESIGN.md section 2).
+// Many spacecraft simulations driven together (DESIGN.md section 2).
 //
 // Lockstep: virtual time, as fast as the machine allows. Spacecraft run independently through a
 // window of true time and exchange at its end: messages (routed by the LinkModel) and the node
@@ -51,8 +51,7 @@
 
 namespace fast::spacecraft {
 
-// Decides what happens to a message between spacecraft (issue 6 adds delay models, jitter and
-// dropouts). Must be deterministic (seeded streams, true time) for lockstep.
+// Decides what happens to a message between spacecraft (delay, jitter and dropouts: isc_links.h). Must be deterministic (seeded streams, true time) for lockstep.
 class LinkModel {
  public:
   virtual ~LinkModel() = default;

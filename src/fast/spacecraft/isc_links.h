@@ -1,4 +1,4 @@
-// The ISC link model (fast/isc/link.h) as the executive's LinkModel (issue 6). IscLinks routes each
+// The ISC link model (fast/isc/link.h) as the executive's LinkModel. IscLinks routes each
 // message through the isc::Network link of its (from, to) pair: the delivery time it decides becomes
 // Message::deliver_true; a drop (or a pair without a link) returns false. The time tag,
 // Message::sent_sclk (the sender's SCLK register, set by the executive), travels untouched.

@@ -1,4 +1,4 @@
-// Connects a spacecraft's devices to its reflective-memory block (issue 6; paper Sections II.B,
+// Connects a spacecraft's devices to its reflective-memory block (paper Sections II.B,
 // III.C, IV.A), through the executive's phase callbacks (spacecraft.h):
 //   kDeliver         ISC messages delivered to this spacecraft go to the FSW's to_fsw mailbox;
 //   kSensorsWritten  the SCLK register takes the tick's value; every sensor block whose device

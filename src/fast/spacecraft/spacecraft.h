@@ -1,4 +1,4 @@
-// One spacecraft simulation and its executive (issue 4, paper Sections III-IV, DESIGN.md section 2).
+// One spacecraft simulation and its executive (paper Sections III-IV, DESIGN.md section 2).
 // A Spacecraft holds its multibody system and integrator, its devices, its SCLK, its PPS discipline,
 // its mailboxes and its telemetry. The Formation (formation.h) drives many of them in lockstep or
 // real time; Spacecraft::Tick is the whole of one tick and is the same in every mode.

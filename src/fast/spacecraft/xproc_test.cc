@@ -1,4 +1,4 @@
-// Lockstep across processes (issue 4): the coupled formation of spacecraft_test split over processes
+// Lockstep across processes: the coupled formation of spacecraft_test split over processes
 // joined by HYDRA gives bit-identical telemetry to one process; a killed, hung or corrupting peer is
 // reported and never hangs the others.
 //

@@ -1,4 +1,4 @@
-// Run outputs (issue 7): telemetry CSV files, the telemetry digest, the event log and JSON text.
+// Run outputs: telemetry CSV files, the telemetry digest, the event log and JSON text.
 // Numbers are written in their shortest round-trip form, so a CSV holds every bit of the doubles
 // and two runs with one scenario and seed give byte-identical files (wall-clock column aside).
 #pragma once

@@ -1,5 +1,5 @@
 // The viewer's run document (format fast-run-view/1, web/PROTOCOL.md): what a run directory says
-// of a run, in the shape the page draws (issue 8). Every body's pose comes from the multibody model
+// of a run, in the shape the page draws. Every body's pose comes from the multibody model
 // of the resolved scenario evaluated at each telemetry row's generalised coordinates, thrusters and
 // wheels from the vehicles' device specs, ISC per link from isc/<sender>.csv, the formation error
 // from the plan's reference, events from events.jsonl.
