@@ -1,5 +1,5 @@
-fast_layer(core SOURCES error.cc DEPS fmt::fmt)
-fast_test(core_test SOURCES error_test.cc time_test.cc DEPS FAST::core)
+fast_layer(core SOURCES error.cc archive.cc DEPS fmt::fmt)
+fast_test(core_test SOURCES error_test.cc time_test.cc archive_test.cc DEPS FAST::core)
 
 # Allocation counting for the "allocates nothing" tests (replaces the binary's operator new).
 add_library(fast_alloc_counter STATIC testing/alloc_counter.cc)
