@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <utility>
+#include <vector>
 
 #include "fast/integrate/integrators_impl.h"
 
@@ -35,26 +37,32 @@ class Cvode final : public Integrator {
 
   core::Status Advance(OdeSystem& sys, double t, double dt, Eigen::Ref<Eigen::VectorXd> x) override {
     const int n = static_cast<int>(x.size());
+    if (pending_) {
+      if (auto s = Resume(sys, t, x); !s.ok()) return s;
+    }
+    const double tout = t + dt;
     if (mem_ == nullptr || n != n_) {
-      if (auto s = Create(sys, t, x); !s.ok()) return s;
-    } else if (&sys != sys_ || sys.input_epoch() != epoch_ || std::abs(t - t_last_) > 0.5e-9 ||
-               std::memcmp(x.data(), x_last_.data(), sizeof(double) * n) != 0) {
+      if (auto s = Create(sys, t, x.data(), n); !s.ok()) return s;
+      ++reinits_;
+      Record(t, x.data(), tout);
+    } else if (&sys != sys_ || sys.input_epoch() != epoch_ || Restarts(t, x)) {
+      Harvest();  // CVodeReInit zeroes CVODE's counters
       std::memcpy(N_VGetArrayPointer(y_), x.data(), sizeof(double) * n);
       sys_ = &sys;
       CVodeSetUserData(mem_, sys_);
       if (int f = CVodeReInit(mem_, t, y_); f < 0) return Fail("CVodeReInit", f);
       ++reinits_;
+      Record(t, x.data(), tout);
     }
     epoch_ = sys.input_epoch();
     double tret = t;
-    const double tout = t + dt;
     const int flag = CVode(mem_, tout, y_, &tret, CV_NORMAL);
     if (flag < 0) {
       Free();  // the next call starts afresh
       return Fail("CVode", flag);
     }
     std::memcpy(x.data(), N_VGetArrayPointer(y_), sizeof(double) * n);
-    x_last_ = x;
+    std::memcpy(x_last_.data(), x.data(), sizeof(double) * n);
     t_last_ = tout;
     return {};
   }
@@ -64,14 +72,64 @@ class Cvode final : public Integrator {
     s.reinits = reinits_;
     s.steps = steps_done_;
     s.rhs_evals = rhs_done_;
-    if (mem_ != nullptr) {
-      long v = 0;
-      CVodeGetNumSteps(mem_, &v);
-      s.steps += v;
-      CVodeGetNumRhsEvals(mem_, &v);
-      s.rhs_evals += v;
-    }
+    const auto [steps, rhs] = Current();
+    s.steps += steps;
+    s.rhs_evals += rhs;
     return s;
+  }
+
+  // CVODE's history (Nordsieck array, step, order, error weights, Jacobian) cannot be set through
+  // its API, so a checkpoint records how it was made instead: after a start ((Re)Init) at (t0, x0)
+  // the internal steps depend only on t0, x0, the right-hand side (whose inputs are constant until
+  // the epoch changes, which restarts) and the first tout (the initial step estimate uses it);
+  // later touts only choose where to interpolate. Load keeps that record and the next Advance
+  // replays it on the restored system: a start at (t0, x0), CVode to the first tout, CVode to the
+  // last tout, which leaves CVODE as the saved integrator was. The replay integrates again
+  // everything since the last start (as long as that stretch of the run took to integrate).
+  void Save(core::StateWriter& w) const override {
+    w.Tag("CVOD", "");
+    w.Put(reinits_);
+    w.Put(steps_done_);
+    w.Put(rhs_done_);
+    const bool history = mem_ != nullptr || pending_;
+    w.Put<std::uint8_t>(history ? 1 : 0);
+    if (!history) return;
+    w.Put(epoch_);
+    w.Put(t_last_);
+    w.PutVector(x_last_);
+    w.Put(start_t_);
+    w.PutVector(start_x_);
+    w.Put(start_tout_);
+    const auto [steps, rhs] = Current();
+    w.Put(steps);
+    w.Put(rhs);
+  }
+
+  void Load(core::StateReader& r) override {
+    if (!r.Expect("CVOD", "")) return;
+    Free();
+    pending_ = false;
+    r.Get(reinits_);
+    r.Get(steps_done_);
+    r.Get(rhs_done_);
+    if (r.Get<std::uint8_t>() == 0) return;
+    r.Get(epoch_);
+    r.Get(t_last_);
+    r.GetVector(x_last_);
+    r.Get(start_t_);
+    r.GetVector(start_x_);
+    r.Get(start_tout_);
+    r.Get(pending_steps_);
+    r.Get(pending_rhs_);
+    if (!r.ok()) return;
+    if (x_last_.empty() || start_x_.size() != x_last_.size())
+      return r.Fail(
+          fmt::format("cvode: a history of {} states started from {}", x_last_.size(), start_x_.size()));
+    if (!(start_tout_ > start_t_ && t_last_ >= start_tout_))
+      return r.Fail(fmt::format("cvode: a history started at {} s, first to {} s, last to {} s", start_t_,
+                                start_tout_, t_last_));
+    n_ = static_cast<int>(x_last_.size());
+    pending_ = true;
   }
 
  private:
@@ -84,12 +142,75 @@ class Cvode final : public Integrator {
     return core::Error{fmt::format("cvode: {} failed: {}", what, CVodeGetReturnFlagName(flag))};
   }
 
-  core::Status Create(OdeSystem& sys, double t, Eigen::Ref<Eigen::VectorXd> x) {
+  // Whether a call at (t, x) must restart: the time or the state is not where the last call ended
+  // (the caller edited them).
+  bool Restarts(double t, const Eigen::Ref<Eigen::VectorXd>& x) const {
+    return std::abs(t - t_last_) > 0.5e-9 || std::memcmp(x.data(), x_last_.data(), sizeof(double) * n_) != 0;
+  }
+
+  // CVODE's own counts since its last start.
+  std::pair<long, long> Current() const {
+    if (pending_) return {pending_steps_, pending_rhs_};
+    long steps = 0, rhs = 0;
+    if (mem_ != nullptr) {
+      CVodeGetNumSteps(mem_, &steps);
+      CVodeGetNumRhsEvals(mem_, &rhs);
+    }
+    return {steps, rhs};
+  }
+
+  // Adds CVODE's counts since its last start to the totals (before a restart or a free).
+  void Harvest() {
+    const auto [steps, rhs] = Current();
+    steps_done_ += steps;
+    rhs_done_ += rhs;
+  }
+
+  void Record(double t0, const double* x0, double tout) {
+    start_t_ = t0;
+    std::memcpy(start_x_.data(), x0, sizeof(double) * n_);
+    start_tout_ = tout;
+  }
+
+  // The first Advance after Load: replays the saved history (see Save), or, where the saved
+  // integrator would have restarted anyway, starts afresh as it would have.
+  core::Status Resume(OdeSystem& sys, double t, const Eigen::Ref<Eigen::VectorXd>& x) {
+    pending_ = false;
+    if (static_cast<int>(x.size()) != n_ || sys.input_epoch() != epoch_ || Restarts(t, x)) {
+      steps_done_ += pending_steps_;
+      rhs_done_ += pending_rhs_;
+      return {};  // mem_ is null: Advance starts here and counts it
+    }
+    if (auto s = Create(sys, start_t_, start_x_.data(), n_); !s.ok()) return s;
+    // The saved calls each stayed under the step limit; the replay makes them in one or two calls.
+    CVodeSetMaxNumSteps(mem_, -1);
+    double tret = start_t_;
+    int flag = CVode(mem_, start_tout_, y_, &tret, CV_NORMAL);
+    if (flag >= 0 && t_last_ != start_tout_) flag = CVode(mem_, t_last_, y_, &tret, CV_NORMAL);
+    if (flag < 0) {
+      Free();
+      return Fail("CVode (replay of the restored history)", flag);
+    }
+    CVodeSetMaxNumSteps(mem_, opt_.max_internal_steps);
+    const auto [steps, rhs] = Current();
+    const bool same_state = std::memcmp(N_VGetArrayPointer(y_), x_last_.data(), sizeof(double) * n_) == 0;
+    if (steps != pending_steps_ || rhs != pending_rhs_ || !same_state) {
+      Free();
+      return core::Error{fmt::format(
+          "cvode: the replay of the restored history gave {} steps and {} evaluations{} where the "
+          "saved run took {} and {}",
+          steps, rhs, same_state ? "" : " and another state", pending_steps_, pending_rhs_)};
+    }
+    return {};
+  }
+
+  // A new CVODE memory at (t, x0) (CVodeInit) with the options' settings.
+  core::Status Create(OdeSystem& sys, double t, const double* x0, int n) {
     Free();
-    n_ = static_cast<int>(x.size());
+    n_ = n;
     sys_ = &sys;
     y_ = N_VNew_Serial(n_, ctx_);
-    std::memcpy(N_VGetArrayPointer(y_), x.data(), sizeof(double) * n_);
+    std::memcpy(N_VGetArrayPointer(y_), x0, sizeof(double) * n_);
     mem_ = CVodeCreate(bdf_ ? CV_BDF : CV_ADAMS, ctx_);
     if (int f = CVodeInit(mem_, Rhs, t, y_); f < 0) return Fail("CVodeInit", f);
     CVodeSetUserData(mem_, sys_);
@@ -103,18 +224,14 @@ class Cvode final : public Integrator {
       nls_ = SUNNonlinSol_FixedPoint(y_, 0, ctx_);
       if (int f = CVodeSetNonlinearSolver(mem_, nls_); f < 0) return Fail("CVodeSetNonlinearSolver", f);
     }
-    x_last_.resize(n_);
-    ++reinits_;
+    x_last_.resize(static_cast<std::size_t>(n_));
+    start_x_.resize(static_cast<std::size_t>(n_));
     return {};
   }
 
   void Free() {
     if (mem_ != nullptr) {
-      long v = 0;
-      CVodeGetNumSteps(mem_, &v);
-      steps_done_ += v;
-      CVodeGetNumRhsEvals(mem_, &v);
-      rhs_done_ += v;
+      Harvest();
       CVodeFree(&mem_);
     }
     if (nls_ != nullptr) SUNNonlinSolFree(nls_);
@@ -140,7 +257,13 @@ class Cvode final : public Integrator {
   int n_ = 0;
   std::uint64_t epoch_ = 0;
   double t_last_ = 0;
-  Eigen::VectorXd x_last_;
+  std::vector<double> x_last_;
+  // The last start: its time, state and first tout (what a replay needs).
+  double start_t_ = 0, start_tout_ = 0;
+  std::vector<double> start_x_;
+  // Loaded, not replayed yet (the next Advance does), with CVODE's counts since the start.
+  bool pending_ = false;
+  long pending_steps_ = 0, pending_rhs_ = 0;
   long reinits_ = 0, steps_done_ = 0, rhs_done_ = 0;
 };
 

@@ -7,6 +7,18 @@
 namespace fast::integrate {
 namespace {
 
+void SaveStats(core::StateWriter& w, const IntegratorStats& s) {
+  w.Put(s.steps);
+  w.Put(s.rhs_evals);
+  w.Put(s.reinits);
+}
+
+void LoadStats(core::StateReader& r, IntegratorStats& s) {
+  r.Get(s.steps);
+  r.Get(s.rhs_evals);
+  r.Get(s.reinits);
+}
+
 int Substeps(double dt, double max_step) {
   return max_step > 0 ? std::max(1, static_cast<int>(std::ceil(dt / max_step - 1e-12))) : 1;
 }
@@ -29,6 +41,14 @@ class Euler final : public Integrator {
     return {};
   }
   IntegratorStats stats() const override { return stats_; }
+  // The stats are all it keeps (k_ is scratch).
+  void Save(core::StateWriter& w) const override {
+    w.Tag("EULR", "");
+    SaveStats(w, stats_);
+  }
+  void Load(core::StateReader& r) override {
+    if (r.Expect("EULR", "")) LoadStats(r, stats_);
+  }
 
  private:
   double max_step_;
@@ -63,6 +83,14 @@ class Rk4 final : public Integrator {
     return {};
   }
   IntegratorStats stats() const override { return stats_; }
+  // The stats are all it keeps (the stages are scratch).
+  void Save(core::StateWriter& w) const override {
+    w.Tag("RK4", "");
+    SaveStats(w, stats_);
+  }
+  void Load(core::StateReader& r) override {
+    if (r.Expect("RK4", "")) LoadStats(r, stats_);
+  }
 
  private:
   double max_step_;

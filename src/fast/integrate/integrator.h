@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 
 namespace fast::integrate {
@@ -45,6 +46,12 @@ class Integrator {
   // Advances x from time t by dt > 0 seconds.
   virtual core::Status Advance(OdeSystem& sys, double t, double dt, Eigen::Ref<Eigen::VectorXd> x) = 0;
   virtual IntegratorStats stats() const = 0;
+  // Checkpoints: what the integrator keeps between calls (its stats; CVODE the record of its
+  // history since its last start). Load reads into an integrator made with the same options; the
+  // next Advance, on the restored system at the saved time and state, gives bit for bit what the
+  // saved integrator's next Advance would have given.
+  virtual void Save(core::StateWriter& w) const = 0;
+  virtual void Load(core::StateReader& r) = 0;
 };
 
 // Refuses an unknown method or bad tolerance with an error naming it.

@@ -1,5 +1,7 @@
 #include "fast/integrate/multibody_system.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 
 namespace fast::integrate {
@@ -67,7 +69,11 @@ core::Status MultibodySystem::Advance(Integrator& integrator, core::SimTime dt) 
 }
 
 void MultibodySystem::Refresh() {
-  cached_t_ = time_.seconds();
+  RefreshAt(time_.seconds());
+}
+
+void MultibodySystem::RefreshAt(double t) {
+  cached_t_ = t;
   cached_epoch_ = epoch_;
   Evaluate(cached_t_, x_.data(), xdot_scratch_.data());
   state_.q = eval_.q;
@@ -115,6 +121,60 @@ void MultibodySystem::Derivative(double t, const double* x, double* xdot) {
 
 void MultibodySystem::Project(double* x) {
   dynamics::NormalizeQuaternions(model_, Eigen::Map<Eigen::VectorXd>(x, model_.nq()));
+}
+
+namespace {
+
+static_assert(sizeof(dynamics::Vec6) == 6 * sizeof(double), "node wrenches are stored as doubles");
+
+void PutWrenches(core::StateWriter& w, const std::vector<dynamics::Vec6>& v) {
+  w.PutSpan(std::span<const double>(v.empty() ? nullptr : v.front().data(), 6 * v.size()));
+}
+
+void GetWrenches(core::StateReader& r, std::vector<dynamics::Vec6>& v, const char* what) {
+  r.GetSpan(std::span<double>(v.empty() ? nullptr : v.front().data(), 6 * v.size()), what);
+}
+
+}  // namespace
+
+void MultibodySystem::Save(core::StateWriter& w) const {
+  w.Tag("MBSY", "");
+  w.Put<std::uint64_t>(models_.size());
+  w.PutSpan(std::span<const double>(x_.data(), static_cast<std::size_t>(x_.size())));
+  w.Put(time_);
+  w.Put(epoch_);
+  // The time of the cached derivative: set_time moves time_ without re-evaluating.
+  w.Put(cached_t_);
+  w.PutSpan(std::span<const double>(inputs_.tau.data(), static_cast<std::size_t>(inputs_.tau.size())));
+  w.PutSpan(std::span<const double>(inputs_.udot_prescribed.data(),
+                                    static_cast<std::size_t>(inputs_.udot_prescribed.size())));
+  PutWrenches(w, inputs_.wrench_N);
+  PutWrenches(w, inputs_.wrench_B);
+  PutWrenches(w, inputs_.wrench_W);
+  w.Put<std::uint8_t>(inputs_.has_node_wrenches ? 1 : 0);
+}
+
+void MultibodySystem::Load(core::StateReader& r) {
+  if (!r.Expect("MBSY", "")) return;
+  const auto n = r.Get<std::uint64_t>();
+  if (r.ok() && n != models_.size())
+    return r.Fail(
+        fmt::format("system: {} continuous models in the checkpoint where it has {}", n, models_.size()));
+  r.GetSpan(std::span<double>(x_.data(), static_cast<std::size_t>(x_.size())), "system: x");
+  r.Get(time_);
+  r.Get(epoch_);
+  const auto cached_t = r.Get<double>();
+  r.GetSpan(std::span<double>(inputs_.tau.data(), static_cast<std::size_t>(inputs_.tau.size())),
+            "system: inputs.tau");
+  r.GetSpan(std::span<double>(inputs_.udot_prescribed.data(),
+                              static_cast<std::size_t>(inputs_.udot_prescribed.size())),
+            "system: inputs.udot_prescribed");
+  GetWrenches(r, inputs_.wrench_N, "system: inputs.wrench_N");
+  GetWrenches(r, inputs_.wrench_B, "system: inputs.wrench_B");
+  GetWrenches(r, inputs_.wrench_W, "system: inputs.wrench_W");
+  inputs_.has_node_wrenches = r.Get<std::uint8_t>() != 0;
+  if (!r.ok()) return;
+  RefreshAt(cached_t);
 }
 
 }  // namespace fast::integrate

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/time.h"
 #include "fast/dynamics/multibody.h"
 #include "fast/integrate/integrator.h"
@@ -77,8 +78,17 @@ class MultibodySystem final : public OdeSystem {
   std::uint64_t input_epoch() const override { return epoch_; }
   const Eigen::VectorXd& x() const { return x_; }
 
+  // Checkpoints: x (q, u and every continuous model's states), time, input epoch and inputs. Load
+  // reads into a system of the same model with the same continuous models added (another size
+  // fails the reader), then recomputes the derivative, kinematics and accelerations at the loaded
+  // state, as the saved system held them. The continuous models' own inputs (a wheel's applied
+  // torque, a valve) enter that derivative: load them first (devices::DeviceSet::Load).
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
+
  private:
   void Refresh();
+  void RefreshAt(double t);
   void Evaluate(double t, const double* x, double* xdot);
 
   const dynamics::Model& model_;
