@@ -11,6 +11,15 @@ option(FAST_WERROR "Treat warnings as errors" OFF)
 option(FAST_BUILD_TESTS "Build the tests" ON)
 option(FAST_BUILD_BENCH "Build the benchmarks" ON)
 set(FAST_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address;undefined' or 'thread'")
+# Under CI (CI=true in the environment, as CI services and .ci/run set it) every optional part is
+# required: a missing tool fails the configure, naming its package, instead of leaving its tests out.
+if("$ENV{CI}" MATCHES "^([Tt][Rr][Uu][Ee]|1|[Yy][Ee][Ss]|ON|on)$")
+  set(_fast_require_all_default ON)
+else()
+  set(_fast_require_all_default OFF)
+endif()
+option(FAST_REQUIRE_ALL "Fail the configure when an optional part (viewer page, browser tests, PowerPC flight software, fuzzer) cannot be built"
+       ${_fast_require_all_default})
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
@@ -35,6 +44,12 @@ if(FAST_SANITIZE)
   string(REPLACE ";" "," _san "${FAST_SANITIZE}")
   add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${_san})
+  # GCC's flow-sensitive warnings see the sanitizers' instrumentation (its manual warns of false
+  # positives): at -O1 with ASan, Eigen's own aliasing check reads as maybe-uninitialized. The dev
+  # build keeps that warning an error.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(fast_warnings INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -49,10 +64,10 @@ if(FAST_BUILD_TESTS)
 endif()
 
 include(cmake/FastTargets.cmake)
-# The flight software's PowerPC build (issue 9): found here, made by fsw/ (fsw_ppc_build).
+# The flight software's PowerPC build: found here, made by fsw/ (fsw_ppc_build).
 include(cmake/FswPpc.cmake)
 
-# The viewer page (issue 8): web/ bundled into viewer.html by Node.js (target fast_web; skipped without it).
+# The viewer page: web/ bundled into viewer.html by Node.js (target fast_web).
 add_subdirectory(web)
 add_subdirectory(src/fast)
 add_subdirectory(fsw)
@@ -63,6 +78,8 @@ endif()
 if(FAST_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# tests-fast and tests-concurrent: what the sanitizer stages of scripts/test build.
+fast_test_stage_targets()
 
 # The installed CMake package, find_package(FAST): every layer defined above that can be exported.
 fast_install_package()

@@ -31,15 +31,122 @@ function(fast_layer name)
   endif()
 endfunction()
 
-# fast_test(NAME SOURCES ... DEPS ...): a GoogleTest executable registered with CTest.
+# Tests. Every test carries a TIMEOUT and exactly one of the labels `fast` or `slow`, and may carry
+# `concurrent` (docs/testing.md):
+#   fast        quick tests of the code: the dev stage and the ASan+UBSan stage run them
+#   slow        whole-scenario runs, the browser, the package, the fuzzer: the dev stage only
+#   concurrent  threads, processes and shared memory (hydra, rmem, spacecraft, view): the TSan stage
+# scripts/test builds, for a sanitizer stage, only the targets its tests need: the custom targets
+# tests-fast and tests-concurrent (fast_test_stage_targets(), at the end of the configure).
+set(FAST_TEST_TIMEOUT 60 CACHE STRING "Timeout in seconds of a test that names none")
+set(FAST_TEST_TIMEOUT_SCALE 1 CACHE STRING "Factor on every test timeout (the sanitizer presets raise it)")
+
+# A missing optional tool is a configure error when FAST_REQUIRE_ALL is on (CI), not a test that is
+# silently not registered. fast_optional_missing(PART WHY...): PART cannot be built because of WHY
+# (the strings joined), which names the package to install; under FAST_REQUIRE_ALL a fatal error,
+# else a status line.
+function(fast_optional_missing part)
+  string(JOIN "" why ${ARGN})
+  if(FAST_REQUIRE_ALL)
+    message(FATAL_ERROR "${part}: ${why}.\nFAST_REQUIRE_ALL is ON (default: the environment's CI, now "
+                        "'$ENV{CI}'): every part must be built and its tests registered. Install what is "
+                        "missing (scripts/setup), or configure with -DFAST_REQUIRE_ALL=OFF outside CI.")
+  endif()
+  message(STATUS "${part}: skipped, ${why}")
+endfunction()
+
+if(FAST_BUILD_TESTS)
+  # The main of every fast_test executable: exit status 77 when every selected test was skipped,
+  # 1 on any failure, fixtures' included (src/fast/core/testing/gtest_main.cc).
+  add_library(fast_gtest_main STATIC ${PROJECT_SOURCE_DIR}/src/fast/core/testing/gtest_main.cc)
+  target_link_libraries(fast_gtest_main PUBLIC GTest::gtest PRIVATE fast_warnings)
+endif()
+
+# _fast_test_labels(OUT SLOW LABELS...): LABELS with `slow` or `fast` added.
+function(_fast_test_labels out slow)
+  set(labels ${ARGN})
+  list(REMOVE_ITEM labels fast slow)
+  if(slow)
+    list(APPEND labels slow)
+  else()
+    list(APPEND labels fast)
+  endif()
+  set(${out} ${labels} PARENT_SCOPE)
+endfunction()
+
+# _fast_test_timeout(OUT SECONDS): SECONDS (FAST_TEST_TIMEOUT when empty) times FAST_TEST_TIMEOUT_SCALE.
+function(_fast_test_timeout out seconds)
+  if(NOT seconds)
+    set(seconds ${FAST_TEST_TIMEOUT})
+  endif()
+  math(EXPR t "${seconds} * ${FAST_TEST_TIMEOUT_SCALE}")
+  set(${out} ${t} PARENT_SCOPE)
+endfunction()
+
+# Records TARGETS as needed by the stages of LABELS (tests-fast, tests-concurrent).
+function(_fast_test_stage_record labels)
+  foreach(stage fast concurrent)
+    if(stage IN_LIST labels)
+      set_property(GLOBAL APPEND PROPERTY FAST_STAGE_TARGETS_${stage} ${ARGN})
+    endif()
+  endforeach()
+endfunction()
+
+# fast_test(NAME SOURCES ... DEPS ... [LABELS ...] [SLOW] [TIMEOUT SECONDS]): a GoogleTest executable
+# whose tests are registered with CTest one by one, labelled `fast` (or `slow` with SLOW), with a
+# timeout of SECONDS (default FAST_TEST_TIMEOUT) each.
 function(fast_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SLOW" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT FAST_BUILD_TESTS)
     return()
   endif()
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main fast_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+  target_link_libraries(${name} PRIVATE ${T_DEPS} fast_gtest_main fast_warnings)
+  _fast_test_labels(labels "${T_SLOW}" ${T_LABELS})
+  _fast_test_timeout(timeout "${T_TIMEOUT}")
+  # Skips are read from the exit status (77, fast_gtest_main) and not from GoogleTest's
+  # "[  SKIPPED ]" line, which it prints for a skipped test even when its fixture failed.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS
+                       PROPERTIES TIMEOUT ${timeout} SKIP_RETURN_CODE 77 SKIP_REGULAR_EXPRESSION FAST_TEST_SKIPPED)
+  fast_gtest_labels(${name} "${labels}")
+  _fast_test_stage_record("${labels}" ${name})
+endfunction()
+
+# fast_gtest_labels(TARGET LABELS): LABELS (a list) on every test gtest_discover_tests(TARGET
+# TEST_LIST TARGET_TESTS) finds, set when ctest reads the directory. gtest_discover_tests'
+# PROPERTIES cannot carry a list: its ';' is lost on the way and each label becomes a property name.
+function(fast_gtest_labels target labels)
+  set(f ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
+  file(WRITE ${f} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${f})
+endfunction()
+
+# fast_test_properties(TEST... [SLOW] [TIMEOUT SECONDS] [LABELS ...] [TARGETS ...] [PROPERTIES ...]):
+# for tests made with add_test: the labels and the timeout as fast_test gives them, and PROPERTIES
+# (name value pairs, values without ';': set list values with set_tests_properties); TARGETS are
+# the build targets the tests run (for the sanitizer stages' builds).
+function(fast_test_properties)
+  cmake_parse_arguments(T "SLOW" "TIMEOUT" "LABELS;TARGETS;PROPERTIES" ${ARGN})
+  _fast_test_labels(labels "${T_SLOW}" ${T_LABELS})
+  _fast_test_timeout(timeout "${T_TIMEOUT}")
+  set_tests_properties(${T_UNPARSED_ARGUMENTS} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout} ${T_PROPERTIES})
+  _fast_test_stage_record("${labels}" ${T_TARGETS})
+endfunction()
+
+# The custom targets tests-fast and tests-concurrent: every target the tests of that label run.
+# Called once, at the end of the top-level CMakeLists.txt.
+function(fast_test_stage_targets)
+  if(NOT FAST_BUILD_TESTS)
+    return()
+  endif()
+  foreach(stage fast concurrent)
+    get_property(targets GLOBAL PROPERTY FAST_STAGE_TARGETS_${stage})
+    list(REMOVE_DUPLICATES targets)
+    add_custom_target(tests-${stage})
+    if(targets)
+      add_dependencies(tests-${stage} ${targets})
+    endif()
+  endforeach()
 endfunction()
 
 # Packages FASTConfig.cmake can find for its users (keep in step with cmake/FASTConfig.cmake.in): a

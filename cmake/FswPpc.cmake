@@ -1,4 +1,4 @@
-# The flight software for the flight processor (issue 9): when Debian's PowerPC cross compiler is
+# The flight software for the flight processor: when Debian's PowerPC cross compiler is
 # installed (scripts/packages.d/ppc.list), fsw/ is built a second time, as a project of its own
 # (ExternalProject, toolchain cmake/powerpc-linux-gnu.cmake), into static 32-bit big-endian
 # PowerPC executables in <build>/fsw/ppc:
@@ -10,7 +10,8 @@
 #   FAST_FSW_PPC_DIR       its output folder
 #   FAST_FSW_PPC_PROGRAM   the multi-program binary
 #   FAST_QEMU_PPC_PATH     qemu-ppc (user mode), or empty
-# FAST_FSW_PPC_BUILD=OFF skips it even with the compiler there.
+# FAST_FSW_PPC_BUILD=OFF skips it even with the compiler there. A missing part is a configure error
+# under FAST_REQUIRE_ALL (fast_optional_missing, cmake/FastTargets.cmake).
 option(FAST_FSW_PPC_BUILD "Build the flight software for PowerPC when powerpc-linux-gnu-gcc is found" ON)
 find_program(FAST_PPC_CC NAMES powerpc-linux-gnu-gcc DOC "PowerPC cross compiler (gcc-powerpc-linux-gnu)")
 find_program(FAST_QEMU_PPC NAMES qemu-ppc qemu-ppc-static DOC "qemu user-mode emulator for 32-bit PowerPC (qemu-user)")
@@ -22,10 +23,10 @@ set(FAST_FSW_PPC OFF)
 set(FAST_FSW_PPC_DIR ${PROJECT_BINARY_DIR}/fsw/ppc)
 set(FAST_FSW_PPC_PROGRAM ${FAST_FSW_PPC_DIR}/fsw-ppc)
 if(NOT FAST_FSW_PPC_BUILD)
-  message(STATUS "FSW for PowerPC: off (FAST_FSW_PPC_BUILD=OFF)")
+  fast_optional_missing("FSW for PowerPC" "FAST_FSW_PPC_BUILD is OFF: the ppc tests will skip")
 elseif(NOT FAST_PPC_CC)
-  message(STATUS "FSW for PowerPC: skipped, no powerpc-linux-gnu-gcc (install gcc-powerpc-linux-gnu and "
-                 "libc6-dev-powerpc-cross: scripts/setup); the ppc tests will skip")
+  fast_optional_missing("FSW for PowerPC" "no powerpc-linux-gnu-gcc (packages gcc-powerpc-linux-gnu and "
+                        "libc6-dev-powerpc-cross, scripts/packages.d/ppc.list): the ppc tests will skip")
 else()
   # The compiler alone cannot link: the static C library comes with libc6-dev-powerpc-cross.
   set(_probe ${PROJECT_BINARY_DIR}/CMakeFiles/fsw_ppc_probe)
@@ -33,15 +34,15 @@ else()
   execute_process(COMMAND ${FAST_PPC_CC} -static ${_probe}.c -o ${_probe} -lm RESULT_VARIABLE _rc
                   OUTPUT_VARIABLE _out ERROR_VARIABLE _out)
   if(NOT _rc EQUAL 0)
-    message(STATUS "FSW for PowerPC: skipped, ${FAST_PPC_CC} cannot link a static program (is "
-                   "libc6-dev-powerpc-cross installed? scripts/setup): ${_out}")
+    fast_optional_missing("FSW for PowerPC" "${FAST_PPC_CC} cannot link a static program (package "
+                          "libc6-dev-powerpc-cross, scripts/packages.d/ppc.list): ${_out}")
   else()
     set(FAST_FSW_PPC ON)
     if(FAST_QEMU_PPC)
       message(STATUS "FSW for PowerPC: ${FAST_FSW_PPC_PROGRAM} (${FAST_PPC_CC}), run under ${FAST_QEMU_PPC_PATH}")
     else()
-      message(STATUS "FSW for PowerPC: ${FAST_FSW_PPC_PROGRAM} (${FAST_PPC_CC}); no qemu-ppc (qemu-user): "
-                     "the ppc tests will skip")
+      fast_optional_missing("qemu-ppc" "no qemu-ppc (package qemu-user, scripts/packages.d/ppc.list): "
+                            "${FAST_FSW_PPC_PROGRAM} is built but the ppc tests will skip")
     endif()
   endif()
 endif()

@@ -1,6 +1,6 @@
 # CMake toolchain file: 32-bit big-endian PowerPC Linux (Debian's gcc-powerpc-linux-gnu and
 # libc6-dev-powerpc-cross), static executables for qemu-ppc or a PowerPC 750-class board.
-# Used by cmake/FswPpc.cmake for the flight software's PowerPC build (issue 9).
+# Used by cmake/FswPpc.cmake for the flight software's PowerPC build.
 #
 # Floating point: hardware double precision (the 750's FPU), -mcpu=750 (no fsqrt, no AltiVec: the
 # flight processor of the paper), and -ffp-contract=off so the compiler never fuses a multiply and

@@ -1,9 +1,9 @@
-# Flight software (issue 6, DESIGN.md section 5): the HAL and the flight-software programs. C11,
+# Flight software (DESIGN.md section 5): the HAL and the flight-software programs. C11,
 # linked against the HAL and the generated register headers only: no target here links a FAST::
 # layer or has src/ on its include path, and fsw_no_simulator_headers fails if any file under
 # fsw/ includes a simulator header.
 #
-# Built twice from the same sources (issue 9): for the host, as part of the FAST build, and for
+# Built twice from the same sources: for the host, as part of the FAST build, and for
 # the flight processor, 32-bit big-endian PowerPC, as a project of its own (this file as the
 # top-level CMakeLists.txt, from cmake/FswPpc.cmake with the toolchain cmake/powerpc-linux-gnu.cmake:
 # FSW_CROSS), given the host build's generated register headers (FSW_GENERATED_DIR). Floating point
@@ -152,8 +152,13 @@ if(FAST_BUILD_TESTS)
   add_test(NAME fsw_math_same_bits_on_powerpc
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/same_bits.sh $<TARGET_FILE:fsw_math_test>
                    ${FAST_FSW_PPC_DIR}/fsw_math_test "${FAST_QEMU_PPC_PATH}")
-  set_tests_properties(fsw_math_test PROPERTIES LABELS fsw)
-  set_tests_properties(fsw_math_same_bits_on_powerpc PROPERTIES LABELS "fsw;ppc" SKIP_RETURN_CODE 77)
+  fast_test_properties(fsw_math_test LABELS fsw TIMEOUT 60 TARGETS fsw_math_test)
+  # Exit 77, a skip, only without the PowerPC build or qemu-ppc (a configure error under FAST_REQUIRE_ALL).
+  fast_test_properties(fsw_math_same_bits_on_powerpc LABELS fsw ppc TIMEOUT 120 TARGETS fsw_math_test
+                       PROPERTIES SKIP_RETURN_CODE 77)
+  if(FAST_FSW_PPC)
+    _fast_test_stage_record("fast" fsw_ppc)
+  endif()
 
   # Every file under fsw/ (fixtures aside) is scanned for simulator includes; the scan itself is
   # shown to catch one on a fixture.
@@ -165,5 +170,5 @@ if(FAST_BUILD_TESTS)
                    -DFIXTURES=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_includes.cmake)
   set_tests_properties(fsw_include_check_catches_a_simulator_header PROPERTIES
                        PASS_REGULAR_EXPRESSION "bad_include.c:3: includes simulator header 'fast/core/error.h'")
-  set_tests_properties(fsw_no_simulator_headers fsw_include_check_catches_a_simulator_header PROPERTIES LABELS fsw)
+  fast_test_properties(fsw_no_simulator_headers fsw_include_check_catches_a_simulator_header LABELS fsw TIMEOUT 60)
 endif()

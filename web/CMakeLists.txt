@@ -1,23 +1,24 @@
-# The viewer page (issue 8, web/PROTOCOL.md): web/src bundled by esbuild (web/build.mjs) into ONE
+# The viewer page (web/PROTOCOL.md): web/src bundled by esbuild (web/build.mjs) into ONE
 # self-contained ${CMAKE_BINARY_DIR}/web/viewer.html (three.js, uPlot, the page's JS and CSS inline),
 # rebuilt when a source, build.mjs or the installed packages change. Target: fast_web (in ALL).
 # Nothing is downloaded here: web/node_modules comes from `npm ci` in scripts/setup. Without Node.js
 # or without web/node_modules, fast_web is skipped with a message (the C++ build goes on; fast view
-# and report.html then say the page was not built).
+# and report.html then say the page was not built); under FAST_REQUIRE_ALL (CI) that is an error.
 find_program(FAST_NODE NAMES node nodejs)
 set(_web_missing "")
 if(NOT FAST_NODE)
-  set(_web_missing "Node.js (package nodejs) not found")
+  set(_web_missing "Node.js not found (package nodejs, scripts/packages.d/view.list)")
 else()
   foreach(_pkg esbuild three uplot)
     if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/${_pkg}/package.json)
-      set(_web_missing "web/node_modules/${_pkg} missing (run scripts/setup, which runs npm ci --prefix web)")
+      set(_web_missing "web/node_modules/${_pkg} missing (scripts/setup runs npm ci --prefix web; npm is "
+                       "package npm, scripts/packages.d/view.list)")
       break()
     endif()
   endforeach()
 endif()
 if(_web_missing)
-  message(STATUS "fast_web: skipped, the viewer page is not built: ${_web_missing}")
+  fast_optional_missing("fast_web (the viewer page)" "${_web_missing}")
   set(FAST_WEB_VIEWER_HTML "" CACHE INTERNAL "the bundled viewer page (empty: not built)")
   return()
 endif()

@@ -1,3 +1,3 @@
-# Device benchmark (issue 3): `bench_devices --json bench/results/devices.json` (scripts/bench devices).
+# Device benchmark: `bench_devices --json bench/results/devices.json` (scripts/bench devices).
 add_executable(bench_devices bench_devices.cc)
 target_link_libraries(bench_devices PRIVATE FAST::devices benchmark::benchmark fast_warnings)

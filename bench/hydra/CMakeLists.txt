@@ -1,3 +1,3 @@
-# HYDRA benchmark (issue 5): `bench_hydra --json bench/results/hydra.json`.
+# HYDRA benchmark: `bench_hydra --json bench/results/hydra.json`.
 add_executable(bench_hydra bench_hydra.cc)
 target_link_libraries(bench_hydra PRIVATE FAST::hydra fast_warnings)

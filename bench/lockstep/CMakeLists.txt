@@ -1,4 +1,4 @@
-# Lockstep speed (issue 4): `bench_lockstep --json bench/results/lockstep.json`; across processes
+# Lockstep speed: `bench_lockstep --json bench/results/lockstep.json`; across processes
 # `bench_lockstep --processes 3` (HYDRA).
 add_executable(bench_lockstep bench_lockstep.cc)
 target_include_directories(bench_lockstep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -1,4 +1,4 @@
-# Ready-scenario benchmark (issue 7): `bench_scenarios --json bench/results/scenarios.json`: the
+# Ready-scenario benchmark: `bench_scenarios --json bench/results/scenarios.json`: the
 # real-time factor and wall time of whole `fast run` runs of the shipped scenarios.
 add_executable(bench_scenarios bench_scenarios.cc)
 target_link_libraries(bench_scenarios PRIVATE fmt::fmt fast_warnings)

@@ -1,4 +1,4 @@
-# Viewer rendering benchmark (issue 8): `bench_view --json bench/results/view.json` loads the bundled
+# Viewer rendering benchmark: `bench_view --json bench/results/view.json` loads the bundled
 # viewer page (fast_web) in headless Chromium's software renderer (SwiftShader) with a synthesised run
 # of 3 robots in the room and of 100 spacecraft in space, plays it and writes the median frames per
 # second of each as rows {"spacecraft": N, "fps": ...}. bench_view is a script running

@@ -1,8 +1,10 @@
 # libFuzzer target for the HYDRA packet decoder, built with clang whatever the project compiler is,
-# and a bounded CI run of it (ctest -R hydra_packet_fuzz).
+# and a bounded CI run of it (ctest -R hydra_packet_fuzz; labels hydra, fuzz, slow: it is a
+# sanitizer build of its own, so only the dev stage runs it).
 find_program(FAST_CLANGXX NAMES clang++ clang++-14)
 if(NOT FAST_CLANGXX)
-  message(WARNING "clang++ not found: the HYDRA decoder fuzzer is not built (scripts/setup installs it)")
+  fast_optional_missing("HYDRA decoder fuzzer" "clang++ not found (packages clang and libclang-rt-dev, "
+                        "scripts/packages.d/hydra.list)")
   return()
 endif()
 set(_hydra_src ${PROJECT_SOURCE_DIR}/src/fast/hydra)
@@ -23,5 +25,5 @@ if(FAST_BUILD_TESTS)
   add_test(NAME hydra_packet_fuzz
            COMMAND ${_fuzz_bin} -max_total_time=15 -seed=1 -timeout=5 -rss_limit_mb=1024 -print_final_stats=1
                    ${CMAKE_CURRENT_BINARY_DIR}/corpus ${CMAKE_CURRENT_SOURCE_DIR}/seeds)
-  set_tests_properties(hydra_packet_fuzz PROPERTIES LABELS "hydra;fuzz" TIMEOUT 120)
+  fast_test_properties(hydra_packet_fuzz SLOW LABELS hydra fuzz TIMEOUT 120)
 endif()

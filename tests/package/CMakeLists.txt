@@ -1,7 +1,8 @@
 # The installed package works for a user: `cmake --install` into a prefix in the build tree, then
 # examples/custom-device configured out of tree against it (same generator, compiler and build type),
-# built with warnings as errors, and run (it checks its own figures). Label: package.
+# built with warnings as errors, and run (it checks its own figures). Labels: package, slow.
 if(NOT FAST_INSTALL)
+  fast_optional_missing("package_custom_device" "FAST_INSTALL is OFF")
   return()
 endif()
 add_test(NAME package_custom_device
@@ -14,4 +15,4 @@ add_test(NAME package_custom_device
                  -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
                  -DBUILD_TYPE=$<CONFIG>
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/package_test.cmake)
-set_tests_properties(package_custom_device PROPERTIES LABELS package TIMEOUT 300)
+fast_test_properties(package_custom_device SLOW LABELS package TIMEOUT 300)

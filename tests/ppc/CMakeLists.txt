@@ -1,10 +1,11 @@
-# Flight software on the flight processor through `fast run` (issue 9): scenarios whose spacecraft
+# Flight software on the flight processor through `fast run`: scenarios whose spacecraft
 # say `fsw: {arch: ppc}`, their FSW the PowerPC build of fsw/ under qemu-ppc. Label ppc; each test
-# skips only when this build has no PowerPC flight software (no cross compiler) or no qemu-ppc.
+# skips only when this build has no PowerPC flight software (no cross compiler) or no qemu-ppc,
+# which is a configure error under FAST_REQUIRE_ALL (CI).
 #   ppc_scenario_test   rate damping (bit-identical to native), the FCT formation with the leader
 #                       on PowerPC (fct_one_ppc.yaml), a killed PowerPC FSW process (fsw_lost),
 #                       scenarios/fct.yaml with every robot on PowerPC against native (digest)
-fast_test(ppc_scenario_test SOURCES ppc_scenario_test.cc DEPS FAST::run LABELS "ppc;integration")
+fast_test(ppc_scenario_test SOURCES ppc_scenario_test.cc DEPS FAST::run LABELS "ppc;integration" SLOW TIMEOUT 120)
 if(TARGET ppc_scenario_test)
   if(FAST_FSW_PPC)
     set(_ppc_built 1)

@@ -1,4 +1,4 @@
-# FCT formation flight software (issue 7): fct_formation, run by `fast run` for scenarios whose
+# FCT formation flight software: fct_formation, run by `fast run` for scenarios whose
 # spacecraft name `fsw: {program: fct_formation}` (scenarios/fct.yaml, scenarios/fct-degraded.yaml).
 fsw_app(fct_formation SOURCES fct_formation.c fct_plan.c fct_clock.c INTERFACES fct_robot)
 # fsw_app.h sits one folder up (fsw/apps); fct_formation.h here (the tests include it too).

@@ -1,4 +1,4 @@
-# tpf_formation: the TPF-I five-spacecraft formation flight software (issue 7), C11, against the
+# tpf_formation: the TPF-I five-spacecraft formation flight software, C11, against the
 # HAL and the tpf register map only (fsw/CMakeLists.txt, fsw_app).
 fsw_app(tpf_formation SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tpf_formation.c ${CMAKE_CURRENT_SOURCE_DIR}/tf_gnc.c
         INTERFACES tpf)

@@ -1,4 +1,4 @@
-# HYDRA middleware (issue 5): Services, matching server, client library, Packets and connectors.
+# HYDRA middleware: Services, matching server, client library, Packets and connectors.
 find_package(CycloneDDS 0.10 REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -14,10 +14,10 @@ fast_layer(hydra
   DEPS FAST::core fmt::fmt Threads::Threads)
 target_link_libraries(fast_hydra PRIVATE fast_hydra_frame PUBLIC CycloneDDS::ddsc)
 
-fast_test(hydra_packet_test SOURCES packet_test.cc DEPS FAST::hydra LABELS hydra)
-fast_test(hydra_local_connectors_test SOURCES local_connectors_test.cc DEPS FAST::hydra LABELS hydra)
-fast_test(hydra_connector_equivalence_test SOURCES connector_equivalence_test.cc DEPS FAST::hydra LABELS hydra)
-fast_test(hydra_server_client_test SOURCES server_client_test.cc DEPS FAST::hydra LABELS hydra)
+fast_test(hydra_packet_test SOURCES packet_test.cc DEPS FAST::hydra LABELS hydra concurrent)
+fast_test(hydra_local_connectors_test SOURCES local_connectors_test.cc DEPS FAST::hydra LABELS hydra concurrent)
+fast_test(hydra_connector_equivalence_test SOURCES connector_equivalence_test.cc DEPS FAST::hydra LABELS hydra concurrent)
+fast_test(hydra_server_client_test SOURCES server_client_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 
 # Multi-process and network-namespace tests, and the decoder fuzzer.
 if(FAST_BUILD_TESTS)

@@ -83,9 +83,9 @@ TEST(ConnectorEquivalence, SameBytesAndOrderThroughInprocShmAndDds) {
   EXPECT_EQ(inproc, stream);
   EXPECT_EQ(shm, stream);
   EXPECT_EQ(inproc, shm);
-#if defined(__SANITIZE_THREAD__)
-  GTEST_SKIP() << "dds part skipped: libddsc is not built with ThreadSanitizer";
-#else
+  // Under ThreadSanitizer the DDS part is left out, as in the tests below: Debian's libddsc is not
+  // built with it and its atomics read as races. The dev and ASan stages run it.
+#if !defined(__SANITIZE_THREAD__)
   const auto dds = RunThrough(Transport::kDds, stream);
   EXPECT_EQ(dds, stream);
   EXPECT_EQ(shm, dds);

@@ -1,4 +1,4 @@
-# Reflective memory (issue 6): the simulator's side of the flight-software interface, the
+# Reflective memory: the simulator's side of the flight-software interface, the
 # interface-file reader, the header generator and the host that starts flight software.
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
@@ -29,23 +29,24 @@ foreach(_yaml IN LISTS _fast_interfaces)
 endforeach()
 
 # The tests drive the HAL (fsw/hal) as the flight software's side of the block.
-fast_test(rmem_test SOURCES rmem_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig LABELS rmem)
+fast_test(rmem_test SOURCES rmem_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig LABELS rmem concurrent)
 if(TARGET rmem_test)
   target_compile_definitions(rmem_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-# The closed loop (issue 6): fsw/apps/rate_damping as a process and as a thread, through the
+# The closed loop: fsw/apps/rate_damping as a process and as a thread, through the
 # spacecraft's bridge (src/fast/spacecraft/rmem_bridge.h).
-fast_test(fsw_closed_loop_test SOURCES closed_loop_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS rmem)
+fast_test(fsw_closed_loop_test SOURCES closed_loop_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS rmem concurrent)
 if(TARGET fsw_closed_loop_test)
   target_compile_definitions(fsw_closed_loop_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                           FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
   add_dependencies(fsw_closed_loop_test rate_damping)
 endif()
 
-# The PowerPC build of the flight software under qemu-ppc (issue 9): byte order, the closed loop,
-# a killed process. Label ppc; skips without the cross compiler or qemu-ppc (cmake/FswPpc.cmake).
-fast_test(ppc_test SOURCES ppc_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS "ppc;rmem")
+# The PowerPC build of the flight software under qemu-ppc: byte order, the closed loop,
+# a killed process. Label ppc; skips without the cross compiler or qemu-ppc (cmake/FswPpc.cmake;
+# a configure error under FAST_REQUIRE_ALL).
+fast_test(ppc_test SOURCES ppc_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS ppc rmem concurrent)
 if(TARGET ppc_test)
   if(FAST_FSW_PPC)
     set(_ppc_built 1)

@@ -6,7 +6,7 @@ fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc
 # files (processes.h) are read with yaml-cpp.
 target_link_libraries(fast_run PRIVATE fsw_registry yaml-cpp)
 target_compile_definitions(fast_run PRIVATE FAST_INTERFACES_DIR="${PROJECT_SOURCE_DIR}/interfaces")
-# fsw: {arch: ppc} (issue 9): the build's PowerPC flight software and qemu-ppc (cmake/FswPpc.cmake).
+# fsw: {arch: ppc}: the build's PowerPC flight software and qemu-ppc (cmake/FswPpc.cmake).
 if(FAST_FSW_PPC)
   set(_fsw_ppc_built 1)
 else()

@@ -1,4 +1,4 @@
-# The viewer's data, report and server (issue 8): fast view, fast run --view, report.html.
+# The viewer's data, report and server: fast view, fast run --view, report.html.
 find_package(yaml-cpp REQUIRED)
 find_package(Boost 1.74 REQUIRED)  # Boost.Beast and Asio, header-only (libboost-dev)
 
@@ -33,7 +33,7 @@ set_source_files_properties(viewer_embed.cc PROPERTIES OBJECT_DEPENDS ${FAST_VIE
 add_dependencies(fast_view fast_view_html)
 
 fast_test(view_test SOURCES document_test.cc report_test.cc server_test.cc live_test.cc command_test.cc
-          DEPS FAST::view FAST::run)
+          DEPS FAST::view FAST::run LABELS concurrent)
 if(TARGET view_test)
   target_link_libraries(view_test PRIVATE Boost::headers yaml-cpp)
   target_compile_definitions(view_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -84,6 +84,10 @@ TEST(Sampler, BodyPosesOfAKnownState) {
   EXPECT_NEAR((p[1].q - yaw).norm(), 0, 1e-12);
 }
 
+// A failed SetUpTestSuite (the run or its document) fails every test of the suite, never skips it.
+#define REQUIRE_DOCUMENT() \
+  ASSERT_NE(doc_, nullptr) << "no run document: SetUpTestSuite failed (its message is above)"
+
 class RunDocument : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -120,7 +124,7 @@ std::string* RunDocument::text_ = nullptr;
 DocumentStats RunDocument::stats_;
 
 TEST_F(RunDocument, Header) {
-  if (!doc_) GTEST_SKIP();
+  REQUIRE_DOCUMENT();
   EXPECT_EQ(doc()["format"].as<std::string>(), "fast-run-view/1");
   EXPECT_FALSE(doc()["live"].as<bool>());
   EXPECT_EQ(doc()["scenario"].as<std::string>(), "fct");
@@ -137,7 +141,7 @@ TEST_F(RunDocument, Header) {
 }
 
 TEST_F(RunDocument, FramesEveryHalfSecondOfTheLeadersClock) {
-  if (!doc_) GTEST_SKIP();
+  REQUIRE_DOCUMENT();
   const auto t = doc()["frames"]["t_s"];
   // 20 s: rows at ticks 0, 500, ..., 20000 of robot1 (its clock runs 5 ppm fast).
   ASSERT_EQ(t.size(), 41u);
@@ -167,7 +171,7 @@ TEST_F(RunDocument, FramesEveryHalfSecondOfTheLeadersClock) {
 }
 
 TEST_F(RunDocument, FirstFrameIsTheInitialState) {
-  if (!doc_) GTEST_SKIP();
+  REQUIRE_DOCUMENT();
   // scenarios/fct.yaml's initial positions, at rest and level; the platform 1.0 m up.
   const double start[3][2] = {{1.2, 0.25}, {-0.4, 1.1}, {-1.0, -1.65}};
   for (std::size_t i = 0; i < 3; ++i) {
@@ -185,7 +189,7 @@ TEST_F(RunDocument, FirstFrameIsTheInitialState) {
 }
 
 TEST_F(RunDocument, FormationErrorIsTheSummarysRms) {
-  if (!doc_) GTEST_SKIP();
+  REQUIRE_DOCUMENT();
   // The test run samples the formation every 0.5 s (formation_rate_hz 2): the document's points
   // are the summary's samples, one series per follower.
   std::vector<YAML::Node> fe;
@@ -222,7 +226,7 @@ TEST_F(RunDocument, FormationErrorIsTheSummarysRms) {
 }
 
 TEST_F(RunDocument, IscPerLinkAddsUpToTheSummary) {
-  if (!doc_) GTEST_SKIP();
+  REQUIRE_DOCUMENT();
   std::int64_t sent = 0, delivered = 0, dropped = 0;
   for (const auto& l : doc()["links"]) {
     sent += l["sent"].as<std::int64_t>();
@@ -259,7 +263,7 @@ TEST_F(RunDocument, IscPerLinkAddsUpToTheSummary) {
 }
 
 TEST_F(RunDocument, SclkOffsetTruthFromTheTelemetry) {
-  if (!doc_) GTEST_SKIP();
+  REQUIRE_DOCUMENT();
   bool found = false;
   for (const auto& s : doc()["series"]) {
     if (s["label"].as<std::string>() != "robot2 truth") continue;
