@@ -133,13 +133,26 @@ fsw_c_target(fsw_byte_order)
 add_executable(fsw_math_test tests/fsw_math_test.c)
 target_link_libraries(fsw_math_test PRIVATE fsw_hal m)
 fsw_c_target(fsw_math_test)
+# The critical-data-store test program (src/fast/rmem/cds_test.cc, cds_ppc_test.cc), on both
+# builds: a library the host tests run as a thread, an executable they start as a process (the
+# PowerPC one under qemu-ppc). Not a flight program: it stays out of the registry.
+add_library(fsw_cds_probe STATIC tests/cds_probe.c)
+target_link_libraries(fsw_cds_probe PUBLIC fsw_hal fsw_iface_test_rig)
+target_include_directories(fsw_cds_probe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+fsw_c_target(fsw_cds_probe)
+add_executable(cds_probe tests/cds_probe.c)
+target_compile_definitions(cds_probe PRIVATE FSW_APP_STANDALONE)
+target_link_libraries(cds_probe PRIVATE fsw_hal fsw_iface_test_rig)
+target_include_directories(cds_probe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+fsw_c_target(cds_probe)
 
 if(FSW_CROSS)
   # fsw-ppc PROGRAM ARGS...: every program above in one static binary (fsw_programs.c).
   add_executable(fsw-ppc fsw_programs.c)
   target_link_libraries(fsw-ppc PRIVATE fsw_registry)
   fsw_c_target(fsw-ppc)
-  set_target_properties(fsw-ppc fsw_byte_order fsw_math_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  set_target_properties(fsw-ppc fsw_byte_order fsw_math_test cds_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                                                  ${CMAKE_BINARY_DIR})
   return()
 endif()
 

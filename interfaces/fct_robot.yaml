@@ -15,9 +15,12 @@ interface: fct_robot
 description: JPL FCT robot (vehicles/fct_robot.yaml)
 version: 1
 byte_order: big
-size: 0x4000
+size: 0x8000
 # ISC mailboxes: 8 slots of 512 bytes each way (spacecraft::kMaxMessageBytes).
 mailboxes: {to_fsw: 0x1000, from_fsw: 0x2400, slots: 8, slot_bytes: 512}
+# The flight software's critical data store (fsw_hal.h, fsw_cds_*): fct_formation's state is
+# 9.3 kB stored (16 kB: headroom for the program to grow).
+cds: {offset: 0x4000, size: 0x4000}
 blocks:
   # Gyro triad, node axes, rad/s.
   - name: gyro

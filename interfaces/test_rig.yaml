@@ -6,6 +6,9 @@ version: 1
 byte_order: big
 size: 0x1000
 mailboxes: {to_fsw: 0x800, from_fsw: 0xA00, slots: 4, slot_bytes: 64}
+# The flight software's critical data store (rate_damping and the CDS test program in fsw/tests:
+# under 300 bytes stored).
+cds: {offset: 0xC00, size: 0x400}
 blocks:
   - name: gyro
     kind: sensor

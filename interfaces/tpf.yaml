@@ -15,8 +15,11 @@ interface: tpf
 description: TPF-I collector and combiner (vehicles/tpf_collector.yaml, vehicles/tpf_combiner.yaml)
 version: 1
 byte_order: big
-size: 0x4000
+size: 0x6000
 mailboxes: {to_fsw: 0x1000, from_fsw: 0x2400, slots: 8, slot_bytes: 512}
+# The flight software's critical data store (fsw_hal.h, fsw_cds_*): tpf_formation's state is
+# 3.2 kB stored (8 kB: headroom for the program to grow).
+cds: {offset: 0x4000, size: 0x2000}
 blocks:
   # Inertial reference unit (gyro triad), rad/s.
   - name: iru

@@ -11,7 +11,10 @@
  *
  * --hang-after N stops acknowledging after N interrupts (a hung flight computer, for tests) and
  * waits for the end of the run. Built as its own program (FSW_APP_STANDALONE) and as the library
- * entry point rate_damping_main that the simulator runs as a thread: the same code either way. */
+ * entry point rate_damping_main that the simulator runs as a thread: the same code either way.
+ *
+ * Its one piece of state that survives a cycle, the count of interrupts handled, is registered
+ * with the critical data store, so a restarted program on a restored block goes on counting. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -83,6 +86,13 @@ static const interface_map kMaps[] = {
       {0.43301270189221935, -0.43301270189221935, 0.43301270189221935}}},
 };
 
+/* What survives a cycle (everything else is from argv or rewritten every cycle). */
+typedef struct {
+  int64_t handled; /* interrupts handled (acknowledged) */
+} rate_damping_state;
+
+static const fsw_cds_field kStateFields[] = {FSW_CDS_FIELD(rate_damping_state, handled, FSW_CDS_I64)};
+
 static int usage(const char* why) {
   fprintf(stderr,
           "rate_damping: %s\nusage: rate_damping --block NAME [--interface test_rig|fct_robot|tpf] "
@@ -104,7 +114,7 @@ int rate_damping_main(int argc, char** argv) {
                                                                        : TPF_RMEM_MAX_BLOCK_SIZE];
   uint8_t cmd[sizeof gyro];
   uint32_t irq = 0;
-  long handled = 0;
+  rate_damping_state st;
 
   for (i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -145,6 +155,14 @@ int rate_damping_main(int argc, char** argv) {
     return 1;
   }
   fsw_set_spin(&h, spin);
+  st.handled = 0;
+  if (fsw_cds_register(&h, &st, sizeof st, kStateFields, sizeof kStateFields / sizeof kStateFields[0], err,
+                       sizeof err) != FSW_OK ||
+      fsw_cds_restore(&h, err, sizeof err) == FSW_ERROR) {
+    fprintf(stderr, "rate_damping: %s\n", err);
+    fsw_close(&h);
+    return 1;
+  }
   memset(cmd, 0, sizeof cmd);
   for (;;) {
     double w[3], tau;
@@ -152,7 +170,7 @@ int rate_damping_main(int argc, char** argv) {
     const int s = fsw_wait_interrupt(&h, timeout_ms * 1000000L, &irq);
     if (s == FSW_STOP) break;
     if (s == FSW_TIMEOUT) continue;
-    if (hang_after >= 0 && handled >= hang_after) continue; /* hung: no commands, no acknowledgement */
+    if (hang_after >= 0 && st.handled >= hang_after) continue; /* hung: no commands, no acknowledgement */
     fsw_read_block(&h, m->gyro_offset, m->gyro_size, gyro);
     w[0] = fsw_be_get_f64(gyro, m->rate_x);
     w[1] = fsw_be_get_f64(gyro, m->rate_y);
@@ -162,8 +180,8 @@ int rate_damping_main(int argc, char** argv) {
       fsw_be_put_f64(cmd, m->torque[k], tau);
     }
     fsw_write_block(&h, m->wheels_offset, m->wheels_size, cmd);
+    ++st.handled; /* before fsw_ack, which saves the state */
     fsw_ack(&h);
-    ++handled;
   }
   fsw_close(&h);
   return 0;

@@ -4,7 +4,8 @@
  *   0x18 run state u32, 0x1C fsw pid u32, 0x20 mailbox to_fsw u32, 0x24 from_fsw u32,
  *   0x28 slots u32, 0x2C slot bytes u32; 0x40 SCLK block (seq, sclk_ns i64 at +8, tick at +16);
  *   0x80 irq u32 (futex), 0x84 fsw_waiting u32; 0xC0 ack u32 (futex), 0xC4 sim_waiting u32,
- *   0xC8 fsw_overruns u32. Every register big-endian. */
+ *   0xC8 fsw_overruns u32; 0x38 CDS offset u32, 0x3C CDS size u32 (0: none). Every register
+ *   big-endian. The CDS region: fsw_hal.h. */
 #define _GNU_SOURCE
 #include "fsw_hal.h"
 
@@ -32,6 +33,8 @@ enum {
   kMboxFromFsw = 0x24,
   kMboxSlots = 0x28,
   kMboxSlotBytes = 0x2C,
+  kCdsOffset = 0x38,
+  kCdsSize = 0x3C,
   kSclkBlock = 0x40,
   kIrq = 0x80,
   kFswWaiting = 0x84,
@@ -44,7 +47,16 @@ enum {
   kMboxTail = 64,
   kMboxSlotsAt = 128,
   kSlotHeader = 32, /* from, to, sclk_ns, size, reserved, rx_sclk_ns */
-  kRunStopped = 2
+  kRunStopped = 2,
+  kCdsSeq = 0,
+  kCdsFlags = 4,
+  kCdsBytes = 8,
+  kCdsHash = 16,
+  kCdsIrq = 24,
+  kCdsHeader = 32,
+  kCdsValid = 1,
+  kCdsRestorePending = 2,
+  kCdsMaxDepth = 4
 };
 
 static uint32_t be32(uint32_t v) {
@@ -191,8 +203,18 @@ int fsw_open(fsw_hal* h, const char* name, uint64_t layout_hash, uint32_t expect
     memset(h, 0, sizeof *h);
     return fail(err, err_len, -1, "reflective memory '%s': mailboxes run past the block", name);
   }
-  /* An interrupt raised before we opened is still ours to handle. */
+  h->cds_offset = get32(hdr + kCdsOffset);
+  h->cds_size = get32(hdr + kCdsSize);
+  if (h->cds_size != 0 && (h->cds_offset % 64 != 0 || h->cds_size < 64 || h->cds_offset < kHeaderBytes ||
+                           (uint64_t)h->cds_offset + h->cds_size > expected_size)) {
+    munmap(p, expected_size);
+    memset(h, 0, sizeof *h);
+    return fail(err, err_len, -1, "reflective memory '%s': the CDS region runs past the block", name);
+  }
+  /* The counters go on from the block's (a block loaded from an image starts where it was): an
+   * interrupt raised before we opened is still ours to handle. */
   h->last_irq = load_acq(h, kAck);
+  h->overruns = load_acq(h, kFswOverruns);
   store_rel(h, kFswPid, (uint32_t)getpid());
   if (err != NULL && err_len > 0) err[0] = '\0';
   return FSW_OK;
@@ -243,7 +265,10 @@ int fsw_wait_interrupt(fsw_hal* h, int64_t timeout_ns, uint32_t* irq) {
   }
 }
 
+static void cds_save(fsw_hal* h);
+
 void fsw_ack(fsw_hal* h) {
+  if (h->cds_state != NULL) cds_save(h);
   store_rel(h, kAck, h->last_irq);
   __atomic_thread_fence(__ATOMIC_SEQ_CST);
   if (load_rlx(h, kSimWaiting) != 0) futex_wake(h, kAck);
@@ -350,4 +375,362 @@ uint32_t fsw_read_u32(const fsw_hal* h, uint32_t offset) {
 
 void fsw_write_u32(fsw_hal* h, uint32_t offset, uint32_t value) {
   store_rel(h, offset, value);
+}
+
+
+/* ---- Critical data store ---- */
+
+static uint32_t type_width(uint32_t type) {
+  return type & 0xFu;
+}
+
+static int known_type(uint32_t t) {
+  switch (t) {
+    case FSW_CDS_U8:
+    case FSW_CDS_I8:
+    case FSW_CDS_U16:
+    case FSW_CDS_I16:
+    case FSW_CDS_U32:
+    case FSW_CDS_I32:
+    case FSW_CDS_F32:
+    case FSW_CDS_U64:
+    case FSW_CDS_I64:
+    case FSW_CDS_F64:
+    case FSW_CDS_STRUCT:
+      return 1;
+    default:
+      return 0;
+  }
+}
+
+/* Bytes of the stored form of fields[] starting at stored offset `pos` (elements aligned to their
+ * width); the largest alignment is returned in *align. */
+static uint32_t stored_end(const fsw_cds_field* f, uint32_t n, uint32_t pos, uint32_t* align) {
+  uint32_t i, k;
+  for (i = 0; i < n; ++i) {
+    if (f[i].type == FSW_CDS_STRUCT) {
+      for (k = 0; k < f[i].count; ++k) pos = stored_end(f[i].sub, f[i].nsub, pos, align);
+    } else {
+      const uint32_t w = type_width(f[i].type);
+      pos = (pos + w - 1) / w * w + w * f[i].count;
+      if (w > *align) *align = w;
+    }
+  }
+  return pos;
+}
+
+/* Checks a description of a struct of `size` bytes; 0 or -1 with a message. */
+static int check_fields(const fsw_cds_field* f, uint32_t n, uint32_t size, int depth, const char* within, char* err,
+                        size_t err_len) {
+  uint32_t i, end = 0, max_align = 1;
+  if (depth > kCdsMaxDepth) {
+    fail(err, err_len, -1, "fsw_cds_register: '%s': nested more than %d deep", within, kCdsMaxDepth);
+    return -1;
+  }
+  if (n == 0 || f == NULL) {
+    fail(err, err_len, -1, "fsw_cds_register: '%s': no members described", within);
+    return -1;
+  }
+  for (i = 0; i < n; ++i) {
+    const char* name = f[i].name != NULL ? f[i].name : "?";
+    uint32_t w, align;
+    if (!known_type(f[i].type)) {
+      fail(err, err_len, -1, "fsw_cds_register: '%s.%s': unknown type 0x%" PRIx32, within, name, f[i].type);
+      return -1;
+    }
+    if (f[i].count == 0) {
+      fail(err, err_len, -1, "fsw_cds_register: '%s.%s': count 0", within, name);
+      return -1;
+    }
+    if (f[i].type == FSW_CDS_STRUCT) {
+      uint32_t sub_align = 1;
+      if (f[i].sub == NULL || f[i].stride == 0) {
+        fail(err, err_len, -1, "fsw_cds_register: '%s.%s': a struct member needs its description and size",
+             within, name);
+        return -1;
+      }
+      if (check_fields(f[i].sub, f[i].nsub, f[i].stride, depth + 1, name, err, err_len) != 0) return -1;
+      (void)stored_end(f[i].sub, f[i].nsub, 0, &sub_align);
+      w = f[i].stride;
+      align = sub_align;
+    } else {
+      w = type_width(f[i].type);
+      align = w;
+    }
+    if ((uint64_t)w * f[i].count > size || f[i].offset > size - w * f[i].count) {
+      fail(err, err_len, -1, "fsw_cds_register: '%s.%s': bytes [%" PRIu32 ", %" PRIu64 ") run past the %" PRIu32
+           "-byte struct", within, name, f[i].offset, (uint64_t)f[i].offset + (uint64_t)w * f[i].count, size);
+      return -1;
+    }
+    if (f[i].offset < end) {
+      fail(err, err_len, -1, "fsw_cds_register: '%s.%s': at byte %" PRIu32 ", before the end of the member "
+           "listed before it (%" PRIu32 "): list members in order, without overlaps", within, name,
+           f[i].offset, end);
+      return -1;
+    }
+    if (f[i].offset - end >= align) {
+      fail(err, err_len, -1, "fsw_cds_register: '%s': bytes [%" PRIu32 ", %" PRIu32 ") before '%s' are not "
+           "described (a member missing from the description?)", within, end, f[i].offset, name);
+      return -1;
+    }
+    end = f[i].offset + w * f[i].count;
+    if (align > max_align) max_align = align;
+  }
+  if (size - end >= max_align) {
+    fail(err, err_len, -1, "fsw_cds_register: '%s': bytes [%" PRIu32 ", %" PRIu32 ") at the end are not "
+         "described (a member missing from the description?)", within, end, size);
+    return -1;
+  }
+  return 0;
+}
+
+static uint64_t fnv(uint64_t x, const void* data, size_t n) {
+  const uint8_t* p = (const uint8_t*)data;
+  size_t i;
+  for (i = 0; i < n; ++i) {
+    x ^= p[i];
+    x *= 0x100000001b3ull;
+  }
+  return x;
+}
+
+static uint64_t fnv_u32(uint64_t x, uint32_t v) {
+  uint8_t b[4];
+  put32(b, v);
+  return fnv(x, b, 4);
+}
+
+static uint64_t hash_fields(uint64_t x, const fsw_cds_field* f, uint32_t n, int depth) {
+  uint32_t i;
+  x = fnv_u32(x, n);
+  for (i = 0; i < n; ++i) {
+    const char* name = f[i].name != NULL ? f[i].name : "";
+    x = fnv(x, name, strlen(name) + 1);
+    x = fnv_u32(x, f[i].type);
+    x = fnv_u32(x, f[i].count);
+    if (f[i].type == FSW_CDS_STRUCT && f[i].sub != NULL && depth < kCdsMaxDepth)
+      x = hash_fields(x, f[i].sub, f[i].nsub, depth + 1);
+  }
+  return x;
+}
+
+uint64_t fsw_cds_description_hash(const fsw_cds_field* fields, uint32_t nfields) {
+  return hash_fields(0xcbf29ce484222325ull, fields, nfields, 0);
+}
+
+uint32_t fsw_cds_stored_bytes(const fsw_cds_field* fields, uint32_t nfields) {
+  uint32_t align = 1;
+  if (fields == NULL || nfields == 0) return 0;
+  return stored_end(fields, nfields, 0, &align);
+}
+
+int fsw_cds_register(fsw_hal* h, void* state, uint32_t state_size, const fsw_cds_field* fields, uint32_t nfields,
+                     char* err, size_t err_len) {
+  uint32_t bytes;
+  if (h->cds_size == 0)
+    return fail(err, err_len, -1, "fsw_cds_register: the interface has no CDS region (cds: in its file)");
+  if (state == NULL || state_size == 0) return fail(err, err_len, -1, "fsw_cds_register: no state");
+  if (check_fields(fields, nfields, state_size, 0, "state", err, err_len) != 0) return FSW_ERROR;
+  bytes = fsw_cds_stored_bytes(fields, nfields);
+  if (bytes > h->cds_size - kCdsHeader)
+    return fail(err, err_len, -1,
+                "fsw_cds_register: the state's stored form is %" PRIu32 " bytes, the CDS region holds %" PRIu32,
+                bytes, h->cds_size - kCdsHeader);
+  h->cds_state = state;
+  h->cds_fields = fields;
+  h->cds_nfields = nfields;
+  h->cds_bytes = bytes;
+  h->cds_hash = fsw_cds_description_hash(fields, nfields);
+  if (err != NULL && err_len > 0) err[0] = '\0';
+  return FSW_OK;
+}
+
+/* The stored form is written and read in 32-bit big-endian words, atomically (the simulator may
+ * copy the block while a save runs; the sequence word tells it to retry). Sub-word elements are
+ * gathered into a word; 4- and 8-byte ones are word aligned in the stored form. */
+typedef struct {
+  fsw_hal* h;
+  uint32_t at;  /* absolute offset of the stored form */
+  uint32_t pos; /* bytes written */
+  uint32_t acc; /* the word being gathered */
+} cds_writer;
+
+static void w_word(cds_writer* w, uint32_t v) {
+  store_rlx(w->h, w->at + w->pos, v);
+  w->pos += 4;
+}
+static void w_byte(cds_writer* w, uint8_t b) {
+  w->acc |= (uint32_t)b << (24 - 8 * (w->pos & 3u));
+  if ((w->pos & 3u) == 3u) {
+    store_rlx(w->h, w->at + (w->pos & ~3u), w->acc);
+    w->acc = 0;
+  }
+  ++w->pos;
+}
+static void w_align(cds_writer* w, uint32_t a) {
+  while (w->pos % a != 0) w_byte(w, 0);
+}
+
+static void save_fields(cds_writer* w, const uint8_t* base, const fsw_cds_field* f, uint32_t n) {
+  uint32_t i, k;
+  for (i = 0; i < n; ++i) {
+    const uint8_t* p = base + f[i].offset;
+    switch (f[i].type) {
+      case FSW_CDS_STRUCT:
+        for (k = 0; k < f[i].count; ++k) save_fields(w, p + (size_t)k * f[i].stride, f[i].sub, f[i].nsub);
+        break;
+      case FSW_CDS_U8:
+      case FSW_CDS_I8:
+        for (k = 0; k < f[i].count; ++k) w_byte(w, p[k]);
+        break;
+      case FSW_CDS_U16:
+      case FSW_CDS_I16:
+        w_align(w, 2);
+        for (k = 0; k < f[i].count; ++k) {
+          uint16_t v;
+          memcpy(&v, p + 2 * k, 2);
+          w_byte(w, (uint8_t)(v >> 8));
+          w_byte(w, (uint8_t)v);
+        }
+        break;
+      case FSW_CDS_U32:
+      case FSW_CDS_I32:
+      case FSW_CDS_F32:
+        w_align(w, 4);
+        for (k = 0; k < f[i].count; ++k) {
+          uint32_t v;
+          memcpy(&v, p + 4 * k, 4);
+          w_word(w, v);
+        }
+        break;
+      default: /* 8-byte types */
+        w_align(w, 8);
+        for (k = 0; k < f[i].count; ++k) {
+          uint64_t v;
+          memcpy(&v, p + 8 * k, 8);
+          w_word(w, (uint32_t)(v >> 32));
+          w_word(w, (uint32_t)v);
+        }
+        break;
+    }
+  }
+}
+
+static void cds_save(fsw_hal* h) {
+  const uint32_t r = h->cds_offset;
+  const uint32_t s = load_rlx(h, r + kCdsSeq);
+  cds_writer w;
+  store_rlx(h, r + kCdsSeq, s + 1u); /* odd: being written */
+  __atomic_thread_fence(__ATOMIC_RELEASE);
+  store_rlx(h, r + kCdsFlags, kCdsValid);
+  store_rlx(h, r + kCdsBytes, h->cds_bytes);
+  store_rlx(h, r + kCdsBytes + 4, 0);
+  store_rlx(h, r + kCdsHash, (uint32_t)(h->cds_hash >> 32));
+  store_rlx(h, r + kCdsHash + 4, (uint32_t)h->cds_hash);
+  store_rlx(h, r + kCdsIrq, h->last_irq);
+  store_rlx(h, r + kCdsIrq + 4, 0);
+  w.h = h;
+  w.at = r + kCdsHeader;
+  w.pos = 0;
+  w.acc = 0;
+  save_fields(&w, (const uint8_t*)h->cds_state, h->cds_fields, h->cds_nfields);
+  if ((w.pos & 3u) != 0) store_rlx(h, w.at + (w.pos & ~3u), w.acc);
+  store_rel(h, r + kCdsSeq, s + 2u);
+}
+
+typedef struct {
+  const fsw_hal* h;
+  uint32_t at, pos;
+} cds_reader;
+
+static uint32_t r_word(cds_reader* r) {
+  const uint32_t v = load_rlx(r->h, r->at + r->pos);
+  r->pos += 4;
+  return v;
+}
+static uint8_t r_byte(cds_reader* r) {
+  const uint32_t v = load_rlx(r->h, r->at + (r->pos & ~3u));
+  const uint8_t b = (uint8_t)(v >> (24 - 8 * (r->pos & 3u)));
+  ++r->pos;
+  return b;
+}
+static void r_align(cds_reader* r, uint32_t a) {
+  r->pos = (r->pos + a - 1) / a * a;
+}
+
+static void restore_fields(cds_reader* r, uint8_t* base, const fsw_cds_field* f, uint32_t n) {
+  uint32_t i, k;
+  for (i = 0; i < n; ++i) {
+    uint8_t* p = base + f[i].offset;
+    switch (f[i].type) {
+      case FSW_CDS_STRUCT:
+        for (k = 0; k < f[i].count; ++k) restore_fields(r, p + (size_t)k * f[i].stride, f[i].sub, f[i].nsub);
+        break;
+      case FSW_CDS_U8:
+      case FSW_CDS_I8:
+        for (k = 0; k < f[i].count; ++k) p[k] = r_byte(r);
+        break;
+      case FSW_CDS_U16:
+      case FSW_CDS_I16:
+        r_align(r, 2);
+        for (k = 0; k < f[i].count; ++k) {
+          const uint8_t hi = r_byte(r), lo = r_byte(r);
+          const uint16_t v = (uint16_t)((unsigned)hi << 8 | lo);
+          memcpy(p + 2 * k, &v, 2);
+        }
+        break;
+      case FSW_CDS_U32:
+      case FSW_CDS_I32:
+      case FSW_CDS_F32:
+        r_align(r, 4);
+        for (k = 0; k < f[i].count; ++k) {
+          const uint32_t v = r_word(r);
+          memcpy(p + 4 * k, &v, 4);
+        }
+        break;
+      default:
+        r_align(r, 8);
+        for (k = 0; k < f[i].count; ++k) {
+          const uint64_t hi = r_word(r);
+          const uint64_t v = hi << 32 | r_word(r);
+          memcpy(p + 8 * k, &v, 8);
+        }
+        break;
+    }
+  }
+}
+
+int fsw_cds_restore(fsw_hal* h, char* err, size_t err_len) {
+  const uint32_t r = h->cds_offset;
+  uint32_t seq, flags, bytes;
+  uint64_t hash;
+  cds_reader rd;
+  if (h->cds_state == NULL) return fail(err, err_len, -1, "fsw_cds_restore: no state registered (fsw_cds_register)");
+  seq = load_acq(h, r + kCdsSeq);
+  flags = load_rlx(h, r + kCdsFlags);
+  if ((flags & kCdsRestorePending) == 0) {
+    if (err != NULL && err_len > 0) err[0] = '\0';
+    return FSW_EMPTY;
+  }
+  bytes = load_rlx(h, r + kCdsBytes);
+  hash = (uint64_t)load_rlx(h, r + kCdsHash) << 32 | load_rlx(h, r + kCdsHash + 4);
+  if ((seq & 1u) != 0 || (flags & kCdsValid) == 0)
+    return fail(err, err_len, -1, "fsw_cds_restore: the CDS holds no complete state (sequence %" PRIu32
+                ", flags 0x%" PRIx32 "): the image was taken while it was written", seq, flags);
+  if (hash != h->cds_hash)
+    return fail(err, err_len, -1,
+                "fsw_cds_restore: description hash 0x%016" PRIx64 " (expected 0x%016" PRIx64
+                "): the state was saved by another program or another version of it",
+                hash, h->cds_hash);
+  if (bytes != h->cds_bytes)
+    return fail(err, err_len, -1,
+                "fsw_cds_restore: the stored state is %" PRIu32 " bytes (expected %" PRIu32 ")", bytes,
+                h->cds_bytes);
+  rd.h = h;
+  rd.at = r + kCdsHeader;
+  rd.pos = 0;
+  restore_fields(&rd, (uint8_t*)h->cds_state, h->cds_fields, h->cds_nfields);
+  store_rel(h, r + kCdsFlags, flags & ~(uint32_t)kCdsRestorePending);
+  if (err != NULL && err_len > 0) err[0] = '\0';
+  return FSW_OK;
 }

@@ -47,10 +47,10 @@ static const int kCouple[3][2][2] = {{{6, 15}, {7, 14}},  /* +x: t07 t16, -x: t0
                                      {{3, 10}, {2, 11}},  /* +y: t04 t11, -y: t03 t12 */
                                      {{0, 8}, {1, 9}}};   /* +z: t01 t09, -z: t02 t10 */
 
+/* Everything that survives a cycle, in one struct registered with the critical data store
+ * (fsw_cds_register): fsw_ack saves it, and a program started on a restored block continues from
+ * it (fsw_cds_restore). The rest of fct_state comes from argv or is rewritten every cycle. */
 typedef struct {
-  fct_config c;
-  fsw_hal h;
-  double T; /* control period, s */
   int64_t now, prev_now, t_start;
   int first;
   /* clock sync: leader */
@@ -81,13 +81,98 @@ typedef struct {
   double p[2], v[2], integ[2], acc_j[2], hold[2];
   int mode, safe;
   fct_ref ref;
-  /* thrusters */
+  /* thrusters: the command block keeps the last command of each (the simulator acts on a new seq) */
   uint32_t seq[NTHR];
   uint32_t fired, isc_rx, isc_tx;
   double impulse_total;
-  uint8_t thr_img[FCT_ROBOT_THRUSTERS_SIZE], wheel_img[FCT_ROBOT_WHEELS_SIZE], status_img[FCT_ROBOT_STATUS_SIZE];
+  uint8_t thr_img[FCT_ROBOT_THRUSTERS_SIZE];
+} fct_kept;
+
+typedef struct {
+  fct_config c;
+  fsw_hal h;
+  double T; /* control period, s */
+  fct_kept kept;
+  /* scratch: rewritten every cycle */
+  uint8_t wheel_img[FCT_ROBOT_WHEELS_SIZE], status_img[FCT_ROBOT_STATUS_SIZE];
   uint8_t buf[FCT_ROBOT_RMEM_MBOX_SLOT_BYTES];
 } fct_state;
+
+/* The stored form of fct_kept (int is 32 bits on every target: host and PowerPC). */
+_Static_assert(sizeof(int) == 4, "int members are stored as i32");
+#define F(S, m, t) FSW_CDS_FIELD(S, m, t)
+static const fsw_cds_field kClockFields[] = {
+    F(fct_clock, forget_s, FSW_CDS_F64),      F(fct_clock, min_span_s, FSW_CDS_F64),
+    F(fct_clock, horizon_s, FSW_CDS_F64),     F(fct_clock, valid_sigma_ns, FSW_CDS_F64),
+    F(fct_clock, step_ns, FSW_CDS_I64),       F(fct_clock, s0, FSW_CDS_F64),
+    F(fct_clock, sx, FSW_CDS_F64),            F(fct_clock, sy, FSW_CDS_F64),
+    F(fct_clock, sxx, FSW_CDS_F64),           F(fct_clock, sxy, FSW_CDS_F64),
+    F(fct_clock, syy, FSW_CDS_F64),           F(fct_clock, points, FSW_CDS_I32),
+    F(fct_clock, first_t_ns, FSW_CDS_I64),    F(fct_clock, ref_t_ns, FSW_CDS_I64),
+    F(fct_clock, ref_off_ns, FSW_CDS_I64),    F(fct_clock, a_ns, FSW_CDS_F64),
+    F(fct_clock, rate, FSW_CDS_F64),          F(fct_clock, sigma_ns, FSW_CDS_F64),
+    F(fct_clock, have_rate, FSW_CDS_I32),     F(fct_clock, valid, FSW_CDS_I32),
+    F(fct_clock, was_valid, FSW_CDS_I32),     F(fct_clock, rtt, FSW_CDS_I64),
+    F(fct_clock, n_rtt, FSW_CDS_I32),         F(fct_clock, last_rtt_ns, FSW_CDS_I64),
+    F(fct_clock, best_rtt_ns, FSW_CDS_I64),   F(fct_clock, fit_max_rtt_ns, FSW_CDS_I64),
+    F(fct_clock, suspect, FSW_CDS_I32),       F(fct_clock, suspect_t_ns, FSW_CDS_I64),
+    F(fct_clock, suspect_off_ns, FSW_CDS_I64), F(fct_clock, suspect_res_ns, FSW_CDS_I64),
+    F(fct_clock, used, FSW_CDS_U32),          F(fct_clock, rejected, FSW_CDS_U32),
+    F(fct_clock, steps, FSW_CDS_U32)};
+static const fsw_cds_field kRefFields[] = {
+    F(fct_ref, pos, FSW_CDS_F64),     F(fct_ref, vel, FSW_CDS_F64),    F(fct_ref, acc, FSW_CDS_F64),
+    F(fct_ref, theta, FSW_CDS_F64),   F(fct_ref, started, FSW_CDS_I32), F(fct_ref, active, FSW_CDS_I32),
+    F(fct_ref, last, FSW_CDS_I32)};
+static const fsw_cds_field kKeptFields[] = {
+    F(fct_kept, now, FSW_CDS_I64),
+    F(fct_kept, prev_now, FSW_CDS_I64),
+    F(fct_kept, t_start, FSW_CDS_I64),
+    F(fct_kept, first, FSW_CDS_I32),
+    FSW_CDS_STRUCT_FIELD(fct_kept, clk, fct_clock, kClockFields),
+    F(fct_kept, ping_seq, FSW_CDS_U32),
+    F(fct_kept, burst, FSW_CDS_I32),
+    F(fct_kept, ping_in_burst, FSW_CDS_I32),
+    F(fct_kept, next_ping, FSW_CDS_I64),
+    F(fct_kept, last_rtt, FSW_CDS_I64),
+    F(fct_kept, li_valid, FSW_CDS_I32),
+    F(fct_kept, li_t, FSW_CDS_I64),
+    F(fct_kept, li_off, FSW_CDS_I64),
+    F(fct_kept, li_rtt, FSW_CDS_I64),
+    F(fct_kept, li_rate, FSW_CDS_F64),
+    F(fct_kept, start_ns, FSW_CDS_I64),
+    F(fct_kept, known, FSW_CDS_U8),
+    F(fct_kept, acked_x, FSW_CDS_I64),
+    F(fct_kept, sent_at, FSW_CDS_I64),
+    F(fct_kept, acked, FSW_CDS_U8),
+    F(fct_kept, sent, FSW_CDS_U8),
+    F(fct_kept, cel_count, FSW_CDS_U32),
+    F(fct_kept, room_count, FSW_CDS_U32),
+    F(fct_kept, room_sclk, FSW_CDS_I64),
+    F(fct_kept, cel_sclk, FSW_CDS_I64),
+    F(fct_kept, q, FSW_CDS_F64),
+    F(fct_kept, w, FSW_CDS_F64),
+    F(fct_kept, wheel_speed, FSW_CDS_F64),
+    F(fct_kept, have_att, FSW_CDS_I32),
+    F(fct_kept, have_pos, FSW_CDS_I32),
+    F(fct_kept, e_est, FSW_CDS_F64),
+    F(fct_kept, b_est, FSW_CDS_F64),
+    F(fct_kept, desat, FSW_CDS_I32),
+    F(fct_kept, desat_acc, FSW_CDS_F64),
+    F(fct_kept, p, FSW_CDS_F64),
+    F(fct_kept, v, FSW_CDS_F64),
+    F(fct_kept, integ, FSW_CDS_F64),
+    F(fct_kept, acc_j, FSW_CDS_F64),
+    F(fct_kept, hold, FSW_CDS_F64),
+    F(fct_kept, mode, FSW_CDS_I32),
+    F(fct_kept, safe, FSW_CDS_I32),
+    FSW_CDS_STRUCT_FIELD(fct_kept, ref, fct_ref, kRefFields),
+    F(fct_kept, seq, FSW_CDS_U32),
+    F(fct_kept, fired, FSW_CDS_U32),
+    F(fct_kept, isc_rx, FSW_CDS_U32),
+    F(fct_kept, isc_tx, FSW_CDS_U32),
+    F(fct_kept, impulse_total, FSW_CDS_F64),
+    F(fct_kept, thr_img, FSW_CDS_U8)};
+#undef F
 
 static double clampd(double x, double lo, double hi) {
   return x < lo ? lo : x > hi ? hi : x;
@@ -95,7 +180,7 @@ static double clampd(double x, double lo, double hi) {
 
 static int send(fct_state* s, int to, const uint8_t* msg, uint32_t size) {
   if (fsw_isc_send(&s->h, (uint32_t)to, msg, size) != FSW_OK) return 0;
-  ++s->isc_tx;
+  ++s->kept.isc_tx;
   return 1;
 }
 
@@ -107,37 +192,37 @@ static void on_message(fct_state* s, uint32_t from, int64_t tag, int64_t rx, con
   type = fsw_be_get_u32(m, 0);
   if (type == MSG_PING && size >= 40 && (int)from == c->leader) {
     uint8_t r[24];
-    s->li_valid = (int)fsw_be_get_u32(m, 8);
-    s->li_t = tag;
-    s->li_off = fsw_be_get_i64(m, 16);
-    s->li_rate = fsw_be_get_f64(m, 24);
-    s->li_rtt = fsw_be_get_i64(m, 32);
+    s->kept.li_valid = (int)fsw_be_get_u32(m, 8);
+    s->kept.li_t = tag;
+    s->kept.li_off = fsw_be_get_i64(m, 16);
+    s->kept.li_rate = fsw_be_get_f64(m, 24);
+    s->kept.li_rtt = fsw_be_get_i64(m, 32);
     fsw_be_put_u32(r, 0, MSG_PONG);
     fsw_be_put_u32(r, 4, fsw_be_get_u32(m, 4));
     fsw_be_put_i64(r, 8, tag); /* t1: the ping's time tag */
     fsw_be_put_i64(r, 16, rx); /* t2: its arrival on our clock */
     send(s, c->leader, r, sizeof r); /* t3: this reply's own time tag */
   } else if (type == MSG_PONG && size >= 24 && c->id == c->leader) {
-    fct_clock_add(&s->clk[from], fsw_be_get_i64(m, 8), fsw_be_get_i64(m, 16), tag, rx);
-    s->last_rtt = s->clk[from].last_rtt_ns;
+    fct_clock_add(&s->kept.clk[from], fsw_be_get_i64(m, 8), fsw_be_get_i64(m, 16), tag, rx);
+    s->kept.last_rtt = s->kept.clk[from].last_rtt_ns;
   } else if (type == MSG_MANOEUVRE && size >= 16 && (int)from == c->leader) {
     const uint32_t k = fsw_be_get_u32(m, 4);
     uint8_t r[16];
     if (k >= (uint32_t)c->n_manoeuvres) return;
     /* the latest time wins until the manoeuvre has started here */
-    if (!s->known[k] || s->now < s->start_ns[k]) {
-      s->start_ns[k] = fsw_be_get_i64(m, 8);
-      s->known[k] = 1;
+    if (!s->kept.known[k] || s->kept.now < s->kept.start_ns[k]) {
+      s->kept.start_ns[k] = fsw_be_get_i64(m, 8);
+      s->kept.known[k] = 1;
     }
     fsw_be_put_u32(r, 0, MSG_ACK);
     fsw_be_put_u32(r, 4, k);
-    fsw_be_put_i64(r, 8, s->start_ns[k]);
+    fsw_be_put_i64(r, 8, s->kept.start_ns[k]);
     send(s, c->leader, r, sizeof r);
   } else if (type == MSG_ACK && size >= 16 && c->id == c->leader) {
     const uint32_t k = fsw_be_get_u32(m, 4);
     if (k >= (uint32_t)c->n_manoeuvres) return;
-    s->acked[from][k] = 1;
-    s->acked_x[from][k] = fsw_be_get_i64(m, 8);
+    s->kept.acked[from][k] = 1;
+    s->kept.acked_x[from][k] = fsw_be_get_i64(m, 8);
   }
 }
 
@@ -149,7 +234,7 @@ static void receive_all(fct_state* s) {
     const int r = fsw_isc_receive_at(&s->h, &from, &tag, &rx, s->buf, sizeof s->buf, &size);
     if (r == FSW_EMPTY) break;
     if (r != FSW_OK) break; /* too big for a slot: cannot be ours */
-    ++s->isc_rx;
+    ++s->kept.isc_rx;
     on_message(s, from, tag, rx, s->buf, size);
   }
 }
@@ -159,56 +244,56 @@ static void receive_all(fct_state* s) {
 static int64_t burst_start(const fct_state* s, int b) {
   const double P = s->c.sync_period_s;
   const double at = b == 0 ? 0 : b == 1 ? P / 4 : b == 2 ? P / 2 : P * (b - 2);
-  return s->t_start + (int64_t)llround(at * 1e9);
+  return s->kept.t_start + (int64_t)llround(at * 1e9);
 }
 
 static void leader_isc(fct_state* s) {
   const fct_config* c = &s->c;
   int f, k;
-  if (s->now >= s->next_ping) {
+  if (s->kept.now >= s->kept.next_ping) {
     for (f = 0; f < c->count; ++f) {
       uint8_t m[40];
-      const fct_clock* e = &s->clk[f];
+      const fct_clock* e = &s->kept.clk[f];
       if (f == c->id) continue;
       fsw_be_put_u32(m, 0, MSG_PING);
-      fsw_be_put_u32(m, 4, s->ping_seq);
+      fsw_be_put_u32(m, 4, s->kept.ping_seq);
       fsw_be_put_u32(m, 8, (uint32_t)e->valid);
       fsw_be_put_u32(m, 12, 0);
-      fsw_be_put_i64(m, 16, fct_clock_offset(e, s->now));
+      fsw_be_put_i64(m, 16, fct_clock_offset(e, s->kept.now));
       fsw_be_put_f64(m, 24, e->rate);
       fsw_be_put_i64(m, 32, e->last_rtt_ns);
       send(s, f, m, sizeof m);
     }
-    ++s->ping_seq;
-    if (++s->ping_in_burst < c->sync_pings) {
-      s->next_ping += (int64_t)llround(c->sync_spacing_s * 1e9);
+    ++s->kept.ping_seq;
+    if (++s->kept.ping_in_burst < c->sync_pings) {
+      s->kept.next_ping += (int64_t)llround(c->sync_spacing_s * 1e9);
     } else {
-      s->ping_in_burst = 0;
-      s->next_ping = burst_start(s, ++s->burst);
+      s->kept.ping_in_burst = 0;
+      s->kept.next_ping = burst_start(s, ++s->kept.burst);
     }
   }
   /* manoeuvre commands: from manoeuvre_lead_s before the start, every second until acknowledged
    * (again if the estimate moves by more than 100 us while over a second remains) */
   for (k = 0; k < c->n_manoeuvres; ++k) {
     const int64_t at = c->man[k].at_ns, end = at + c->man[k].duration_ns;
-    if (s->now < at - (int64_t)llround(c->manoeuvre_lead_s * 1e9) || s->now >= end) continue;
+    if (s->kept.now < at - (int64_t)llround(c->manoeuvre_lead_s * 1e9) || s->kept.now >= end) continue;
     for (f = 0; f < c->count; ++f) {
       int64_t x, d;
       int need;
       if (f == c->id) continue;
       /* a valid estimate, or in the last 3 s whatever estimate there is (better than none) */
-      if (!s->clk[f].valid && !(s->clk[f].points > 0 && s->now >= at - 3 * SEC)) continue;
-      x = at + fct_clock_offset(&s->clk[f], at);
-      d = x - s->acked_x[f][k];
-      need = !s->acked[f][k] || (s->now < at - SEC && (d > 100000 || d < -100000));
-      if (need && (!s->sent[f][k] || s->now - s->sent_at[f][k] >= SEC)) {
+      if (!s->kept.clk[f].valid && !(s->kept.clk[f].points > 0 && s->kept.now >= at - 3 * SEC)) continue;
+      x = at + fct_clock_offset(&s->kept.clk[f], at);
+      d = x - s->kept.acked_x[f][k];
+      need = !s->kept.acked[f][k] || (s->kept.now < at - SEC && (d > 100000 || d < -100000));
+      if (need && (!s->kept.sent[f][k] || s->kept.now - s->kept.sent_at[f][k] >= SEC)) {
         uint8_t m[16];
         fsw_be_put_u32(m, 0, MSG_MANOEUVRE);
         fsw_be_put_u32(m, 4, (uint32_t)k);
         fsw_be_put_i64(m, 8, x);
         if (send(s, f, m, sizeof m)) {
-          s->sent[f][k] = 1;
-          s->sent_at[f][k] = s->now;
+          s->kept.sent[f][k] = 1;
+          s->kept.sent_at[f][k] = s->kept.now;
         }
       }
     }
@@ -221,19 +306,19 @@ static void read_sensors(fct_state* s) {
   uint32_t n;
   fsw_read_block(&s->h, FCT_ROBOT_GYRO_OFFSET, FCT_ROBOT_GYRO_SIZE, b);
   if (fct_robot_gyro_count(b) > 0) {
-    s->w[0] = fct_robot_gyro_rate_x(b);
-    s->w[1] = fct_robot_gyro_rate_y(b);
-    s->w[2] = fct_robot_gyro_rate_z(b);
+    s->kept.w[0] = fct_robot_gyro_rate_x(b);
+    s->kept.w[1] = fct_robot_gyro_rate_y(b);
+    s->kept.w[2] = fct_robot_gyro_rate_z(b);
   }
   fsw_read_block(&s->h, FCT_ROBOT_WHEEL_TACH_OFFSET, FCT_ROBOT_WHEEL_TACH_SIZE, b);
-  s->wheel_speed[0] = fct_robot_wheel_tach_speed_x(b);
-  s->wheel_speed[1] = fct_robot_wheel_tach_speed_y(b);
-  s->wheel_speed[2] = fct_robot_wheel_tach_speed_z(b);
+  s->kept.wheel_speed[0] = fct_robot_wheel_tach_speed_x(b);
+  s->kept.wheel_speed[1] = fct_robot_wheel_tach_speed_y(b);
+  s->kept.wheel_speed[2] = fct_robot_wheel_tach_speed_z(b);
   fsw_read_block(&s->h, FCT_ROBOT_CELESTIAL_OFFSET, FCT_ROBOT_CELESTIAL_SIZE, b);
   n = fct_robot_celestial_count(b);
-  if (n != s->cel_count) {
+  if (n != s->kept.cel_count) {
     double q[4], nq;
-    s->cel_count = n;
+    s->kept.cel_count = n;
     q[0] = fct_robot_celestial_q_w(b);
     q[1] = fct_robot_celestial_q_x(b);
     q[2] = fct_robot_celestial_q_y(b);
@@ -242,31 +327,31 @@ static void read_sensors(fct_state* s) {
     if (nq > 0.5 && nq < 1.5) {
       double e[3], sg;
       int i;
-      for (i = 0; i < 4; ++i) s->q[i] = q[i] / nq;
+      for (i = 0; i < 4; ++i) s->kept.q[i] = q[i] / nq;
       /* attitude error against the reference (level, yaw 0): small-angle vector, body axes */
-      sg = s->q[0] < 0 ? -2.0 : 2.0;
-      for (i = 0; i < 3; ++i) e[i] = sg * s->q[i + 1];
-      if (!s->have_att) {
-        for (i = 0; i < 3; ++i) s->e_est[i] = e[i];
-        s->have_att = 1;
+      sg = s->kept.q[0] < 0 ? -2.0 : 2.0;
+      for (i = 0; i < 3; ++i) e[i] = sg * s->kept.q[i + 1];
+      if (!s->kept.have_att) {
+        for (i = 0; i < 3; ++i) s->kept.e_est[i] = e[i];
+        s->kept.have_att = 1;
       } else {
         /* complementary filter: the gyro-propagated error pulled towards the celestial one, the
          * gyro bias estimated from what the pull needs */
-        const double Tc = clampd((double)(fct_robot_celestial_sclk_ns(b) - s->cel_sclk) * 1e-9, 0.01, 1);
+        const double Tc = clampd((double)(fct_robot_celestial_sclk_ns(b) - s->kept.cel_sclk) * 1e-9, 0.01, 1);
         for (i = 0; i < 3; ++i) {
-          const double r = e[i] - s->e_est[i];
-          s->e_est[i] += s->c.att_filter_gain * r;
-          s->b_est[i] -= s->c.att_bias_gain * r / Tc;
+          const double r = e[i] - s->kept.e_est[i];
+          s->kept.e_est[i] += s->c.att_filter_gain * r;
+          s->kept.b_est[i] -= s->c.att_bias_gain * r / Tc;
         }
       }
-      s->cel_sclk = fct_robot_celestial_sclk_ns(b);
+      s->kept.cel_sclk = fct_robot_celestial_sclk_ns(b);
     }
   }
   fsw_read_block(&s->h, FCT_ROBOT_ROOM_OFFSET, FCT_ROBOT_ROOM_SIZE, b);
   n = fct_robot_room_count(b);
-  if (n != s->room_count && s->have_att) {
+  if (n != s->kept.room_count && s->kept.have_att) {
     /* bearing centre = beacon - R_WS (position + [0, 0, sensor_arm]) */
-    const double* q = s->q;
+    const double* q = s->kept.q;
     const double r[3] = {fct_robot_room_position_x(b), fct_robot_room_position_y(b),
                          fct_robot_room_position_z(b) + s->c.sensor_arm_m};
     const double R00 = 1 - 2 * (q[2] * q[2] + q[3] * q[3]), R01 = 2 * (q[1] * q[2] - q[0] * q[3]),
@@ -277,23 +362,23 @@ static void read_sensors(fct_state* s) {
                          s->c.beacon_m[1] - (R10 * r[0] + R11 * r[1] + R12 * r[2])};
     const int64_t sclk = fct_robot_room_sclk_ns(b);
     int i;
-    if (!s->have_pos) {
+    if (!s->kept.have_pos) {
       for (i = 0; i < 2; ++i) {
-        s->p[i] = z[i];
-        s->v[i] = 0;
+        s->kept.p[i] = z[i];
+        s->kept.v[i] = 0;
       }
-      s->have_pos = 1;
+      s->kept.have_pos = 1;
     } else {
-      const double age = clampd((double)(s->now - sclk) * 1e-9, 0, 1);
-      const double Tm = clampd((double)(sclk - s->room_sclk) * 1e-9, 0.01, 1);
+      const double age = clampd((double)(s->kept.now - sclk) * 1e-9, 0, 1);
+      const double Tm = clampd((double)(sclk - s->kept.room_sclk) * 1e-9, 0.01, 1);
       for (i = 0; i < 2; ++i) {
-        const double res = z[i] - (s->p[i] - s->v[i] * age);
-        s->p[i] += s->c.est_alpha * res;
-        s->v[i] += s->c.est_beta / Tm * res;
+        const double res = z[i] - (s->kept.p[i] - s->kept.v[i] * age);
+        s->kept.p[i] += s->c.est_alpha * res;
+        s->kept.v[i] += s->c.est_beta / Tm * res;
       }
     }
-    s->room_count = n;
-    s->room_sclk = sclk;
+    s->kept.room_count = n;
+    s->kept.room_sclk = sclk;
   }
 }
 
@@ -305,14 +390,14 @@ static void attitude(fct_state* s) {
   int i;
   for (i = 0; i < 3; ++i) {
     double tau = 0;
-    const double sp = s->wheel_speed[i];
+    const double sp = s->kept.wheel_speed[i];
     /* momentum dump (hysteresis): thruster couples push the body against the wheel's momentum at
      * desat_torque_n_m on average (translation() fires them); the wheel takes that torque as a
      * feed-forward, so the platform keeps its attitude while the wheel slows */
-    if (!s->desat[i] && fabs(sp) > c->desat_start_rad_s) s->desat[i] = 1;
-    if (s->desat[i] && fabs(sp) < c->desat_stop_rad_s) s->desat[i] = 0;
-    if (s->have_att) tau = -kp * s->e_est[i] - kd * (s->w[i] - s->b_est[i]);
-    if (s->desat[i]) tau -= (sp > 0 ? -1 : 1) * c->desat_torque_n_m;
+    if (!s->kept.desat[i] && fabs(sp) > c->desat_start_rad_s) s->kept.desat[i] = 1;
+    if (s->kept.desat[i] && fabs(sp) < c->desat_stop_rad_s) s->kept.desat[i] = 0;
+    if (s->kept.have_att) tau = -kp * s->kept.e_est[i] - kd * (s->kept.w[i] - s->kept.b_est[i]);
+    if (s->kept.desat[i]) tau -= (sp > 0 ? -1 : 1) * c->desat_torque_n_m;
     /* the body feels minus the motor torque */
     fsw_be_put_f64(s->wheel_img, i == 0   ? FCT_ROBOT_WHEELS_RW_X_TORQUE_OFFSET
                                  : i == 1 ? FCT_ROBOT_WHEELS_RW_Y_TORQUE_OFFSET
@@ -333,9 +418,9 @@ static void translation(fct_state* s) {
   double cy = 1, sy = 0, jb[2], fb[2] = {0, 0}, jr[2];
   int i, a, any = 0;
   memset(j, 0, sizeof j);
-  if (s->have_att) {
+  if (s->kept.have_att) {
     /* platform yaw from the celestial attitude: x axis in the room */
-    const double* q = s->q;
+    const double* q = s->kept.q;
     const double r00 = 1 - 2 * (q[2] * q[2] + q[3] * q[3]), r10 = 2 * (q[1] * q[2] + q[0] * q[3]);
     const double nr = sqrt(r00 * r00 + r10 * r10);
     if (nr > 1e-6) {
@@ -343,15 +428,15 @@ static void translation(fct_state* s) {
       sy = r10 / nr;
     }
   }
-  if (s->have_pos && w_max > w_min) {
+  if (s->kept.have_pos && w_max > w_min) {
     const double wn = c->pos_bandwidth, kp = wn * wn, kd = 2 * c->pos_damping * wn;
     const double ki = kp * wn * c->pos_ki_ratio;
     double e[2], ev[2], acc[2], an;
     for (a = 0; a < 2; ++a) {
-      const double r = s->safe ? s->hold[a] : s->ref.pos[a];
-      const double rv = s->safe ? 0 : s->ref.vel[a];
-      e[a] = r - s->p[a];
-      ev[a] = rv - s->v[a];
+      const double r = s->kept.safe ? s->kept.hold[a] : s->kept.ref.pos[a];
+      const double rv = s->kept.safe ? 0 : s->kept.ref.vel[a];
+      e[a] = r - s->kept.p[a];
+      ev[a] = rv - s->kept.v[a];
     }
     if (c->deadband_m > 0) {
       const double en = sqrt(e[0] * e[0] + e[1] * e[1]);
@@ -368,9 +453,9 @@ static void translation(fct_state* s) {
         /* integral only near the reference (no wind-up during acquisition) */
         if (ki > 0 && en < c->integral_zone_m) {
           const double lim = 0.05 * c->max_accel / ki;
-          s->integ[a] = clampd(s->integ[a] + e[a] * s->T, -lim, lim);
+          s->kept.integ[a] = clampd(s->kept.integ[a] + e[a] * s->T, -lim, lim);
         }
-        acc[a] = (s->safe ? 0 : s->ref.acc[a]) + kd * (ev[a] + vlim * kp / kd * e[a]) + ki * s->integ[a];
+        acc[a] = (s->kept.safe ? 0 : s->kept.ref.acc[a]) + kd * (ev[a] + vlim * kp / kd * e[a]) + ki * s->kept.integ[a];
       }
     }
     an = sqrt(acc[0] * acc[0] + acc[1] * acc[1]);
@@ -379,10 +464,10 @@ static void translation(fct_state* s) {
       acc[1] *= c->max_accel / an;
     }
     for (a = 0; a < 2; ++a)
-      s->acc_j[a] = clampd(s->acc_j[a] + c->mass_kg * acc[a] * s->T, -4 * j_max, 4 * j_max);
+      s->kept.acc_j[a] = clampd(s->kept.acc_j[a] + c->mass_kg * acc[a] * s->T, -4 * j_max, 4 * j_max);
     /* the accumulated impulse in platform axes, fired by pairs once it holds a pair's minimum */
-    jb[0] = cy * s->acc_j[0] + sy * s->acc_j[1];
-    jb[1] = -sy * s->acc_j[0] + cy * s->acc_j[1];
+    jb[0] = cy * s->kept.acc_j[0] + sy * s->kept.acc_j[1];
+    jb[1] = -sy * s->kept.acc_j[0] + cy * s->kept.acc_j[1];
     for (a = 0; a < 2; ++a) {
       const double m = fabs(jb[a]);
       if (m >= 2 * j_min) {
@@ -395,17 +480,17 @@ static void translation(fct_state* s) {
   }
   /* wheel momentum dump: a couple against each wheel past the threshold */
   for (a = 0; a < 3; ++a) {
-    const double sp = s->wheel_speed[a];
-    if (!s->desat[a] || w_max <= w_min) {
-      s->desat_acc[a] = 0;
+    const double sp = s->kept.wheel_speed[a];
+    if (!s->kept.desat[a] || w_max <= w_min) {
+      s->kept.desat_acc[a] = 0;
       continue;
     }
-    s->desat_acc[a] += (sp > 0 ? -1 : 1) * c->desat_torque_n_m * s->T;
-    if (fabs(s->desat_acc[a]) >= 2 * c->arm_m * j_min) {
-      const int* cp = kCouple[a][s->desat_acc[a] > 0 ? 0 : 1];
+    s->kept.desat_acc[a] += (sp > 0 ? -1 : 1) * c->desat_torque_n_m * s->T;
+    if (fabs(s->kept.desat_acc[a]) >= 2 * c->arm_m * j_min) {
+      const int* cp = kCouple[a][s->kept.desat_acc[a] > 0 ? 0 : 1];
       j[cp[0]] += j_min;
       j[cp[1]] += j_min;
-      s->desat_acc[a] -= (s->desat_acc[a] > 0 ? 1 : -1) * 2 * c->arm_m * j_min;
+      s->kept.desat_acc[a] -= (s->kept.desat_acc[a] > 0 ? 1 : -1) * 2 * c->arm_m * j_min;
     }
   }
   /* pulses: thrust lasts the width plus the closing-minus-opening delay */
@@ -418,20 +503,20 @@ static void translation(fct_state* s) {
     got = F * ((double)us * 1e-6 + ext);
     fb[0] += kThr[i].dx * got;
     fb[1] += kThr[i].dy * got;
-    s->impulse_total += got;
-    fsw_be_put_u32(s->thr_img, kThr[i].mode, 2);
-    fsw_be_put_u32(s->thr_img, kThr[i].seq, ++s->seq[i]);
-    fsw_be_put_u32(s->thr_img, kThr[i].pulse, us);
-    ++s->fired;
+    s->kept.impulse_total += got;
+    fsw_be_put_u32(s->kept.thr_img, kThr[i].mode, 2);
+    fsw_be_put_u32(s->kept.thr_img, kThr[i].seq, ++s->kept.seq[i]);
+    fsw_be_put_u32(s->kept.thr_img, kThr[i].pulse, us);
+    ++s->kept.fired;
     any = 1;
   }
-  if (any || s->first) fsw_write_block(&s->h, FCT_ROBOT_THRUSTERS_OFFSET, FCT_ROBOT_THRUSTERS_SIZE, s->thr_img);
+  if (any || s->kept.first) fsw_write_block(&s->h, FCT_ROBOT_THRUSTERS_OFFSET, FCT_ROBOT_THRUSTERS_SIZE, s->kept.thr_img);
   /* what was fired leaves the accumulator and moves the velocity estimate */
   jr[0] = cy * fb[0] - sy * fb[1];
   jr[1] = sy * fb[0] + cy * fb[1];
   for (a = 0; a < 2; ++a) {
-    s->acc_j[a] -= jr[a];
-    s->v[a] += jr[a] / c->mass_kg;
+    s->kept.acc_j[a] -= jr[a];
+    s->kept.v[a] += jr[a] / c->mass_kg;
   }
 }
 
@@ -443,69 +528,69 @@ static void write_status(fct_state* s) {
   int k;
   if (c->id == c->leader) {
     for (k = 0; k < c->count && k < 4; ++k) {
-      if (k == c->id || !s->clk[k].valid) continue;
-      off[k] = fct_clock_offset(&s->clk[k], s->now);
+      if (k == c->id || !s->kept.clk[k].valid) continue;
+      off[k] = fct_clock_offset(&s->kept.clk[k], s->kept.now);
       valid |= 1u << k;
     }
-  } else if (s->li_valid && c->leader < 4) {
+  } else if (s->kept.li_valid && c->leader < 4) {
     /* the leader's estimate of us (ours minus its), carried to now: theirs minus ours */
-    const int64_t tl = s->now - s->li_off;
-    off[c->leader] = -(s->li_off + (int64_t)(s->li_rate * (double)(tl - s->li_t)));
+    const int64_t tl = s->kept.now - s->kept.li_off;
+    off[c->leader] = -(s->kept.li_off + (int64_t)(s->kept.li_rate * (double)(tl - s->kept.li_t)));
     valid |= 1u << c->leader;
   }
-  fct_robot_status_set_mode(b, (uint32_t)s->mode);
-  fct_robot_status_set_step(b, (uint32_t)(s->ref.last + 1));
-  fct_robot_status_set_pos_x(b, s->p[0]);
-  fct_robot_status_set_pos_y(b, s->p[1]);
-  fct_robot_status_set_vel_x(b, s->v[0]);
-  fct_robot_status_set_vel_y(b, s->v[1]);
-  fct_robot_status_set_ref_x(b, s->safe ? s->hold[0] : s->ref.pos[0]);
-  fct_robot_status_set_ref_y(b, s->safe ? s->hold[1] : s->ref.pos[1]);
+  fct_robot_status_set_mode(b, (uint32_t)s->kept.mode);
+  fct_robot_status_set_step(b, (uint32_t)(s->kept.ref.last + 1));
+  fct_robot_status_set_pos_x(b, s->kept.p[0]);
+  fct_robot_status_set_pos_y(b, s->kept.p[1]);
+  fct_robot_status_set_vel_x(b, s->kept.v[0]);
+  fct_robot_status_set_vel_y(b, s->kept.v[1]);
+  fct_robot_status_set_ref_x(b, s->kept.safe ? s->kept.hold[0] : s->kept.ref.pos[0]);
+  fct_robot_status_set_ref_y(b, s->kept.safe ? s->kept.hold[1] : s->kept.ref.pos[1]);
   fct_robot_status_set_yaw_ref(b, 0);
   fct_robot_status_set_clock_offset_0(b, off[0]);
   fct_robot_status_set_clock_offset_1(b, off[1]);
   fct_robot_status_set_clock_offset_2(b, off[2]);
   fct_robot_status_set_clock_offset_3(b, off[3]);
   fct_robot_status_set_clock_valid(b, valid);
-  fct_robot_status_set_manoeuvres(b, (uint32_t)s->ref.started);
-  fct_robot_status_set_manoeuvre_sclk_ns(b, s->ref.last >= 0 ? s->start_ns[s->ref.last] : 0);
-  fct_robot_status_set_sync_rtt_ns(b, c->id == c->leader ? s->last_rtt : s->li_rtt);
-  fct_robot_status_set_isc_received(b, s->isc_rx);
-  fct_robot_status_set_isc_sent(b, s->isc_tx);
+  fct_robot_status_set_manoeuvres(b, (uint32_t)s->kept.ref.started);
+  fct_robot_status_set_manoeuvre_sclk_ns(b, s->kept.ref.last >= 0 ? s->kept.start_ns[s->kept.ref.last] : 0);
+  fct_robot_status_set_sync_rtt_ns(b, c->id == c->leader ? s->kept.last_rtt : s->kept.li_rtt);
+  fct_robot_status_set_isc_received(b, s->kept.isc_rx);
+  fct_robot_status_set_isc_sent(b, s->kept.isc_tx);
   fsw_write_block(&s->h, FCT_ROBOT_STATUS_OFFSET, FCT_ROBOT_STATUS_SIZE, b);
 }
 
 static void step(fct_state* s) {
   const fct_config* c = &s->c;
   int i;
-  s->now = fsw_sclk_ns(&s->h);
-  if (s->first) {
-    s->t_start = s->now;
-    s->next_ping = s->now;
+  s->kept.now = fsw_sclk_ns(&s->h);
+  if (s->kept.first) {
+    s->kept.t_start = s->kept.now;
+    s->kept.next_ping = s->kept.now;
   } else {
     /* predict the position to this interrupt */
-    const double dt = clampd((double)(s->now - s->prev_now) * 1e-9, 0, 1);
-    for (i = 0; i < 2; ++i) s->p[i] += s->v[i] * dt;
+    const double dt = clampd((double)(s->kept.now - s->kept.prev_now) * 1e-9, 0, 1);
+    for (i = 0; i < 2; ++i) s->kept.p[i] += s->kept.v[i] * dt;
     /* and the attitude error by the gyro (bias removed) */
-    for (i = 0; i < 3; ++i) s->e_est[i] += (s->w[i] - s->b_est[i]) * dt;
+    for (i = 0; i < 3; ++i) s->kept.e_est[i] += (s->kept.w[i] - s->kept.b_est[i]) * dt;
   }
   receive_all(s);
   read_sensors(s);
-  fct_reference(c, c->id, s->start_ns, s->known, s->now, &s->ref);
-  if (s->have_pos && !s->safe &&
-      s->p[0] * s->p[0] + s->p[1] * s->p[1] > c->safe_radius_m * c->safe_radius_m) {
-    s->safe = 1; /* near the wall: stop and hold here for the rest of the run */
-    s->hold[0] = s->p[0];
-    s->hold[1] = s->p[1];
-    for (i = 0; i < 2; ++i) s->integ[i] = 0;
+  fct_reference(c, c->id, s->kept.start_ns, s->kept.known, s->kept.now, &s->kept.ref);
+  if (s->kept.have_pos && !s->kept.safe &&
+      s->kept.p[0] * s->kept.p[0] + s->kept.p[1] * s->kept.p[1] > c->safe_radius_m * c->safe_radius_m) {
+    s->kept.safe = 1; /* near the wall: stop and hold here for the rest of the run */
+    s->kept.hold[0] = s->kept.p[0];
+    s->kept.hold[1] = s->kept.p[1];
+    for (i = 0; i < 2; ++i) s->kept.integ[i] = 0;
   }
-  s->mode = s->safe ? MODE_SAFE : !s->have_pos ? MODE_INIT : s->ref.active ? MODE_MANOEUVRE : MODE_HOLD;
+  s->kept.mode = s->kept.safe ? MODE_SAFE : !s->kept.have_pos ? MODE_INIT : s->kept.ref.active ? MODE_MANOEUVRE : MODE_HOLD;
   attitude(s);
   translation(s);
   if (c->id == c->leader) leader_isc(s);
   write_status(s);
-  s->prev_now = s->now;
-  s->first = 0;
+  s->kept.prev_now = s->kept.now;
+  s->kept.first = 0;
 }
 
 static int usage(const char* why) {
@@ -526,20 +611,28 @@ int fct_formation_main(int argc, char** argv) {
   memset(s, 0, sizeof *s);
   if (fct_parse_args(argc, argv, &s->c, err, sizeof err) != 0) return usage(err);
   s->T = 1.0 / s->c.rti_hz;
-  s->first = 1;
+  s->kept.first = 1;
   for (k = 0; k < FCT_MAX_SC; ++k)
-    fct_clock_init(&s->clk[k], s->c.clock_window_s, s->c.sync_period_s / 5, 1500000, s->c.sync_period_s,
+    fct_clock_init(&s->kept.clk[k], s->c.clock_window_s, s->c.sync_period_s / 5, 1500000, s->c.sync_period_s,
                    s->c.clock_sigma_us * 1e3);
   if (s->c.id == s->c.leader) {
     /* the plan runs on the leader's own clock */
     for (k = 0; k < s->c.n_manoeuvres; ++k) {
-      s->start_ns[k] = s->c.man[k].at_ns;
-      s->known[k] = 1;
+      s->kept.start_ns[k] = s->c.man[k].at_ns;
+      s->kept.known[k] = 1;
     }
   }
-  fct_reference(&s->c, s->c.id, s->start_ns, s->known, 0, &s->ref);
+  fct_reference(&s->c, s->c.id, s->kept.start_ns, s->kept.known, 0, &s->kept.ref);
   if (fsw_open(&s->h, s->c.block, FCT_ROBOT_RMEM_LAYOUT_HASH, FCT_ROBOT_RMEM_SIZE, err, sizeof err) != FSW_OK) {
     fprintf(stderr, "fct_formation: %s\n", err);
+    return 1;
+  }
+  /* the state as on a cold start, or as it was after the cycle a restored block was saved at */
+  if (fsw_cds_register(&s->h, &s->kept, sizeof s->kept, kKeptFields, sizeof kKeptFields / sizeof kKeptFields[0], err,
+                       sizeof err) != FSW_OK ||
+      fsw_cds_restore(&s->h, err, sizeof err) == FSW_ERROR) {
+    fprintf(stderr, "fct_formation: %s\n", err);
+    fsw_close(&s->h);
     return 1;
   }
   for (;;) {

@@ -404,52 +404,127 @@ static int fresh(counter* k, uint32_t count) {
   return f && count != 0;
 }
 
+/* Everything that survives a cycle, in one struct registered with the critical data store
+ * (fsw_cds_register): fsw_ack saves it, and a program started on a restored block continues from
+ * it (fsw_cds_restore). The filters' parameters come from argv but live in the same structs; they
+ * are stored with them. */
+typedef struct {
+  tf_attitude att;
+  tf_kf kf;
+  tf_clock clk;
+  tf_rcs rcs;
+  int64_t epoch_own, epoch_leader, last_ping, prev_sclk, last_fine_sclk, last_meas_sclk, manoeuvre_sclk;
+  uint32_t seq[16], ping_seq, isc_rx, isc_tx, fine_used;
+  counter k_iru, k_sta, k_stb, k_acq, k_met, k_trk; /* sample counts last seen */
+  int started_loop, have_leader_epoch, mode, last_started;
+  double integ[3], leader_err[3], accel_prev[3], speed[4];
+  double met_path, trk_bearing[3];
+  /* command blocks: a wheel command holds until the attitude is known, a thruster's until it fires */
+  uint8_t wheels[TPF_WHEELS_SIZE], thr[TPF_THRUSTERS_SIZE];
+} tpf_kept;
+
+/* The stored form of tpf_kept (int is 32 bits on every target: host and PowerPC). */
+_Static_assert(sizeof(int) == 4, "int members are stored as i32");
+#define F(S, m, t) FSW_CDS_FIELD(S, m, t)
+static const fsw_cds_field kAttitudeFields[] = {
+    F(tf_attitude, q, FSW_CDS_F64),           F(tf_attitude, w, FSW_CDS_F64),
+    F(tf_attitude, initialised, FSW_CDS_I32), F(tf_attitude, updates, FSW_CDS_I64),
+    F(tf_attitude, gain, FSW_CDS_F64),        F(tf_attitude, mount, FSW_CDS_F64),
+    F(tf_attitude, cross_sigma, FSW_CDS_F64), F(tf_attitude, about_sigma, FSW_CDS_F64)};
+static const fsw_cds_field kKfFields[] = {F(tf_kf, x, FSW_CDS_F64), F(tf_kf, P, FSW_CDS_F64),
+                                          F(tf_kf, initialised, FSW_CDS_I32), F(tf_kf, q_psd, FSW_CDS_F64)};
+static const fsw_cds_field kClockFields[] = {
+    F(tf_clock, offset_ns, FSW_CDS_F64), F(tf_clock, rate, FSW_CDS_F64),  F(tf_clock, t_ns, FSW_CDS_I64),
+    F(tf_clock, rtt_ns, FSW_CDS_I64),    F(tf_clock, samples, FSW_CDS_I32), F(tf_clock, ts, FSW_CDS_I64),
+    F(tf_clock, theta, FSW_CDS_F64)};
+static const fsw_cds_field kRcsFields[] = {
+    F(tf_rcs, arm, FSW_CDS_F64),      F(tf_rcs, z, FSW_CDS_F64),        F(tf_rcs, com, FSW_CDS_F64),
+    F(tf_rcs, thrust, FSW_CDS_F64),   F(tf_rcs, extra_s, FSW_CDS_F64),  F(tf_rcs, min_on_s, FSW_CDS_F64),
+    F(tf_rcs, period_s, FSW_CDS_F64), F(tf_rcs, acc, FSW_CDS_F64),      F(tf_rcs, impulse_total, FSW_CDS_F64)};
+static const fsw_cds_field kCounterFields[] = {F(counter, count, FSW_CDS_U32)};
+#define C(m) FSW_CDS_STRUCT_FIELD(tpf_kept, m, counter, kCounterFields)
+static const fsw_cds_field kKeptFields[] = {
+    FSW_CDS_STRUCT_FIELD(tpf_kept, att, tf_attitude, kAttitudeFields),
+    FSW_CDS_STRUCT_FIELD(tpf_kept, kf, tf_kf, kKfFields),
+    FSW_CDS_STRUCT_FIELD(tpf_kept, clk, tf_clock, kClockFields),
+    FSW_CDS_STRUCT_FIELD(tpf_kept, rcs, tf_rcs, kRcsFields),
+    F(tpf_kept, epoch_own, FSW_CDS_I64),
+    F(tpf_kept, epoch_leader, FSW_CDS_I64),
+    F(tpf_kept, last_ping, FSW_CDS_I64),
+    F(tpf_kept, prev_sclk, FSW_CDS_I64),
+    F(tpf_kept, last_fine_sclk, FSW_CDS_I64),
+    F(tpf_kept, last_meas_sclk, FSW_CDS_I64),
+    F(tpf_kept, manoeuvre_sclk, FSW_CDS_I64),
+    F(tpf_kept, seq, FSW_CDS_U32),
+    F(tpf_kept, ping_seq, FSW_CDS_U32),
+    F(tpf_kept, isc_rx, FSW_CDS_U32),
+    F(tpf_kept, isc_tx, FSW_CDS_U32),
+    F(tpf_kept, fine_used, FSW_CDS_U32),
+    C(k_iru),
+    C(k_sta),
+    C(k_stb),
+    C(k_acq),
+    C(k_met),
+    C(k_trk),
+    F(tpf_kept, started_loop, FSW_CDS_I32),
+    F(tpf_kept, have_leader_epoch, FSW_CDS_I32),
+    F(tpf_kept, mode, FSW_CDS_I32),
+    F(tpf_kept, last_started, FSW_CDS_I32),
+    F(tpf_kept, integ, FSW_CDS_F64),
+    F(tpf_kept, leader_err, FSW_CDS_F64),
+    F(tpf_kept, accel_prev, FSW_CDS_F64),
+    F(tpf_kept, speed, FSW_CDS_F64),
+    F(tpf_kept, met_path, FSW_CDS_F64),
+    F(tpf_kept, trk_bearing, FSW_CDS_F64),
+    F(tpf_kept, wheels, FSW_CDS_U8),
+    F(tpf_kept, thr, FSW_CDS_U8)};
+#undef C
+#undef F
+
 int tpf_formation_main(int argc, char** argv) {
   config c;
   fsw_hal h;
   char err[256];
   uint8_t img[TPF_RMEM_MAX_BLOCK_SIZE];
-  uint8_t wheels[TPF_WHEELS_SIZE], thr[TPF_THRUSTERS_SIZE], status[TPF_STATUS_SIZE];
+  uint8_t status[TPF_STATUS_SIZE];
   uint8_t msg[TPF_RMEM_MBOX_SLOT_BYTES];
-  uint32_t irq = 0, seq[16] = {0}, ping_seq = 0, isc_rx = 0, isc_tx = 0, fine_used = 0;
-  counter k_iru = {0}, k_sta = {0}, k_stb = {0}, k_acq = {0}, k_met = {0}, k_trk = {0};
-  tf_attitude att;
-  tf_kf kf;
-  tf_clock clk;
-  tf_rcs rcs;
-  int64_t epoch_own = 0, epoch_leader = 0, last_ping = 0, prev_sclk = 0, last_fine_sclk = 0,
-          last_meas_sclk = 0;
-  int started_loop = 0, have_leader_epoch = 0, mode = 0, rc, j, last_started = 0;
-  int64_t manoeuvre_sclk = 0;
-  double integ[3] = {0, 0, 0}, leader_err[3] = {0, 0, 0}, accel_prev[3] = {0, 0, 0};
-  double speed[4] = {0, 0, 0, 0};
-  double met_path = 0, trk_bearing[3] = {0, 0, 1};
+  uint32_t irq = 0;
+  int rc, j;
+  tpf_kept st;
   int is_leader;
 
   rc = parse_args(argc, argv, &c);
   if (rc != 0) return rc;
   is_leader = c.id == c.plan.leader;
 
-  tf_att_init(&att, c.att_gain, -c.st_roll_deg * TF_PI / 180.0, c.st_roll_deg * TF_PI / 180.0, 1.0, 8.0);
-  memset(&kf, 0, sizeof kf);
-  kf.q_psd = c.kf_q;
-  tf_clock_init(&clk);
-  memset(&rcs, 0, sizeof rcs);
-  rcs.arm = c.rcs_arm;
-  rcs.z = c.rcs_z;
-  tf_v_copy(rcs.com, c.com);
-  rcs.thrust = c.thrust;
-  rcs.extra_s = c.valve_extra_s;
-  rcs.min_on_s = c.min_on_s;
-  rcs.period_s = 1.0 / c.rti_hz;
+  memset(&st, 0, sizeof st);
+  st.trk_bearing[2] = 1;
+  tf_att_init(&st.att, c.att_gain, -c.st_roll_deg * TF_PI / 180.0, c.st_roll_deg * TF_PI / 180.0, 1.0, 8.0);
+  memset(&st.kf, 0, sizeof st.kf);
+  st.kf.q_psd = c.kf_q;
+  tf_clock_init(&st.clk);
+  memset(&st.rcs, 0, sizeof st.rcs);
+  st.rcs.arm = c.rcs_arm;
+  st.rcs.z = c.rcs_z;
+  tf_v_copy(st.rcs.com, c.com);
+  st.rcs.thrust = c.thrust;
+  st.rcs.extra_s = c.valve_extra_s;
+  st.rcs.min_on_s = c.min_on_s;
+  st.rcs.period_s = 1.0 / c.rti_hz;
 
   if (fsw_open(&h, c.block, TPF_RMEM_LAYOUT_HASH, TPF_RMEM_SIZE, err, sizeof err) != FSW_OK) {
     fprintf(stderr, "tpf_formation: %s\n", err);
     return 1;
   }
-  memset(wheels, 0, sizeof wheels);
-  memset(thr, 0, sizeof thr);
   memset(status, 0, sizeof status);
+  /* the state as on a cold start, or as it was after the cycle a restored block was saved at */
+  if (fsw_cds_register(&h, &st, sizeof st, kKeptFields, sizeof kKeptFields / sizeof kKeptFields[0], err,
+                       sizeof err) != FSW_OK ||
+      fsw_cds_restore(&h, err, sizeof err) == FSW_ERROR) {
+    fprintf(stderr, "tpf_formation: %s\n", err);
+    fsw_close(&h);
+    return 1;
+  }
 
   for (;;) {
     const int s = fsw_wait_interrupt(&h, (int64_t)c.timeout_ms * 1000000, &irq);
@@ -463,22 +538,22 @@ int tpf_formation_main(int argc, char** argv) {
     if (s == FSW_TIMEOUT) continue;
     sclk = fsw_sclk_ns(&h);
     tick = fsw_sclk_tick(&h);
-    if (!started_loop) {
-      epoch_own = sclk - tick * 1000000; /* SCLK at tick 0 (true time 0) */
-      prev_sclk = sclk - (int64_t)llround(1e9 / c.rti_hz);
-      last_ping = sclk - (int64_t)llround(c.sync_s * 1e9);
-      started_loop = 1;
+    if (!st.started_loop) {
+      st.epoch_own = sclk - tick * 1000000; /* SCLK at tick 0 (true time 0) */
+      st.prev_sclk = sclk - (int64_t)llround(1e9 / c.rti_hz);
+      st.last_ping = sclk - (int64_t)llround(c.sync_s * 1e9);
+      st.started_loop = 1;
     }
-    dt = (double)(sclk - prev_sclk) * 1e-9;
+    dt = (double)(sclk - st.prev_sclk) * 1e-9;
     if (!(dt > 0) || dt > 10.0 / c.rti_hz) dt = 1.0 / c.rti_hz;
-    prev_sclk = sclk;
+    st.prev_sclk = sclk;
 
     /* ---- ISC: pings (leader), pongs (collector) ---- */
     for (;;) {
       uint32_t from = 0, size = 0;
       int64_t tx = 0, rx = 0;
       if (fsw_isc_receive_at(&h, &from, &tx, &rx, msg, sizeof msg, &size) != FSW_OK) break;
-      ++isc_rx;
+      ++st.isc_rx;
       if (size < 4) continue;
       if (is_leader && fsw_be_get_u32(msg, 0) == kPing && size >= PING_BYTES) {
         uint8_t out[PONG_BYTES];
@@ -488,51 +563,51 @@ int tpf_formation_main(int argc, char** argv) {
         fsw_be_put_u32(out, 4, fsw_be_get_u32(msg, 4));
         fsw_be_put_i64(out, 8, tx);  /* t1: the ping's send tag */
         fsw_be_put_i64(out, 16, rx); /* t2: its receive time stamp */
-        fsw_be_put_i64(out, 24, epoch_own);
+        fsw_be_put_i64(out, 24, st.epoch_own);
         /* The combiner's attitude error (body axes) against its reference. */
-        tf_q_yaw(qr, yaw_reference(&c, (double)(sclk - epoch_own) * 1e-9));
+        tf_q_yaw(qr, yaw_reference(&c, (double)(sclk - st.epoch_own) * 1e-9));
         tf_q_conj(qc, qr);
-        tf_q_mul(qe, qc, att.q);
+        tf_q_mul(qe, qc, st.att.q);
         tf_q_to_rotvec(e, qe);
         fsw_be_put_f64(out, 32, e[0]);
         fsw_be_put_f64(out, 40, e[1]);
         fsw_be_put_f64(out, 48, e[2]);
-        if (fsw_isc_send(&h, from, out, PONG_BYTES) == FSW_OK) ++isc_tx;
+        if (fsw_isc_send(&h, from, out, PONG_BYTES) == FSW_OK) ++st.isc_tx;
       } else if (!is_leader && fsw_be_get_u32(msg, 0) == kPong && size >= PONG_BYTES &&
                  from == (uint32_t)c.plan.leader) {
         const int64_t t1 = fsw_be_get_i64(msg, 8), t2 = fsw_be_get_i64(msg, 16);
-        (void)tf_clock_sample(&clk, t1, t2, tx, rx);
-        epoch_leader = fsw_be_get_i64(msg, 24);
-        have_leader_epoch = 1;
-        leader_err[0] = fsw_be_get_f64(msg, 32);
-        leader_err[1] = fsw_be_get_f64(msg, 40);
-        leader_err[2] = fsw_be_get_f64(msg, 48);
+        (void)tf_clock_sample(&st.clk, t1, t2, tx, rx);
+        st.epoch_leader = fsw_be_get_i64(msg, 24);
+        st.have_leader_epoch = 1;
+        st.leader_err[0] = fsw_be_get_f64(msg, 32);
+        st.leader_err[1] = fsw_be_get_f64(msg, 40);
+        st.leader_err[2] = fsw_be_get_f64(msg, 48);
       }
     }
-    if (!is_leader && (sclk - last_ping) >= (int64_t)llround(c.sync_s * 1e9)) {
+    if (!is_leader && (sclk - st.last_ping) >= (int64_t)llround(c.sync_s * 1e9)) {
       uint8_t out[PING_BYTES];
       fsw_be_put_u32(out, 0, kPing);
-      fsw_be_put_u32(out, 4, ++ping_seq);
-      if (fsw_isc_send(&h, (uint32_t)c.plan.leader, out, PING_BYTES) == FSW_OK) ++isc_tx;
-      last_ping = sclk;
+      fsw_be_put_u32(out, 4, ++st.ping_seq);
+      if (fsw_isc_send(&h, (uint32_t)c.plan.leader, out, PING_BYTES) == FSW_OK) ++st.isc_tx;
+      st.last_ping = sclk;
     }
 
     /* ---- formation time ---- */
-    if (!is_leader && c.sync > 0.5 && have_leader_epoch && clk.samples >= TF_CLOCK_VALID)
-      plan_ns = tf_clock_leader(&clk, sclk) - epoch_leader;
+    if (!is_leader && c.sync > 0.5 && st.have_leader_epoch && st.clk.samples >= TF_CLOCK_VALID)
+      plan_ns = tf_clock_leader(&st.clk, sclk) - st.epoch_leader;
     else
-      plan_ns = sclk - epoch_own;
+      plan_ns = sclk - st.epoch_own;
     t_plan = (double)plan_ns * 1e-9;
 
     /* ---- sensors ---- */
     fsw_read_block(&h, TPF_IRU_OFFSET, TPF_IRU_SIZE, img);
-    (void)fresh(&k_iru, tpf_iru_count(img));
-    if (k_iru.count != 0) { /* the latest rate (100 Hz samples, one at every RTI tick) */
+    (void)fresh(&st.k_iru, tpf_iru_count(img));
+    if (st.k_iru.count != 0) { /* the latest rate (100 Hz samples, one at every RTI tick) */
       tf_v_set(w, tpf_iru_rate_x(img), tpf_iru_rate_y(img), tpf_iru_rate_z(img));
-      tf_att_propagate(&att, w, dt);
+      tf_att_propagate(&st.att, w, dt);
     }
     fsw_read_block(&h, TPF_STAR_TRACKER_A_OFFSET, TPF_STAR_TRACKER_A_SIZE, img);
-    if (fresh(&k_sta, tpf_star_tracker_a_count(img))) {
+    if (fresh(&st.k_sta, tpf_star_tracker_a_count(img))) {
       have[0] = 1;
       qws[0][0] = tpf_star_tracker_a_q_w(img);
       qws[0][1] = tpf_star_tracker_a_q_x(img);
@@ -540,22 +615,22 @@ int tpf_formation_main(int argc, char** argv) {
       qws[0][3] = tpf_star_tracker_a_q_z(img);
     }
     fsw_read_block(&h, TPF_STAR_TRACKER_B_OFFSET, TPF_STAR_TRACKER_B_SIZE, img);
-    if (fresh(&k_stb, tpf_star_tracker_b_count(img))) {
+    if (fresh(&st.k_stb, tpf_star_tracker_b_count(img))) {
       have[1] = 1;
       qws[1][0] = tpf_star_tracker_b_q_w(img);
       qws[1][1] = tpf_star_tracker_b_q_x(img);
       qws[1][2] = tpf_star_tracker_b_q_y(img);
       qws[1][3] = tpf_star_tracker_b_q_z(img);
     }
-    tf_att_update(&att, have, qws);
+    tf_att_update(&st.att, have, qws);
     fsw_read_block(&h, TPF_WHEEL_TACH_OFFSET, TPF_WHEEL_TACH_SIZE, img);
     if (tpf_wheel_tach_count(img) != 0) {
-      speed[0] = tpf_wheel_tach_speed_1(img);
-      speed[1] = tpf_wheel_tach_speed_2(img);
-      speed[2] = tpf_wheel_tach_speed_3(img);
-      speed[3] = tpf_wheel_tach_speed_4(img);
+      st.speed[0] = tpf_wheel_tach_speed_1(img);
+      st.speed[1] = tpf_wheel_tach_speed_2(img);
+      st.speed[2] = tpf_wheel_tach_speed_3(img);
+      st.speed[3] = tpf_wheel_tach_speed_4(img);
     }
-    tf_wheel_momentum(speed, c.wheel_inertia, hw);
+    tf_wheel_momentum(st.speed, c.wheel_inertia, hw);
 
     /* ---- references ---- */
     yaw = yaw_reference(&c, t_plan);
@@ -564,7 +639,7 @@ int tpf_formation_main(int argc, char** argv) {
     yaw_rate = (tf_wrap(yaw_p - yaw) + tf_wrap(yaw - yaw_m)) / 1.0;
     yaw_acc = (tf_wrap(yaw_p - yaw) - tf_wrap(yaw - yaw_m)) / 0.25;
 
-    if (!is_leader && att.initialised) {
+    if (!is_leader && st.att.initialised) {
       double ref_p[3], ref_m[3], aref[3], th;
       double qL[4], qe[4];
       tf_plan_relative(&c.plan, c.id, t_plan, ref, &theta);
@@ -578,43 +653,43 @@ int tpf_formation_main(int argc, char** argv) {
       {
         double qy[4];
         tf_q_yaw(qy, theta);
-        tf_q_from_rotvec(qe, leader_err);
+        tf_q_from_rotvec(qe, st.leader_err);
         tf_q_mul(qL, qy, qe);
       }
 
       /* ---- relative measurements ---- */
       fsw_read_block(&h, TPF_METROLOGY_OFFSET, TPF_METROLOGY_SIZE, img);
-      met_fresh = fresh(&k_met, tpf_metrology_count(img));
-      if (met_fresh) met_path = tpf_metrology_path(img);
+      met_fresh = fresh(&st.k_met, tpf_metrology_count(img));
+      if (met_fresh) st.met_path = tpf_metrology_path(img);
       fsw_read_block(&h, TPF_BEAM_TRACKER_OFFSET, TPF_BEAM_TRACKER_SIZE, img);
-      if (fresh(&k_trk, tpf_beam_tracker_count(img))) {
-        tf_v_set(trk_bearing, tpf_beam_tracker_bearing_x(img), tpf_beam_tracker_bearing_y(img),
+      if (fresh(&st.k_trk, tpf_beam_tracker_count(img))) {
+        tf_v_set(st.trk_bearing, tpf_beam_tracker_bearing_x(img), tpf_beam_tracker_bearing_y(img),
                  tpf_beam_tracker_bearing_z(img));
         /* Fine: both reported this tick. */
-        if (c.fine > 0.5 && met_fresh && trk_bearing[2] > 0.5) {
-          double rho = met_path / trk_bearing[2], vN[3], vB[3], d[3], pW[3], nB[3];
+        if (c.fine > 0.5 && met_fresh && st.trk_bearing[2] > 0.5) {
+          double rho = st.met_path / st.trk_bearing[2], vN[3], vB[3], d[3], pW[3], nB[3];
           /* Node axes: metrology node z along body +x (euler 0, 90, 0): R_BN = Ry(90 deg). */
-          tf_v_scale(vN, trk_bearing, rho);
+          tf_v_scale(vN, st.trk_bearing, rho);
           tf_v_set(vB, vN[2], vN[1], -vN[0]);
           tf_v_add(nB, vB, c.metrology_node);
-          tf_q_rot(d, att.q, nB);   /* collector origin -> port, inertial */
+          tf_q_rot(d, st.att.q, nB);   /* collector origin -> port, inertial */
           tf_q_rot(pW, qL, c.port); /* leader origin -> port */
           tf_v_sub(z_fine, pW, d);  /* p_self - p_leader */
           got_fine = 1;
         }
       }
       fsw_read_block(&h, TPF_ACQUISITION_OFFSET, TPF_ACQUISITION_SIZE, img);
-      if (fresh(&k_acq, tpf_acquisition_count(img))) {
+      if (fresh(&st.k_acq, tpf_acquisition_count(img))) {
         double pB[3], d[3], tW[3], u[3], rho, lat;
         int a, b;
         tf_v_set(pB, tpf_acquisition_position_x(img), tpf_acquisition_position_y(img),
                  tpf_acquisition_position_z(img));
         tf_v_add(pB, pB, c.acq_node);
-        tf_q_rot(d, att.q, pB);
+        tf_q_rot(d, st.att.q, pB);
         tf_q_rot(tW, qL, c.acq_target);
         tf_v_sub(z_coarse, tW, d);
         rho = tpf_acquisition_range(img);
-        tf_q_rot(u, att.q, pB);
+        tf_q_rot(u, st.att.q, pB);
         tf_v_scale(u, u, 1.0 / (tf_v_norm(u) > 0 ? tf_v_norm(u) : 1.0));
         lat = rho * c.coarse_bearing_sigma;
         for (a = 0; a < 3; ++a)
@@ -625,158 +700,158 @@ int tpf_formation_main(int argc, char** argv) {
       }
 
       /* ---- navigation ---- */
-      if (kf.initialised) tf_kf_predict(&kf, accel_prev, dt);
+      if (st.kf.initialised) tf_kf_predict(&st.kf, st.accel_prev, dt);
       if (got_fine) {
         double Rf[3][3] = {{0}};
         const double var = c.fine_sigma * c.fine_sigma;
         Rf[0][0] = Rf[1][1] = Rf[2][2] = var;
-        if (!kf.initialised || mode != 2) {
+        if (!st.kf.initialised || st.mode != 2) {
           /* First fine measurement: start from it, keeping the coarse velocity if any. */
           double v[3];
-          tf_v_set(v, kf.x[3], kf.x[4], kf.x[5]);
-          if (!kf.initialised) tf_v_set(v, 0, 0, 0);
-          tf_kf_reset(&kf, z_fine, Rf, kf.initialised ? 0.005 : 0.01);
-          kf.x[3] = v[0];
-          kf.x[4] = v[1];
-          kf.x[5] = v[2];
+          tf_v_set(v, st.kf.x[3], st.kf.x[4], st.kf.x[5]);
+          if (!st.kf.initialised) tf_v_set(v, 0, 0, 0);
+          tf_kf_reset(&st.kf, z_fine, Rf, st.kf.initialised ? 0.005 : 0.01);
+          st.kf.x[3] = v[0];
+          st.kf.x[4] = v[1];
+          st.kf.x[5] = v[2];
         } else {
-          (void)tf_kf_update(&kf, z_fine, Rf);
+          (void)tf_kf_update(&st.kf, z_fine, Rf);
         }
-        mode = 2;
-        last_fine_sclk = sclk;
-        ++fine_used;
-      } else if (got_coarse && (mode != 2 || sclk - last_fine_sclk > 2000000000)) {
-        if (!kf.initialised)
-          tf_kf_reset(&kf, z_coarse, R_coarse, 0.01);
+        st.mode = 2;
+        st.last_fine_sclk = sclk;
+        ++st.fine_used;
+      } else if (got_coarse && (st.mode != 2 || sclk - st.last_fine_sclk > 2000000000)) {
+        if (!st.kf.initialised)
+          tf_kf_reset(&st.kf, z_coarse, R_coarse, 0.01);
         else
-          (void)tf_kf_update(&kf, z_coarse, R_coarse);
-        mode = 1;
+          (void)tf_kf_update(&st.kf, z_coarse, R_coarse);
+        st.mode = 1;
       }
 
-      if (kf.initialised && !got_fine && !got_coarse && sclk - last_meas_sclk > 2000000000) mode = 4;
-      if (got_fine || got_coarse) last_meas_sclk = sclk;
+      if (st.kf.initialised && !got_fine && !got_coarse && sclk - st.last_meas_sclk > 2000000000) st.mode = 4;
+      if (got_fine || got_coarse) st.last_meas_sclk = sclk;
 
       /* ---- formation control (thrusters) ---- */
-      if (kf.initialised) {
+      if (st.kf.initialised) {
         double a[3], F_W[3], F_B[3], tau_unload[3], u[8], on[16], an, ai;
         /* Coarse navigation (metres of noise) gets a lower bandwidth than fine. */
-        const double bw = mode == 2 ? c.pos_bw : c.coarse_bw;
+        const double bw = st.mode == 2 ? c.pos_bw : c.coarse_bw;
         const double kp = bw * bw, kd = 2 * c.pos_zeta * bw, ki = kp * bw * c.pos_int;
         double e[3];
         for (j = 0; j < 3; ++j) {
-          e[j] = ref[j] - kf.x[j];
-          a[j] = kp * e[j] + kd * (vref[j] - kf.x[3 + j]);
+          e[j] = ref[j] - st.kf.x[j];
+          a[j] = kp * e[j] + kd * (vref[j] - st.kf.x[3 + j]);
         }
         an = tf_v_norm(a);
         if (an > c.max_accel) tf_v_scale(a, a, c.max_accel / an);
         /* Integral of the position error (thrust scale errors, misalignments): on fine
          * navigation within --int-window-m of the reference only (no wind-up during
          * acquisition), bounded by --max-integral. */
-        if (mode == 2 && tf_v_norm(e) < c.int_window)
-          for (j = 0; j < 3; ++j) integ[j] += ki * e[j] * dt;
-        ai = tf_v_norm(integ);
-        if (ai > c.max_integral) tf_v_scale(integ, integ, c.max_integral / ai);
-        tf_v_add(a, a, integ);
+        if (st.mode == 2 && tf_v_norm(e) < c.int_window)
+          for (j = 0; j < 3; ++j) st.integ[j] += ki * e[j] * dt;
+        ai = tf_v_norm(st.integ);
+        if (ai > c.max_integral) tf_v_scale(st.integ, st.integ, c.max_integral / ai);
+        tf_v_add(a, a, st.integ);
         tf_v_add(a, a, aref);
         tf_v_scale(F_W, a, c.mass);
-        tf_q_irot(F_B, att.q, F_W);
+        tf_q_irot(F_B, st.att.q, F_W);
         tf_v_scale(tau_unload, hw, -1.0 / c.unload_s);
-        tf_v_scale(tau_thr, tau_unload, tf_rcs_allocate(&rcs, F_B, tau_unload, u));
-        tf_rcs_modulate(&rcs, u, on, F_avg, tau_avg);
+        tf_v_scale(tau_thr, tau_unload, tf_rcs_allocate(&st.rcs, F_B, tau_unload, u));
+        tf_rcs_modulate(&st.rcs, u, on, F_avg, tau_avg);
         fcmd = tf_v_norm(F_avg);
         for (j = 0; j < 16; ++j) {
           if (on[j] <= 0) continue;
           {
             const uint32_t base = 8u + 16u * (uint32_t)j;
             const double width = on[j] - c.valve_extra_s;
-            fsw_be_put_u32(thr, base, 2u);
-            fsw_be_put_u32(thr, base + 4u, ++seq[j]);
-            fsw_be_put_u32(thr, base + 8u, (uint32_t)llround(width * 1e6));
+            fsw_be_put_u32(st.thr, base, 2u);
+            fsw_be_put_u32(st.thr, base + 4u, ++st.seq[j]);
+            fsw_be_put_u32(st.thr, base + 8u, (uint32_t)llround(width * 1e6));
           }
         }
         {
           double FW[3];
-          tf_q_rot(FW, att.q, F_avg);
-          tf_v_scale(accel_prev, FW, 1.0 / c.mass);
+          tf_q_rot(FW, st.att.q, F_avg);
+          tf_v_scale(st.accel_prev, FW, 1.0 / c.mass);
         }
       } else {
-        tf_v_set(accel_prev, 0, 0, 0);
+        tf_v_set(st.accel_prev, 0, 0, 0);
       }
-    } else if (is_leader && att.initialised) {
+    } else if (is_leader && st.att.initialised) {
       /* The combiner: unload the wheels with pure thruster torques; no translation control (it
        * is the formation's origin). */
       double zero[3] = {0, 0, 0}, tau_unload[3], u[8], on[16];
       tf_v_scale(tau_unload, hw, -1.0 / c.unload_s);
-      tf_v_scale(tau_thr, tau_unload, tf_rcs_allocate(&rcs, zero, tau_unload, u));
-      tf_rcs_modulate(&rcs, u, on, F_avg, tau_avg);
+      tf_v_scale(tau_thr, tau_unload, tf_rcs_allocate(&st.rcs, zero, tau_unload, u));
+      tf_rcs_modulate(&st.rcs, u, on, F_avg, tau_avg);
       for (j = 0; j < 16; ++j) {
         if (on[j] <= 0) continue;
         {
           const uint32_t base = 8u + 16u * (uint32_t)j;
-          fsw_be_put_u32(thr, base, 2u);
-          fsw_be_put_u32(thr, base + 4u, ++seq[j]);
-          fsw_be_put_u32(thr, base + 8u, (uint32_t)llround((on[j] - c.valve_extra_s) * 1e6));
+          fsw_be_put_u32(st.thr, base, 2u);
+          fsw_be_put_u32(st.thr, base + 4u, ++st.seq[j]);
+          fsw_be_put_u32(st.thr, base + 8u, (uint32_t)llround((on[j] - c.valve_extra_s) * 1e6));
         }
       }
-      mode = 3;
+      st.mode = 3;
     }
 
     /* ---- attitude control (wheels) ---- */
-    if (att.initialised) {
+    if (st.att.initialised) {
       double qr[4], qc[4], qe[4], e[3], wr_W[3], wr_B[3], ar_W[3], ar_B[3], we[3], tau[3], Iw[3], hsum[3];
       double gyro[3], tq[4], null_t;
       const double kp = c.att_bw * c.att_bw, kd = 2 * c.att_zeta * c.att_bw;
       tf_q_yaw(qr, yaw);
       tf_q_conj(qc, qr);
-      tf_q_mul(qe, qc, att.q);
+      tf_q_mul(qe, qc, st.att.q);
       tf_q_to_rotvec(e, qe); /* body relative to the reference, ~ body axes */
       att_err = tf_v_norm(e);
       tf_v_set(wr_W, 0, 0, yaw_rate);
       tf_v_set(ar_W, 0, 0, yaw_acc);
-      tf_q_irot(wr_B, att.q, wr_W);
-      tf_q_irot(ar_B, att.q, ar_W);
-      tf_v_sub(we, att.w, wr_B);
+      tf_q_irot(wr_B, st.att.q, wr_W);
+      tf_q_irot(ar_B, st.att.q, ar_W);
+      tf_v_sub(we, st.att.w, wr_B);
       for (j = 0; j < 3; ++j) tau[j] = c.inertia[j] * (-kp * e[j] - kd * we[j] + ar_B[j]);
       /* Gyroscopic terms w x (I w + h) and the torque asked of the thrusters (unloading) fed
        * forward. Not the torque of this period's pulses: the modulator spreads a zero-torque
        * force over pulses of different periods, whose torques average out within a few periods
        * (0.05 arcsec of attitude each); feeding them forward would saturate the wheels. */
-      for (j = 0; j < 3; ++j) Iw[j] = c.inertia[j] * att.w[j];
+      for (j = 0; j < 3; ++j) Iw[j] = c.inertia[j] * st.att.w[j];
       tf_v_add(hsum, Iw, hw);
-      tf_v_cross(gyro, att.w, hsum);
+      tf_v_cross(gyro, st.att.w, hsum);
       for (j = 0; j < 3; ++j) tau[j] += gyro[j] - tau_thr[j];
       /* Null-space speed (zero net momentum): hold (1,-1,1,-1)/2 . speed at 2 bias. */
       null_t = c.null_gain * c.wheel_inertia *
-               (2 * c.wheel_bias - 0.5 * (speed[0] - speed[1] + speed[2] - speed[3]));
+               (2 * c.wheel_bias - 0.5 * (st.speed[0] - st.speed[1] + st.speed[2] - st.speed[3]));
       tf_wheel_commands(tau, null_t, c.wheel_max_torque, tq);
       /* Bearing friction fed forward (the vehicle's viscous and Coulomb figures). */
       for (j = 0; j < 4; ++j) {
-        double f = c.wheel_viscous * speed[j] + c.wheel_coulomb * tanh(speed[j] / 0.01);
+        double f = c.wheel_viscous * st.speed[j] + c.wheel_coulomb * tanh(st.speed[j] / 0.01);
         tq[j] += f;
         if (tq[j] > c.wheel_max_torque) tq[j] = c.wheel_max_torque;
         if (tq[j] < -c.wheel_max_torque) tq[j] = -c.wheel_max_torque;
       }
-      tpf_wheels_set_rw1_torque(wheels, tq[0]);
-      tpf_wheels_set_rw2_torque(wheels, tq[1]);
-      tpf_wheels_set_rw3_torque(wheels, tq[2]);
-      tpf_wheels_set_rw4_torque(wheels, tq[3]);
+      tpf_wheels_set_rw1_torque(st.wheels, tq[0]);
+      tpf_wheels_set_rw2_torque(st.wheels, tq[1]);
+      tpf_wheels_set_rw3_torque(st.wheels, tq[2]);
+      tpf_wheels_set_rw4_torque(st.wheels, tq[3]);
     }
-    fsw_write_block(&h, TPF_WHEELS_OFFSET, TPF_WHEELS_SIZE, wheels);
-    fsw_write_block(&h, TPF_THRUSTERS_OFFSET, TPF_THRUSTERS_SIZE, thr);
+    fsw_write_block(&h, TPF_WHEELS_OFFSET, TPF_WHEELS_SIZE, st.wheels);
+    fsw_write_block(&h, TPF_THRUSTERS_OFFSET, TPF_THRUSTERS_SIZE, st.thr);
 
     /* ---- status ---- */
     {
       double slots[TF_MAX_SC][3];
       tf_plan_eval(&c.plan, t_plan, &theta, slots, &started);
     }
-    tpf_status_set_mode(status, (uint32_t)mode);
+    tpf_status_set_mode(status, (uint32_t)st.mode);
     tpf_status_set_step(status, (uint32_t)started);
-    tpf_status_set_pos_x(status, kf.x[0]);
-    tpf_status_set_pos_y(status, kf.x[1]);
-    tpf_status_set_pos_z(status, kf.x[2]);
-    tpf_status_set_vel_x(status, kf.x[3]);
-    tpf_status_set_vel_y(status, kf.x[4]);
-    tpf_status_set_vel_z(status, kf.x[5]);
+    tpf_status_set_pos_x(status, st.kf.x[0]);
+    tpf_status_set_pos_y(status, st.kf.x[1]);
+    tpf_status_set_pos_z(status, st.kf.x[2]);
+    tpf_status_set_vel_x(status, st.kf.x[3]);
+    tpf_status_set_vel_y(status, st.kf.x[4]);
+    tpf_status_set_vel_z(status, st.kf.x[5]);
     tpf_status_set_ref_x(status, ref[0]);
     tpf_status_set_ref_y(status, ref[1]);
     tpf_status_set_ref_z(status, ref[2]);
@@ -787,8 +862,8 @@ int tpf_formation_main(int argc, char** argv) {
     {
       /* The leader's clock against ours (the simulator checks it against the true clocks), and
        * the own-SCLK instant the last manoeuvre started on the formation timeline. */
-      const int64_t off = clk.samples > 0 ? tf_clock_leader(&clk, sclk) - sclk : 0;
-      const uint32_t valid = (!is_leader && clk.samples >= TF_CLOCK_VALID) ? (1u << c.plan.leader) : 0u;
+      const int64_t off = st.clk.samples > 0 ? tf_clock_leader(&st.clk, sclk) - sclk : 0;
+      const uint32_t valid = (!is_leader && st.clk.samples >= TF_CLOCK_VALID) ? (1u << c.plan.leader) : 0u;
       int64_t offs[5] = {0, 0, 0, 0, 0};
       if (c.plan.leader < 5) offs[c.plan.leader] = off;
       tpf_status_set_clock_offset_0(status, offs[0]);
@@ -797,21 +872,21 @@ int tpf_formation_main(int argc, char** argv) {
       tpf_status_set_clock_offset_3(status, offs[3]);
       tpf_status_set_clock_offset_4(status, offs[4]);
       tpf_status_set_clock_valid(status, c.plan.leader < 5 ? valid : 0u);
-      if (started > last_started && started > 0) {
+      if (started > st.last_started && started > 0) {
         const double at = c.plan.man[started - 1].at_s;
-        manoeuvre_sclk = sclk - (int64_t)llround((t_plan - at) * 1e9);
-        last_started = started;
+        st.manoeuvre_sclk = sclk - (int64_t)llround((t_plan - at) * 1e9);
+        st.last_started = started;
       }
-      tpf_status_set_manoeuvres(status, (uint32_t)last_started);
-      tpf_status_set_manoeuvre_sclk_ns(status, manoeuvre_sclk);
+      tpf_status_set_manoeuvres(status, (uint32_t)st.last_started);
+      tpf_status_set_manoeuvre_sclk_ns(status, st.manoeuvre_sclk);
     }
-    tpf_status_set_clock_drift_ppm(status, clk.rate * 1e6);
-    tpf_status_set_sync_rtt(status, clk.rtt_ns);
-    tpf_status_set_isc_received(status, isc_rx);
-    tpf_status_set_isc_sent(status, isc_tx);
-    tpf_status_set_fine_count(status, fine_used);
+    tpf_status_set_clock_drift_ppm(status, st.clk.rate * 1e6);
+    tpf_status_set_sync_rtt(status, st.clk.rtt_ns);
+    tpf_status_set_isc_received(status, st.isc_rx);
+    tpf_status_set_isc_sent(status, st.isc_tx);
+    tpf_status_set_fine_count(status, st.fine_used);
     tpf_status_set_wheel_momentum(status, tf_v_norm(hw));
-    tpf_status_set_impulse(status, rcs.impulse_total);
+    tpf_status_set_impulse(status, st.rcs.impulse_total);
     tpf_status_set_thrust(status, fcmd);
     fsw_write_block(&h, TPF_STATUS_OFFSET, TPF_STATUS_SIZE, status);
     fsw_ack(&h);

@@ -38,6 +38,7 @@ endif()
 # spacecraft's bridge (src/fast/spacecraft/rmem_bridge.h).
 fast_test(fsw_closed_loop_test SOURCES closed_loop_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS rmem concurrent)
 if(TARGET fsw_closed_loop_test)
+  target_include_directories(fsw_closed_loop_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(fsw_closed_loop_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                           FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
   add_dependencies(fsw_closed_loop_test rate_damping)
@@ -53,6 +54,7 @@ if(TARGET ppc_test)
   else()
     set(_ppc_built 0)
   endif()
+  target_include_directories(ppc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(ppc_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>"
                                               FSW_BYTE_ORDER="$<TARGET_FILE:fsw_byte_order>"
@@ -61,5 +63,33 @@ if(TARGET ppc_test)
   add_dependencies(ppc_test rate_damping fsw_byte_order)
   if(FAST_FSW_PPC)
     add_dependencies(ppc_test fsw_ppc)
+  endif()
+endif()
+
+# The flight software's critical data store: the cds key of interface files, the HAL's save and
+# restore, block images and a program resumed from one (cds_test); the same across the host and
+# the PowerPC builds (cds_ppc_test, label ppc). tests/support holds their driver.
+fast_test(cds_test SOURCES cds_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig fsw_cds_probe fsw_app_rate_damping
+          LABELS rmem)
+if(TARGET cds_test)
+  target_include_directories(cds_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_compile_definitions(cds_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              FSW_CDS_PROBE="$<TARGET_FILE:cds_probe>"
+                                              FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
+  add_dependencies(cds_test cds_probe rate_damping)
+endif()
+fast_test(cds_ppc_test SOURCES cds_ppc_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig fsw_cds_probe LABELS "ppc;rmem")
+if(TARGET cds_ppc_test)
+  if(FAST_FSW_PPC)
+    set(_ppc_built 1)
+  else()
+    set(_ppc_built 0)
+  endif()
+  target_include_directories(cds_ppc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_compile_definitions(cds_ppc_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                  FAST_FSW_PPC_DIR="${FAST_FSW_PPC_DIR}"
+                                                  FAST_FSW_PPC_BUILT=${_ppc_built} FAST_QEMU_PPC="${FAST_QEMU_PPC_PATH}")
+  if(FAST_FSW_PPC)
+    add_dependencies(cds_ppc_test fsw_ppc)
   endif()
 endif()

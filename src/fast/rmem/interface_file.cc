@@ -84,9 +84,27 @@ class Reader {
     Fail(v, key, fmt::format("expected true or false, got '{}'", s));
   }
 
+  // The CDS region against the blocks and mailboxes, at the cds key (Layout::Validate checks the
+  // same without a line).
+  void CheckCdsOverlap(const Layout& l, const YAML::Node& d) const {
+    const std::uint64_t b0 = l.cds.offset, b1 = b0 + l.cds.size;
+    for (const Block& b : l.blocks)
+      if (b0 < std::uint64_t{b.offset} + b.size && b.offset < b1)
+        Fail(d, "cds", fmt::format("[{:#x}, {:#x}) overlaps block '{}' [{:#x}, {:#x})", b0, b1, b.name, b.offset,
+                                   std::uint64_t{b.offset} + b.size));
+    if (l.mailboxes.slots != 0) {
+      for (auto [o, what] : {std::pair{l.mailboxes.to_fsw_offset, "to_fsw"},
+                             std::pair{l.mailboxes.from_fsw_offset, "from_fsw"}}) {
+        const std::uint64_t e = std::uint64_t{o} + l.mailboxes.ring_bytes();
+        if (b0 < e && o < b1)
+          Fail(d, "cds", fmt::format("[{:#x}, {:#x}) overlaps mailbox {} [{:#x}, {:#x})", b0, b1, what, o, e));
+      }
+    }
+  }
+
   Layout Read(const YAML::Node& root) const {
     Layout l;
-    Keys(root, "", {"interface", "description", "version", "byte_order", "size", "mailboxes", "blocks"});
+    Keys(root, "", {"interface", "description", "version", "byte_order", "size", "mailboxes", "cds", "blocks"});
     l.name = Text(Require(root, "", "interface"), "interface");
     l.version = static_cast<std::uint32_t>(Unsigned(Require(root, "", "version"), "version", 1u << 31));
     if (l.version != kVersion)
@@ -108,6 +126,23 @@ class Reader {
       l.mailboxes.slot_bytes = static_cast<std::uint32_t>(
           Unsigned(Require(m, "mailboxes", "slot_bytes"), "mailboxes.slot_bytes", 65536));
       if (l.mailboxes.slots == 0) Fail(m["slots"], "mailboxes.slots", "must be at least 1");
+    }
+    if (YAML::Node d = root["cds"]) {
+      Keys(d, "cds", {"offset", "size"});
+      const YAML::Node o = Require(d, "cds", "offset"), n = Require(d, "cds", "size");
+      l.cds.offset = static_cast<std::uint32_t>(Unsigned(o, "cds.offset", kMaxBlockBytes));
+      l.cds.size = static_cast<std::uint32_t>(Unsigned(n, "cds.size", kMaxBlockBytes));
+      // The checks of Layout::Validate, here too, so the message points at the key.
+      if (l.cds.offset % 64 != 0)
+        Fail(o, "cds.offset", fmt::format("{:#x} is not 64-byte aligned", l.cds.offset));
+      if (l.cds.size < 64 || l.cds.size % 64 != 0)
+        Fail(n, "cds.size", fmt::format("{} must be a multiple of 64, at least 64", l.cds.size));
+      if (l.cds.offset < off::kVehicle)
+        Fail(o, "cds.offset",
+             fmt::format("{:#x} is inside the system region [0, {:#x})", l.cds.offset, off::kVehicle));
+      if (std::uint64_t{l.cds.offset} + l.cds.size > l.size)
+        Fail(d, "cds", fmt::format("[{:#x}, {:#x}) runs past the block's {} bytes", l.cds.offset,
+                                   std::uint64_t{l.cds.offset} + l.cds.size, l.size));
     }
     const YAML::Node blocks = Require(root, "", "blocks");
     if (!blocks.IsSequence()) Fail(blocks, "blocks", "expected a list");
@@ -168,6 +203,7 @@ class Reader {
       }
       l.blocks.push_back(std::move(blk));
     }
+    if (const YAML::Node d = root["cds"]) CheckCdsOverlap(l, d);
     return l;
   }
 

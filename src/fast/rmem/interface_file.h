@@ -7,6 +7,10 @@
 //   byte_order: big               # every register; version 1 knows only big
 //   size: 0x4000                  # bytes of the block
 //   mailboxes: {to_fsw: 0x3000, from_fsw: 0x3800, slots: 8, slot_bytes: 192}
+//   cds: {offset: 0x4000, size: 0x4000}  # optional: the flight software's critical data store
+//                                        # (64-byte aligned, a multiple of 64 bytes, inside the
+//                                        # block, overlapping nothing; a 32-byte header, then the
+//                                        # state: layout.h, fsw_hal.h fsw_cds_*)
 //   blocks:
 //     - name: gyro                # C identifier
 //       kind: sensor              # sensor (simulator writes) or command (flight software writes)

@@ -115,6 +115,13 @@ core::Status Layout::Validate() const {
       regions.push_back({what, o, std::uint64_t{o} + m.ring_bytes()});
     }
   }
+  if (cds.present()) {
+    if (cds.offset % 64 != 0)
+      return core::Error{fmt::format("{}: cds offset {:#x} is not 64-byte aligned", who, cds.offset)};
+    if (cds.size % 64 != 0 || cds.size < 64)
+      return core::Error{fmt::format("{}: cds size {} must be a multiple of 64, at least 64", who, cds.size)};
+    regions.push_back({"cds", cds.offset, std::uint64_t{cds.offset} + cds.size});
+  }
   for (std::size_t i = 0; i < regions.size(); ++i) {
     const Region& r = regions[i];
     if (r.begin < off::kVehicle)
@@ -156,6 +163,10 @@ std::string Layout::Canonical() const {
   // a HAL built for another slot format fails the layout-hash check.
   s += fmt::format("mailboxes to_fsw {} from_fsw {} slots {} slot_bytes {} slot_header {}\n", m.to_fsw_offset,
                    m.from_fsw_offset, m.slots, m.slot_bytes, kSlotHeaderBytes);
+  // Only when present, so a layout without one keeps its hash; the header's size stands for its
+  // format, as the slot header's does.
+  if (cds.present())
+    s += fmt::format("cds offset {} size {} header {}\n", cds.offset, cds.size, cds::kHeaderBytes);
   return s;
 }
 

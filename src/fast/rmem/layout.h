@@ -7,7 +7,8 @@
 // Format version 1 fixes the system region (offsets in bytes, all registers big-endian):
 //   0x000 header     magic u32, version u32, layout_hash u64, size u32, owner_pid u32, run_state
 //                    u32, fsw_pid u32, mailbox to_fsw offset u32, from_fsw offset u32, slots u32,
-//                    slot_bytes u32, owner start time u64 (pid reuse guard), 8 bytes reserved
+//                    slot_bytes u32, owner start time u64 (pid reuse guard), CDS offset u32, CDS
+//                    size u32 (0: no CDS region)
 //   0x040 sclk       a register block (below): sclk_ns i64 at +8, tick i64 at +16
 //   0x080 interrupt  irq u32 (futex word: RTIs raised), fsw_waiting u32
 //   0x0C0 ack        ack u32 (futex word: last RTI the FSW acknowledged), sim_waiting u32,
@@ -18,7 +19,11 @@
 //                   command blocks by the flight software, each read under the sequence lock;
 //   mailbox         a ring of fixed-size slots, one per direction: head u32 at +0 (producer),
 //                   tail u32 at +64 (consumer), slots from +128; a slot is from u32, to u32,
-//                   sclk_ns i64, size u32, reserved u32, data[slot_bytes] (stride rounded to 8).
+//                   sclk_ns i64, size u32, reserved u32, data[slot_bytes] (stride rounded to 8);
+//   CDS             (optional, one per block) the flight software's critical data store: its state
+//                   block, saved by the HAL at every acknowledgement, restored after a restart
+//                   (fsw_hal.h, fsw_cds_*): header (below) then the state, big-endian, packed in
+//                   the order of the program's field description.
 #pragma once
 
 #include <cstdint>
@@ -39,7 +44,7 @@ namespace off {
 inline constexpr std::uint32_t kMagic = 0x00, kVersion = 0x04, kLayoutHash = 0x08, kSize = 0x10,
                                kOwnerPid = 0x14, kRunState = 0x18, kFswPid = 0x1C, kMboxToFsw = 0x20,
                                kMboxFromFsw = 0x24, kMboxSlots = 0x28, kMboxSlotBytes = 0x2C,
-                               kOwnerStart = 0x30;
+                               kOwnerStart = 0x30, kCdsOffset = 0x38, kCdsSize = 0x3C;
 inline constexpr std::uint32_t kSclkBlock = 0x40, kSclkNs = 0x48, kSclkTick = 0x50;
 inline constexpr std::uint32_t kIrq = 0x80, kFswWaiting = 0x84;
 inline constexpr std::uint32_t kAck = 0xC0, kSimWaiting = 0xC4, kFswOverruns = 0xC8;
@@ -51,6 +56,18 @@ inline constexpr std::uint32_t kMboxHeadOffset = 0, kMboxTailOffset = 64, kMboxS
 // Slot: from u32, to u32, sclk_ns i64 (the sender's time tag), size u32, reserved u32, rx_sclk_ns
 // i64 (the receiver's SCLK when the message arrived, as a radio's receive timestamp; 0 outbound).
 inline constexpr std::uint32_t kSlotHeaderBytes = 32;
+
+// CDS region header (every word big-endian; the HAL writes it, the simulator reads it and sets
+// kCdsRestorePending in an image it loads):
+//   +0 seq u32 (sequence lock: odd while the HAL writes), +4 flags u32, +8 bytes u32 (of the state),
+//   +12 reserved u32, +16 description hash u64 (of the program's field description), +24 irq u32
+//   (the interrupt whose cycle the state is the end of), +28 reserved u32; the state from +32.
+namespace cds {
+inline constexpr std::uint32_t kSeq = 0, kFlags = 4, kBytes = 8, kHash = 16, kIrq = 24;
+inline constexpr std::uint32_t kHeaderBytes = 32;
+inline constexpr std::uint32_t kValid = 1u;           // flags: a state has been saved
+inline constexpr std::uint32_t kRestorePending = 2u;  // flags: the next fsw_cds_restore takes it
+}  // namespace cds
 
 enum class RunState : std::uint32_t { kCreating = 0, kRunning = 1, kStopped = 2 };
 
@@ -96,12 +113,21 @@ struct Mailboxes {
   std::uint32_t ring_bytes() const { return kMboxSlotsOffset + slots * stride(); }
 };
 
+// The critical data store region; size 0: none.
+struct CdsRegion {
+  std::uint32_t offset = 0, size = 0;
+  bool present() const { return size != 0; }
+  // Bytes of state it holds.
+  std::uint32_t capacity() const { return size > cds::kHeaderBytes ? size - cds::kHeaderBytes : 0; }
+};
+
 struct Layout {
   std::string name;  // the interface (vehicle type); a C identifier
   std::uint32_t version = kVersion;
   std::uint32_t size = 0;  // bytes of the whole block
   std::vector<Block> blocks;
   Mailboxes mailboxes;
+  CdsRegion cds;
 
   // Every region inside the block, 64-byte aligned, no overlaps; fields naturally aligned, inside
   // their block and past its sequence word, not overlapping; names unique C identifiers.

@@ -228,6 +228,8 @@ core::Result<std::unique_ptr<ReflectiveMemory>> ReflectiveMemory::Create(const L
   StoreBe32(b + off::kMboxFromFsw, layout.mailboxes.from_fsw_offset);
   StoreBe32(b + off::kMboxSlots, layout.mailboxes.slots);
   StoreBe32(b + off::kMboxSlotBytes, layout.mailboxes.slot_bytes);
+  StoreBe32(b + off::kCdsOffset, layout.cds.offset);
+  StoreBe32(b + off::kCdsSize, layout.cds.size);
   std::atomic_thread_fence(std::memory_order_release);
   StoreWord(b, off::kMagic, kMagic, kRelease);  // last: a reader seeing the magic sees the rest
   return std::unique_ptr<ReflectiveMemory>(new ReflectiveMemory(layout, name, b, layout.size, true));
@@ -385,6 +387,113 @@ bool ReflectiveMemory::PopFromFsw(MailboxMessage* m, std::uint8_t* buf) {
   m->data = buf;
   StoreWord(base_, ring + kMboxTailOffset, tail + 1, kRelease);
   return true;
+}
+
+namespace {
+
+// Copies [offset, offset + size) word by word; when `locked`, under the sequence lock at offset
+// (bounded: a writer that died mid-write leaves it odd, and the copy is then what is there).
+void CopyWords(std::uint8_t* base, std::uint32_t offset, std::uint32_t size, std::uint8_t* out, bool locked) {
+  for (int attempt = 0;; ++attempt) {
+    const std::uint32_t s0 = locked ? LoadWord(base, offset, kAcquire) : 0;
+    for (std::uint32_t i = 0; i + 4 <= size; i += 4) {
+      const std::uint32_t w = Word(base, offset + i).load(std::memory_order_relaxed);
+      std::memcpy(out + offset + i, &w, 4);
+    }
+    if (!locked) return;
+    std::atomic_thread_fence(std::memory_order_acquire);
+    const std::uint32_t s1 = LoadWord(base, offset, std::memory_order_relaxed);
+    if ((s0 == s1 && s0 % 2 == 0) || attempt >= 100000) return;
+    CpuRelax();
+  }
+}
+
+CdsHeader CdsAt(const std::uint8_t* r) {
+  CdsHeader c;
+  c.seq = LoadBe32(r + cds::kSeq);
+  c.flags = LoadBe32(r + cds::kFlags);
+  c.bytes = LoadBe32(r + cds::kBytes);
+  c.description_hash = LoadBe64(r + cds::kHash);
+  c.irq = LoadBe32(r + cds::kIrq);
+  return c;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> ReflectiveMemory::SaveImage() const {
+  std::vector<std::uint8_t> img(layout_.size, 0);
+  std::uint8_t* out = img.data();
+  CopyWords(base_, 0, layout_.size, out, false);
+  CopyWords(base_, off::kSclkBlock, 24, out, true);
+  for (const Block& b : layout_.blocks) CopyWords(base_, b.offset, b.size, out, true);
+  if (layout_.cds.present()) CopyWords(base_, layout_.cds.offset, layout_.cds.size, out, true);
+  for (std::uint32_t o : {off::kMagic, off::kVersion, off::kOwnerPid, off::kOwnerStart, off::kOwnerStart + 4,
+                          off::kRunState, off::kFswPid, off::kFswWaiting, off::kSimWaiting})
+    StoreBe32(out + o, 0);
+  return img;
+}
+
+core::Status ReflectiveMemory::LoadImage(std::span<const std::uint8_t> image) {
+  if (image.size() != layout_.size)
+    return core::Error{fmt::format("{}: image of {} bytes (expected {})", Who(name_), image.size(), layout_.size)};
+  const std::uint64_t hash = LoadBe64(image.data() + off::kLayoutHash);
+  if (hash != layout_.Hash())
+    return core::Error{fmt::format("{}: image layout hash {:#018x} (expected {:#018x}): taken from another interface",
+                                   Who(name_), hash, layout_.Hash())};
+  if (const std::uint32_t pid = fsw_pid(); pid != 0)
+    return core::Error{
+        fmt::format("{}: flight software (pid {}) has opened the block: load the image first", Who(name_), pid)};
+  const std::uint8_t* in = image.data();
+  auto copy = [&](std::uint32_t offset, std::uint32_t size) {
+    for (std::uint32_t i = 0; i + 4 <= size; i += 4) {
+      std::uint32_t w;
+      std::memcpy(&w, in + offset + i, 4);
+      Word(base_, offset + i).store(w, std::memory_order_relaxed);
+    }
+  };
+  copy(off::kSclkBlock, 24);
+  copy(off::kIrq, 4);
+  copy(off::kAck, 4);
+  copy(off::kFswOverruns, 4);
+  copy(off::kVehicle, layout_.size - off::kVehicle);
+  if (layout_.cds.present()) {
+    const std::uint32_t flags = LoadWord(base_, layout_.cds.offset + cds::kFlags, std::memory_order_relaxed);
+    // Pending only when there is a state to take; a cold start otherwise.
+    const std::uint32_t next = (flags & cds::kValid) != 0 ? flags | cds::kRestorePending : flags & ~cds::kRestorePending;
+    StoreWord(base_, layout_.cds.offset + cds::kFlags, next, std::memory_order_relaxed);
+  }
+  std::atomic_thread_fence(std::memory_order_seq_cst);
+  return {};
+}
+
+BlockCounters ReflectiveMemory::counters() const {
+  BlockCounters c;
+  c.interrupts = interrupts();
+  c.acknowledged = acknowledged();
+  c.fsw_overruns = fsw_overruns();
+  std::uint8_t img[24];
+  Block b;
+  b.offset = off::kSclkBlock;
+  b.size = 24;
+  Read(b, img);
+  c.sclk_ns = static_cast<std::int64_t>(LoadBe64(img + 8));
+  c.sclk_tick = static_cast<std::int64_t>(LoadBe64(img + 16));
+  return c;
+}
+
+CdsHeader ReflectiveMemory::cds() const {
+  if (!layout_.cds.present()) return {};
+  std::uint8_t h[cds::kHeaderBytes];
+  for (std::uint32_t i = 0; i < cds::kHeaderBytes; i += 4) {
+    const std::uint32_t w = Word(base_, layout_.cds.offset + i).load(kAcquire);
+    std::memcpy(h + i, &w, 4);
+  }
+  return CdsAt(h);
+}
+
+CdsHeader ReflectiveMemory::CdsOf(const Layout& layout, std::span<const std::uint8_t> image) {
+  if (!layout.cds.present() || image.size() < std::uint64_t{layout.cds.offset} + layout.cds.size) return {};
+  return CdsAt(image.data() + layout.cds.offset);
 }
 
 void ReflectiveMemory::WriteU32(std::uint32_t offset, std::uint32_t v) {

@@ -24,8 +24,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "fast/core/error.h"
 #include "fast/rmem/layout.h"
@@ -44,6 +46,23 @@ struct MailboxMessage {
   std::int64_t rx_sclk_ns = 0;  // to the FSW: the receiver's SCLK at arrival
   std::uint32_t size = 0;
   const std::uint8_t* data = nullptr;  // into the caller's buffer (Pop) or the sender's (Push)
+};
+
+// The counters of the system region (they live in the block, so an image carries them).
+struct BlockCounters {
+  std::uint32_t interrupts = 0;    // RTIs raised (the irq word)
+  std::uint32_t acknowledged = 0;  // the last RTI the FSW acknowledged
+  std::uint32_t fsw_overruns = 0;  // RTIs the FSW skipped (its HAL counts them)
+  std::int64_t sclk_ns = 0, sclk_tick = 0;  // the SCLK register
+};
+
+// The header of the CDS region (layout.h, namespace cds).
+struct CdsHeader {
+  std::uint32_t seq = 0, flags = 0, bytes = 0;
+  std::uint64_t description_hash = 0;
+  std::uint32_t irq = 0;  // the interrupt whose cycle the stored state ends
+  bool valid() const { return (flags & cds::kValid) != 0 && seq % 2 == 0; }
+  bool restore_pending() const { return (flags & cds::kRestorePending) != 0; }
 };
 
 class ReflectiveMemory {
@@ -94,6 +113,34 @@ class ReflectiveMemory {
   bool PushToFsw(const MailboxMessage& m);
   // Takes the FSW's next message into buf (layout().mailboxes.slot_bytes); false when empty.
   bool PopFromFsw(MailboxMessage* m, std::uint8_t* buf);
+
+  // ---- images: the block's state between ticks, for a checkpoint of the run
+  // A copy of the whole block (layout().size bytes): the SCLK register, the interrupt,
+  // acknowledgement and overrun counters, every register block, the mailboxes and the CDS, each
+  // block and the CDS copied under its sequence lock. The identity and owner fields (magic,
+  // version, owner pid and start time, FSW pid) and the transient words (run state, waiting
+  // flags) read as zero; the layout hash, size and region geometry are kept. Take it between
+  // ticks, once the FSW has acknowledged the tick's interrupt: the CDS then holds the FSW's state
+  // after that cycle (fsw_ack saves it before acknowledging).
+  std::vector<std::uint8_t> SaveImage() const;
+  // Writes an image of SaveImage into this block, which must be fresh (no flight program has
+  // opened it: fsw_pid() == 0), and marks the CDS restore-pending when the image holds a saved
+  // state. Size and layout hash are checked:
+  //   reflective memory 'NAME': image of 100 bytes (expected 4096)
+  //   reflective memory 'NAME': image layout hash 0x... (expected 0x...): taken from another interface
+  //   reflective memory 'NAME': flight software (pid 123) has opened the block: load the image first
+  // The counters continue from the image: interrupts(), acknowledged(), fsw_overruns() and
+  // counters() return the image's, the next RaiseInterrupt() is interrupts() + 1, and a program
+  // started on the block (fsw_open) takes the acknowledgement counter as its baseline, so its
+  // first fsw_wait_interrupt returns that next interrupt (with an image taken after the
+  // acknowledgement, as above) and its first call to fsw_cds_restore reads its state back. The
+  // simulator's own per-tick bookkeeping (the bridge's last interrupt, sensor sample counts) is
+  // its to restore; the sensor blocks in the image carry the counts the FSW last saw.
+  core::Status LoadImage(std::span<const std::uint8_t> image);
+  BlockCounters counters() const;
+  // The CDS header (all zero when the layout has no CDS region), and the same from an image.
+  CdsHeader cds() const;
+  static CdsHeader CdsOf(const Layout& layout, std::span<const std::uint8_t> image);
 
   // ---- raw big-endian registers at absolute offsets (tools and the byte-order test)
   void WriteU32(std::uint32_t offset, std::uint32_t v);

@@ -136,7 +136,12 @@ std::string Header(const fast::rmem::Layout& l, const std::string& source) {
   h += fmt::format("#define {}_RMEM_SIZE {}u\n", P, l.size);
   h += fmt::format("#define {}_RMEM_LAYOUT_HASH UINT64_C({:#018x})\n", P, l.Hash());
   h += fmt::format("#define {}_RMEM_MBOX_SLOTS {}u\n", P, l.mailboxes.slots);
-  h += fmt::format("#define {}_RMEM_MBOX_SLOT_BYTES {}u\n\n", P, l.mailboxes.slot_bytes);
+  h += fmt::format("#define {}_RMEM_MBOX_SLOT_BYTES {}u\n", P, l.mailboxes.slot_bytes);
+  h += "/* The critical data store (fsw_cds_register): region offset and size, 0 when the interface has\n"
+       " * none; capacity = the state bytes it holds (the region less its header). */\n";
+  h += fmt::format("#define {}_RMEM_CDS_OFFSET {:#06x}u\n", P, l.cds.offset);
+  h += fmt::format("#define {}_RMEM_CDS_SIZE {}u\n", P, l.cds.size);
+  h += fmt::format("#define {}_RMEM_CDS_CAPACITY {}u\n\n", P, l.cds.capacity());
   h += kHelpers;
   std::size_t largest = 16;
   for (const auto& b : l.blocks) {

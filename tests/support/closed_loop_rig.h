@@ -1,4 +1,5 @@
-// The closed-loop rig of the flight-software tests: a rigid
+// Test support (tests/support, never installed): the closed-loop rig of the flight-software tests
+// in src/fast/rmem (closed_loop_test.cc, ppc_test.cc): a rigid
 // body with a gyro, three wheels and two thrusters (interfaces/test_rig.yaml), driven for 1000
 // ticks with rate_damping as a thread, a process or (ppc_test.cc) a PowerPC process under
 // qemu-ppc; the analytic closed loop is in closed_loop_test.cc. Needs FAST_SOURCE_DIR and
