@@ -1,5 +1,6 @@
 # Cross-layer and integration tests.
 add_subdirectory(simbody)
+add_subdirectory(layering)  # each library includes only the layers it links; test helpers live with the tests
 add_subdirectory(package)
 add_subdirectory(scenarios)  # broken scenario files: fast run refuses each with its message
 add_subdirectory(fct)        # the FCT formation flight software and its scenarios

@@ -1,0 +1,22 @@
+# The layering check (check_layering.cmake): each library under src/fast includes only the layers
+# it links (fast_layer DEPS, transitively) and no test helper lives in a library folder. The second
+# test runs it on fixture/, a tree with a wrong include and a test helper, and expects both named.
+#
+# Known and reported, to be moved to tests/support (each needs the include path of every test
+# that uses it; the installed package already leaves them out by name: test_*, testing/).
+set(_fast_layering_known
+    core/testing/alloc_counter.cc core/testing/alloc_counter.h core/testing/gtest_main.cc
+    devices/test_support.h dynamics/test_models.cc dynamics/test_models.h hydra/test_support.h
+    spacecraft/test_formation.h view/test_run.h)
+list(JOIN _fast_layering_known "," _fast_layering_known)  # one argument; the script splits it
+add_test(NAME layering_libraries_include_only_what_they_link
+         COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/src/fast "-DKNOWN=${_fast_layering_known}"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
+add_test(NAME layering_check_catches_a_wrong_include
+         COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/fixture/src/fast
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
+set_tests_properties(layering_check_catches_a_wrong_include PROPERTIES
+                     PASS_REGULAR_EXPRESSION
+                     "devices/device.cc:3: layer 'devices' includes 'fast/hydra/packet.h': it does not link layer 'hydra'.*devices/rig_helper.h: includes GoogleTest")
+set_tests_properties(layering_libraries_include_only_what_they_link layering_check_catches_a_wrong_include
+                     PROPERTIES LABELS layering TIMEOUT 60)
