@@ -112,6 +112,26 @@ bool ReactionWheel::PrepareStep(const integrate::MultibodySystem& sys, std::int6
   return changed;
 }
 
+static_assert(sizeof(ReactionWheelSample) == 5 * 8 && sizeof(ThrusterSample) == 4 * 8,
+              "samples go to checkpoints as their bytes: no padding");
+
+void ReactionWheel::SaveState(core::StateWriter& w) const {
+  w.Put(command_);
+  w.Put(applied_);
+  w.Put<std::uint8_t>(motor_failed_ ? 1 : 0);
+  w.Put(friction_factor_);
+  w.Put(sample_);
+}
+
+void ReactionWheel::LoadState(core::StateReader& r) {
+  if (offset_ < 0) return r.Fail(who() + ": loaded before Attach");
+  r.Get(command_);
+  r.Get(applied_);
+  motor_failed_ = r.Get<std::uint8_t>() != 0;
+  r.Get(friction_factor_);
+  r.Get(sample_);
+}
+
 // ---- Thruster ----
 
 core::Result<std::shared_ptr<Thruster>> Thruster::Create(const dynamics::Model& m, const ThrusterParams& p) {
@@ -208,6 +228,21 @@ bool Thruster::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) 
   sample_.duty = duty_;
   sample_.propellant_kg = Propellant(sys);
   return true;
+}
+
+void Thruster::SaveState(core::StateWriter& w) const {
+  w.Put(open_ns_);
+  w.Put(close_ns_);
+  w.Put(duty_);
+  w.Put(sample_);
+}
+
+void Thruster::LoadState(core::StateReader& r) {
+  if (offset_ < 0) return r.Fail(who() + ": loaded before Attach");
+  r.Get(open_ns_);
+  r.Get(close_ns_);
+  r.Get(duty_);
+  r.Get(sample_);
 }
 
 }  // namespace fast::devices

@@ -70,6 +70,9 @@ class ReactionWheel final : public Device,
 
  private:
   ReactionWheel(const ReactionWheelParams& p, int node);
+  std::string_view state_code() const override { return "RWHL"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   // Motor minus friction torque on the wheel at relative speed omega.
   double NetTorque(double omega) const;
   double RelativeSpeed(const integrate::ModelContext& ctx, double H, Vec3* w_N) const;
@@ -146,6 +149,9 @@ class Thruster final : public Device,
 
  private:
   Thruster(const ThrusterParams& p, int node);
+  std::string_view state_code() const override { return "THRU"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   static constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max() / 4;
   ThrusterParams p_;
   Vec3 force_N_;

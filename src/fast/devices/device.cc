@@ -66,6 +66,50 @@ void RefreshDerivative(integrate::MultibodySystem& sys) {
   sys.NotifyInputsChanged();
 }
 
+void PutVec3(core::StateWriter& w, const Vec3& v) {
+  for (int i = 0; i < 3; ++i) w.Put(v[i]);
+}
+
+Vec3 GetVec3(core::StateReader& r) {
+  Vec3 v;
+  for (int i = 0; i < 3; ++i) v[i] = r.Get<double>();
+  return v;
+}
+
+std::string Device::who() const {
+  return fmt::format("device '{}'", config_.name);
+}
+
+void Device::Save(core::StateWriter& w) const {
+  w.Tag(state_code(), config_.name);
+  faults_.Save(w);
+  SaveState(w);
+}
+
+void Device::Load(core::StateReader& r) {
+  if (!r.Expect(state_code(), config_.name)) return;
+  faults_.Load(r, who());
+  LoadState(r);
+}
+
+void DeviceSet::Save(core::StateWriter& w) const {
+  w.Tag("DEVS", "");
+  w.Put<std::uint64_t>(devices_.size());
+  for (const auto& d : devices_) d->Save(w);
+}
+
+void DeviceSet::Load(core::StateReader& r) {
+  if (!r.Expect("DEVS", "")) return;
+  const auto n = r.Get<std::uint64_t>();
+  if (r.ok() && n != devices_.size())
+    return r.Fail(
+        fmt::format("devices: {} in the checkpoint where the spacecraft has {}", n, devices_.size()));
+  for (const auto& d : devices_) {
+    if (!r.ok()) return;
+    d->Load(r);
+  }
+}
+
 int DeviceSet::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   int n = 0;
   for (const auto& d : devices_) {

@@ -15,8 +15,10 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/core/time.h"
 #include "fast/devices/faults.h"
@@ -103,12 +105,32 @@ class Device {
     return false;
   }
 
+  // Checkpoints (core/archive.h). Save writes what changes while the device runs: a tag of its kind
+  // code and name, its fault schedule's phases and log, then the derived device's state (commands,
+  // applied values, error processes, the last sample). Load reads that into a device created,
+  // attached and given its faults as the saved one was; it never throws, a mismatch fails the
+  // reader naming the device. Continuous states (a wheel's momentum, a tank) are the system's.
+  virtual void Save(core::StateWriter& w) const;
+  virtual void Load(core::StateReader& r);
+
  protected:
   Device(DeviceConfig config, int node) : config_(std::move(config)), node_(node) {}
+  // The four-character code of the device's kind in its checkpoint tag.
+  virtual std::string_view state_code() const { return "DEVC"; }
+  // The derived device's own state. The defaults write nothing: for a device whose only state is
+  // its fault schedule; every device with more overrides both.
+  virtual void SaveState(core::StateWriter& w) const { (void)w; }
+  virtual void LoadState(core::StateReader& r) { (void)r; }
+  // "device 'name'": how Load's errors name it.
+  std::string who() const;
   DeviceConfig config_;
   int node_;
   FaultSchedule faults_;
 };
+
+// A 3-vector in checkpoints (Eigen types are not trivially copyable): three doubles.
+void PutVec3(core::StateWriter& w, const Vec3& v);
+Vec3 GetVec3(core::StateReader& r);
 
 // Refreshes the system's cached derivative after a model's inputs changed outside sys.SetInputs.
 void RefreshDerivative(integrate::MultibodySystem& sys);
@@ -128,6 +150,10 @@ class DeviceSet {
   void PrepareStep(integrate::MultibodySystem& sys, std::int64_t tick);
   int size() const { return static_cast<int>(devices_.size()); }
   Device& at(int i) { return *devices_[i]; }
+  // Every device's state in order (Device::Save); Load refuses another number of devices, and each
+  // device its own tag, so a set built differently fails where it first differs.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
  private:
   std::vector<std::shared_ptr<Device>> devices_;

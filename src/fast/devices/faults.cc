@@ -98,4 +98,39 @@ FaultEffects FaultSchedule::Evaluate(core::SimTime t) {
   return e;
 }
 
+void FaultSchedule::Save(core::StateWriter& w) const {
+  w.Tag("FLTS", "");
+  w.PutVector(phase_);
+  w.Put<std::uint64_t>(log_.size());
+  for (const FaultEvent& e : log_) {
+    w.Put(e.time.ns);
+    w.Put(static_cast<std::uint8_t>(e.kind));
+    w.Put<std::uint8_t>(e.started ? 1 : 0);
+  }
+}
+
+void FaultSchedule::Load(core::StateReader& r, std::string_view who) {
+  if (!r.Expect("FLTS", "")) return;
+  r.GetSpan(std::span<std::uint8_t>(phase_), fmt::format("{}: fault phases", who));
+  for (std::uint8_t p : phase_)
+    if (p > 2) return r.Fail(fmt::format("{}: fault phase {} (expected 0, 1 or 2)", who, p));
+  // Each fault starts and ends at most once.
+  const auto n = r.Get<std::uint64_t>();
+  if (n > 2 * faults_.size())
+    return r.Fail(fmt::format("{}: {} fault log entries where its {} faults give at most {}", who, n,
+                              faults_.size(), 2 * faults_.size()));
+  log_.clear();
+  for (std::uint64_t i = 0; i < n && r.ok(); ++i) {
+    FaultEvent e;
+    e.time.ns = r.Get<std::int64_t>();
+    const auto kind = r.Get<std::uint8_t>();
+    const auto started = r.Get<std::uint8_t>();
+    if (kind > static_cast<std::uint8_t>(FaultKind::kWheelFriction) || started > 1)
+      return r.Fail(fmt::format("{}: fault log entry {} is not a fault event", who, i));
+    e.kind = static_cast<FaultKind>(kind);
+    e.started = started != 0;
+    log_.push_back(e);
+  }
+}
+
 }  // namespace fast::devices

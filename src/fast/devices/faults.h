@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/core/time.h"
 #include "fast/math/spatial.h"
@@ -67,6 +68,13 @@ class FaultSchedule {
   FaultEffects Evaluate(core::SimTime t);
   const std::vector<FaultEvent>& log() const { return log_; }
   bool empty() const { return faults_.empty(); }
+
+  // Checkpoints: the phase of every scheduled fault and the log (the faults themselves are
+  // parameters, scheduled again on the rebuilt device). Load reads into a schedule given the same
+  // faults; `who` names the device in its errors ("device 'g1'"). No allocation in Load either: the
+  // log keeps the capacity reserved by Add.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r, std::string_view who);
 
  private:
   std::vector<Fault> faults_;

@@ -59,6 +59,22 @@ Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, 
   return y;
 }
 
+void SaveTriadState(core::StateWriter& w, const TriadState& s) {
+  PutVec3(w, s.gm_bias);
+  PutVec3(w, s.rw_bias);
+  w.Put<std::uint8_t>(s.started ? 1 : 0);
+}
+
+void LoadTriadState(core::StateReader& r, TriadState& s) {
+  s.gm_bias = GetVec3(r);
+  s.rw_bias = GetVec3(r);
+  s.started = r.Get<std::uint8_t>() != 0;
+}
+
+// The samples go to checkpoints as their bytes: no padding in them.
+static_assert(sizeof(GyroSample) == 5 * 8 && sizeof(AccelerometerSample) == 5 * 8 &&
+              sizeof(ImuSample) == 8 * 8);
+
 // ---- Gyro ----
 
 TriadErrors GyroErrors(const GyroParams& p) {
@@ -111,6 +127,16 @@ bool Gyro::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   sample_.time = core::kTick * tick;
   for (int i = 0; i < 3; ++i) sample_.rate_rad_s[i] = y[i];
   return true;
+}
+
+void Gyro::SaveState(core::StateWriter& w) const {
+  SaveTriadState(w, state_);
+  w.Put(sample_);
+}
+
+void Gyro::LoadState(core::StateReader& r) {
+  LoadTriadState(r, state_);
+  r.Get(sample_);
 }
 
 // ---- Accelerometer ----
@@ -173,6 +199,16 @@ bool Accelerometer::Sample(const integrate::MultibodySystem& sys, std::int64_t t
   return true;
 }
 
+void Accelerometer::SaveState(core::StateWriter& w) const {
+  SaveTriadState(w, state_);
+  w.Put(sample_);
+}
+
+void Accelerometer::LoadState(core::StateReader& r) {
+  LoadTriadState(r, state_);
+  r.Get(sample_);
+}
+
 // ---- IMU ----
 
 core::Result<std::shared_ptr<Imu>> Imu::Create(const dynamics::Model& m, const ImuParams& p) {
@@ -219,6 +255,20 @@ bool Imu::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
     sample_.specific_force_m_s2[i] = a[i];
   }
   return true;
+}
+
+void Imu::SaveState(core::StateWriter& w) const {
+  accel_faults_.Save(w);
+  SaveTriadState(w, state_.gyro);
+  SaveTriadState(w, state_.accelerometer);
+  w.Put(sample_);
+}
+
+void Imu::LoadState(core::StateReader& r) {
+  accel_faults_.Load(r, who());
+  LoadTriadState(r, state_.gyro);
+  LoadTriadState(r, state_.accelerometer);
+  r.Get(sample_);
 }
 
 }  // namespace fast::devices

@@ -39,6 +39,10 @@ struct TriadState {
   bool started = false;  // gm_bias drawn from its stationary distribution
 };
 
+// Checkpoints of a triad's state.
+void SaveTriadState(core::StateWriter& w, const TriadState& s);
+void LoadTriadState(core::StateReader& r, TriadState& s);
+
 // One reading; draws normals from blocks [block0, block0 + 7) of sample `tick` (the same draws
 // whatever the faults, so a fault changes nothing but its own effect).
 Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, std::int64_t tick, double T,
@@ -83,6 +87,9 @@ class Gyro final : public Device {
 
  private:
   Gyro(const GyroParams& p, int node);
+  std::string_view state_code() const override { return "GYRO"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   TriadErrors errors_;
   RandomStream rng_;
   TriadState state_;
@@ -130,6 +137,9 @@ class Accelerometer final : public Device {
 
  private:
   Accelerometer(const AccelerometerParams& p, int node);
+  std::string_view state_code() const override { return "ACCL"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   TriadErrors errors_;
   RandomStream rng_;
   TriadState state_;
@@ -171,6 +181,9 @@ class Imu final : public Device {
 
  private:
   Imu(const ImuParams& p, int node);
+  std::string_view state_code() const override { return "IMU"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   TriadErrors gyro_, accel_;
   FaultSchedule accel_faults_;  // faults_ holds the gyro triad's and the dropouts
   RandomStream rng_;

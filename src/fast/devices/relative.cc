@@ -39,6 +39,16 @@ bool InProcessSource::Query(std::uint32_t spacecraft, int node, core::SimTime t,
   return true;
 }
 
+void InProcessSource::Save(core::StateWriter& w) const {
+  w.Tag("INPS", "");
+  w.Put(queries_);
+}
+
+void InProcessSource::Load(core::StateReader& r) {
+  if (!r.Expect("INPS", "")) return;
+  r.Get(queries_);
+}
+
 namespace {
 core::Result<int> ResolveTarget(const char* kind, const std::string& name, RelativeStateSource* source,
                                 std::uint32_t spacecraft, const std::string& node) {
@@ -162,6 +172,25 @@ bool OpticalMetrology::Sample(const integrate::MultibodySystem& sys, std::int64_
   sample_.path_m = fx.stuck ? fx.stuck_value[0]
                             : d + 1e-9 * (p_.bias_nm + fx.noise_factor * p_.noise_nm * w) + fx.bias_step[0];
   return true;
+}
+
+static_assert(sizeof(RelativeSensorSample) == 9 * 8 && sizeof(OpticalMetrologySample) == 3 * 8,
+              "samples go to checkpoints as their bytes: no padding");
+
+void RelativeSensor::SaveState(core::StateWriter& w) const {
+  w.Put(sample_);
+}
+
+void RelativeSensor::LoadState(core::StateReader& r) {
+  r.Get(sample_);
+}
+
+void OpticalMetrology::SaveState(core::StateWriter& w) const {
+  w.Put(sample_);
+}
+
+void OpticalMetrology::LoadState(core::StateReader& r) {
+  r.Get(sample_);
 }
 
 }  // namespace fast::devices

@@ -36,6 +36,9 @@ class InProcessSource final : public RelativeStateSource {
   core::Result<int> ResolveNode(std::uint32_t spacecraft, const std::string& node) const override;
   bool Query(std::uint32_t spacecraft, int node, core::SimTime t, RemoteNodeState* out) override;
   long queries() const { return queries_; }
+  // Checkpoints: the query count (the systems are the spacecraft's own).
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
  private:
   const integrate::MultibodySystem* Find(std::uint32_t spacecraft) const;
@@ -83,6 +86,9 @@ class RelativeSensor final : public Device {
 
  private:
   RelativeSensor(const RelativeSensorParams& p, int node, int target_node, RelativeStateSource* source);
+  std::string_view state_code() const override { return "RELS"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   RelativeSensorParams p_;
   int target_node_;
   double cos_fov_;
@@ -122,6 +128,9 @@ class OpticalMetrology final : public Device {
 
  private:
   OpticalMetrology(const OpticalMetrologyParams& p, int node, int target_node, RelativeStateSource* source);
+  std::string_view state_code() const override { return "OPTM"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   OpticalMetrologyParams p_;
   int target_node_;
   RelativeStateSource* source_;

@@ -60,4 +60,14 @@ bool StarTracker::Sample(const integrate::MultibodySystem& sys, std::int64_t tic
   return true;
 }
 
+static_assert(sizeof(StarTrackerSample) == 6 * 8, "samples go to checkpoints as their bytes: no padding");
+
+void StarTracker::SaveState(core::StateWriter& w) const {
+  w.Put(sample_);
+}
+
+void StarTracker::LoadState(core::StateReader& r) {
+  r.Get(sample_);
+}
+
 }  // namespace fast::devices

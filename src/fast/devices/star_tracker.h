@@ -44,6 +44,9 @@ class StarTracker final : public Device {
 
  private:
   StarTracker(const StarTrackerParams& p, int node);
+  std::string_view state_code() const override { return "STRK"; }
+  void SaveState(core::StateWriter& w) const override;
+  void LoadState(core::StateReader& r) override;
   StarTrackerParams p_;
   Vec3 sigma_rad_, bias_rad_;
   RandomStream rng_;
