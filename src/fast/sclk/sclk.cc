@@ -123,4 +123,30 @@ double PpsDiscipline::offset_estimate_s() const {
   return (anchor_sclk_ - anchor_true_).seconds();
 }
 
+void PpsDiscipline::Save(core::StateWriter& w) const {
+  w.Tag("PPSD", "");
+  w.Put(anchor_true_);
+  w.Put(anchor_sclk_);
+  w.Put(num_);
+  w.Put(den_);
+  w.Put(last_latch_);
+  w.Put(last_pulse_);
+  w.Put(pulses_);
+  w.Put(steps_detected_);
+}
+
+void PpsDiscipline::Load(core::StateReader& r) {
+  if (!r.Expect("PPSD", "")) return;
+  r.Get(anchor_true_);
+  r.Get(anchor_sclk_);
+  r.Get(num_);
+  r.Get(den_);
+  r.Get(last_latch_);
+  r.Get(last_pulse_);
+  r.Get(pulses_);
+  r.Get(steps_detected_);
+  if (r.ok() && !(num_ > 0 && den_ > 0))
+    r.Fail(fmt::format("pps discipline: rate {} / {} is not a positive fraction", num_, den_));
+}
+
 }  // namespace fast::sclk

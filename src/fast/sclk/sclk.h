@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/core/time.h"
 #include "fast/devices/random.h"
@@ -25,6 +26,9 @@
 namespace fast::sclk {
 
 using core::SimTime;
+
+// An Sclk is immutable once created (its jitter is addressed by tick in a counter-based stream), so
+// it has no checkpoint state; PpsDiscipline has.
 
 // A dialled-in clock jump (a fault): from true time `at` the register reads `delta` more.
 struct ClockStep {
@@ -100,6 +104,12 @@ class PpsDiscipline {
   double offset_estimate_s() const;
   std::int64_t pulses() const { return pulses_; }
   std::int64_t steps_detected() const { return steps_detected_; }
+
+  // Checkpoints: anchors, rate, last latch and pulse, counters (the period and threshold are
+  // parameters). Load reads into a discipline made with the same parameters; a rate that is not a
+  // positive fraction fails the reader.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
  private:
   SimTime period_{core::SimTime::Seconds(1)};

@@ -1,5 +1,6 @@
 #include "fast/sclk/sclk.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -151,6 +152,64 @@ TEST(PpsDiscipline, AClockStepReanchorsWithoutCorruptingTheRate) {
   // The offset estimate at the last pulse is the true SCLK offset there.
   EXPECT_NEAR(d.offset_estimate_s(), (c.Fine(SimTime::Seconds(200)) - SimTime::Seconds(200)).seconds(),
               1e-12);
+}
+
+// A discipline saved after pulse 5 and loaded into a new one maps every SCLK reading after pulses
+// 6..12 as the uninterrupted one (a drifting, jittered clock with a step at 8.5 s), and ends with
+// the same state.
+TEST(PpsDiscipline, AResumedDisciplineContinuesBitForBit) {
+  const Sclk c = Make(80, SimTime::Milliseconds(5), SimTime::Nanoseconds(900),
+                      {{SimTime::Seconds(3) + SimTime::Milliseconds(500), SimTime::Milliseconds(2)},
+                       {SimTime::Seconds(8) + SimTime::Milliseconds(500), SimTime::Milliseconds(-3)}});
+  PpsDiscipline a(SimTime::Seconds(1)), b(SimTime::Seconds(1));
+  a.Start(c.Register(0));
+  for (std::int64_t m = 1; m <= 5; ++m) a.OnPulse(m, c.Fine(SimTime::Seconds(m)));
+  ASSERT_EQ(a.steps_detected(), 1);  // the step at 3.5 s is behind the checkpoint
+  core::StateWriter w;
+  a.Save(w);
+  core::StateReader r(w.bytes());
+  b.Load(r);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r.remaining(), 0u);
+  for (std::int64_t m = 6; m <= 12; ++m) {
+    for (PpsDiscipline* d : {&a, &b}) d->OnPulse(m, c.Fine(SimTime::Seconds(m)));
+    for (std::int64_t n = 0; n < 1000; n += 7) {
+      const SimTime sclk = c.Register(c.TickAt(SimTime::Seconds(m)) + n);
+      EXPECT_EQ(a.IntegratorTime(sclk), b.IntegratorTime(sclk)) << "pulse " << m << ", tick +" << n;
+    }
+    EXPECT_EQ(a.rate_estimate(), b.rate_estimate());
+    EXPECT_EQ(a.offset_estimate_s(), b.offset_estimate_s());
+  }
+  EXPECT_EQ(a.pulses(), 12);
+  EXPECT_EQ(b.pulses(), 12);
+  EXPECT_EQ(b.steps_detected(), 2);
+  core::StateWriter wa, wb;
+  a.Save(wa);
+  b.Save(wb);
+  EXPECT_EQ(wa.bytes(), wb.bytes());
+}
+
+TEST(PpsDiscipline, CorruptCheckpointsFailWithTheirMessage) {
+  PpsDiscipline a(SimTime::Seconds(1));
+  a.Start(SimTime::Milliseconds(5));
+  a.OnPulse(1, SimTime::Milliseconds(1005) + SimTime::Microseconds(80));
+  core::StateWriter w;
+  a.Save(w);
+  {
+    PpsDiscipline b(SimTime::Seconds(1));
+    core::StateReader r(std::span<const std::uint8_t>(w.bytes().data(), w.size() - 1));
+    b.Load(r);
+    EXPECT_EQ(r.error(), fmt::format("truncated: 8 bytes needed at byte {}, 7 left", w.size() - 8));
+  }
+  {
+    // The rate's denominator (after the tag, 12 bytes, and three 8-byte values) zeroed.
+    auto bytes = w.bytes();
+    std::fill(bytes.begin() + 12 + 24, bytes.begin() + 12 + 32, std::uint8_t{0});
+    PpsDiscipline b(SimTime::Seconds(1));
+    core::StateReader r(bytes);
+    b.Load(r);
+    EXPECT_EQ(r.error(), "pps discipline: rate 1000000000 / 0 is not a positive fraction");
+  }
 }
 
 }  // namespace
