@@ -1,8 +1,10 @@
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -572,6 +574,141 @@ TEST(IscNetwork, BadParametersAreRefusedNamingTheKey) {
   p.delay_bursts = {{SimTime::Seconds(1), SimTime::Seconds(2), SimTime{5}},
                     {SimTime::Seconds(2), SimTime::Seconds(1), SimTime{5}}};
   EXPECT_EQ(err(p), "isc link 0 -> 1: delay_bursts[1] ends before it starts (1000000000 ns < 2000000000 ns)");
+}
+
+// ---- checkpoints ----
+
+struct Moving final : PositionSource {
+  bool Position(std::uint32_t id, SimTime t, Eigen::Vector3d* p) override {
+    *p = Eigen::Vector3d(4e5 * id + 3e3 * t.seconds(), -1e5 * id, 2e4);
+    return id != 2 || t < SimTime::Seconds(4);  // spacecraft 2's position is lost at 4 s
+  }
+};
+
+// Three spacecraft: 0 -> 1 busy (loss, bursts, rate limit, dropout, delay burst, light time, late),
+// 1 -> 0 FIFO with jitter wider than the delay and a rate limit below the traffic, 0 -> 2
+// reordering with light time; no links 1 -> 2, 2 -> 0, 2 -> 1.
+void AddLinks(Network& n, double rate_0_1 = 300) {
+  LinkParams p = Busy();
+  p.max_rate_hz = rate_0_1;
+  p.dropouts = {{SimTime::FromSeconds(2.0), SimTime::FromSeconds(2.3)}};
+  p.delay_bursts = {{SimTime::FromSeconds(2.4), SimTime::FromSeconds(2.6), SimTime::Milliseconds(50)}};
+  p.late_after = SimTime::Milliseconds(12);
+  p.light_time = true;
+  p.max_bytes = 200;
+  ASSERT_TRUE(n.Add(0, 1, p).ok());
+  p = {};
+  p.delay = SimTime::Milliseconds(2);
+  p.jitter_shape = JitterShape::kUniform;
+  p.jitter = SimTime::Milliseconds(5);
+  p.max_rate_hz = 400;
+  ASSERT_TRUE(n.Add(1, 0, p).ok());
+  p = Busy();
+  p.allow_reorder = true;
+  p.light_time = true;
+  p.min_range_m = 1e5;
+  ASSERT_TRUE(n.Add(0, 2, p).ok());
+}
+
+// Every sender sends to every other every millisecond in [from, to) ms (sizes vary past 0 -> 1's
+// limit); sequence numbers are per sender.
+void Traffic(Network& n, std::int64_t from, std::int64_t to, std::vector<Decision>& out) {
+  for (std::int64_t k = from; k < to; ++k)
+    for (std::uint32_t s = 0; s < 3; ++s)
+      for (std::uint32_t d = 0; d < 3; ++d)
+        if (s != d)
+          out.push_back(n.Route(s, d, static_cast<std::uint64_t>(k * 3 + d), core::kTick * k,
+                                static_cast<std::size_t>(40 + (k * 7 + d) % 200)));
+}
+
+bool Identical(const std::vector<Decision>& a, const std::vector<Decision>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Decision &x = a[i], &y = b[i];
+    if (x.fate != y.fate || x.deliver != y.deliver || x.light_time != y.light_time || x.burst != y.burst ||
+        x.jitter != y.jitter || x.held != y.held || x.bad != y.bad || x.late != y.late)
+      return false;
+  }
+  return true;
+}
+
+// A network saved at 2.5 s (inside a burst window's aftermath, rate limiters full) and loaded into
+// a new one gives every later message the same fate and delivery time, and the same totals.
+TEST(IscCheckpoint, AResumedNetworkRoutesBitForBit) {
+  Moving pos;
+  Network a(3, 77), b(3, 77);
+  AddLinks(a);
+  AddLinks(b);
+  a.set_positions(&pos);
+  b.set_positions(&pos);
+  std::vector<Decision> before, da, db;
+  Traffic(a, 0, 2500, before);
+  ASSERT_GT(a.Find(0, 1)->stats().dropped_rate, 0);
+  ASSERT_GT(a.Find(1, 0)->stats().held, 0);
+  core::StateWriter w;
+  a.Save(w);
+  core::StateReader r(w.bytes());
+  b.Load(r);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r.remaining(), 0u);
+  Traffic(a, 2500, 5000, da);
+  Traffic(b, 2500, 5000, db);
+  EXPECT_TRUE(Identical(da, db));
+  for (auto [from, to] : {std::pair{0u, 1u}, std::pair{1u, 0u}, std::pair{0u, 2u}}) {
+    const LinkStats &x = a.Find(from, to)->stats(), &y = b.Find(from, to)->stats();
+    EXPECT_EQ(0, std::memcmp(&x, &y, sizeof x)) << from << " -> " << to;
+  }
+  EXPECT_EQ(b.unlinked(), 3 * 5000);  // 1 -> 2, 2 -> 0 and 2 -> 1 have no link
+  EXPECT_GT(b.Find(0, 2)->stats().light_time_unknown, 0);
+  core::StateWriter wa, wb;
+  a.Save(wa);
+  b.Save(wb);
+  EXPECT_EQ(wa.bytes(), wb.bytes());
+}
+
+TEST(IscCheckpoint, CorruptCheckpointsFailWithTheirMessage) {
+  Network a(3, 77);
+  AddLinks(a);
+  std::vector<Decision> d;
+  Traffic(a, 0, 100, d);
+  core::StateWriter w;
+  a.Save(w);
+  {
+    Network b(3, 77);
+    AddLinks(b);
+    core::StateReader r(std::span<const std::uint8_t>(w.bytes().data(), w.size() - 1));
+    b.Load(r);
+    EXPECT_EQ(r.error(), fmt::format("truncated: {} bytes needed at byte {}, {} left", sizeof(LinkStats),
+                                     w.size() - sizeof(LinkStats), sizeof(LinkStats) - 1));
+  }
+  {
+    Network b(3, 77);  // no 0 -> 2
+    LinkParams p;
+    ASSERT_TRUE(b.Add(0, 1, p).ok());
+    ASSERT_TRUE(b.Add(1, 0, p).ok());
+    core::StateReader r(w.bytes());
+    b.Load(r);
+    EXPECT_EQ(r.error(), "isc network: 3 links in the checkpoint where the formation has 2");
+  }
+  {
+    Network b(3, 77);
+    AddLinks(b, 200);
+    core::StateReader r(w.bytes());
+    b.Load(r);
+    EXPECT_EQ(r.error(), "isc link 0->1: rate limiter: 300 elements where the model has 200");
+  }
+  {
+    // The links added in another order: the first link's tag (after the network's tag, 12 bytes,
+    // the link count and the unlinked count) names another pair.
+    Network b(3, 77);
+    LinkParams p;
+    ASSERT_TRUE(b.Add(1, 0, p).ok());
+    ASSERT_TRUE(b.Add(0, 1, p).ok());
+    ASSERT_TRUE(b.Add(0, 2, p).ok());
+    core::StateReader r(w.bytes());
+    b.Load(r);
+    EXPECT_EQ(r.error(), "at byte 28: found part 'LINK' 0->1, expected 'LINK' 1->0");
+  }
 }
 
 }  // namespace

@@ -144,6 +144,38 @@ void Link::set_state(const LinkState& s) {
   s_ = s;
 }
 
+static_assert(sizeof(LinkStats) == 14 * 8, "link stats go to checkpoints as their bytes: no padding");
+
+void Link::Save(core::StateWriter& w) const {
+  w.Tag("LINK", fmt::format("{}->{}", key_.from, key_.to));
+  w.Put<std::uint8_t>(s_.bad ? 1 : 0);
+  w.Put<std::uint8_t>(s_.any ? 1 : 0);
+  w.Put(s_.last_seq);
+  w.Put(s_.last_deliver);
+  w.PutVector(s_.recent);
+  w.Put<std::uint64_t>(s_.recent_next);
+  w.Put<std::uint64_t>(s_.recent_count);
+  w.Put(s_.stats);
+}
+
+void Link::Load(core::StateReader& r) {
+  const std::string name = fmt::format("{}->{}", key_.from, key_.to);
+  if (!r.Expect("LINK", name)) return;
+  s_.bad = r.Get<std::uint8_t>() != 0;
+  s_.any = r.Get<std::uint8_t>() != 0;
+  r.Get(s_.last_seq);
+  r.Get(s_.last_deliver);
+  r.GetSpan(std::span<SimTime>(s_.recent), fmt::format("isc link {}: rate limiter", name));
+  const auto next = r.Get<std::uint64_t>(), count = r.Get<std::uint64_t>();
+  r.Get(s_.stats);
+  if (!r.ok()) return;
+  if (count > s_.recent.size() || (s_.recent.empty() ? next != 0 : next >= s_.recent.size()))
+    return r.Fail(fmt::format("isc link {}: rate limiter at {} of {} in a ring of {}", name, next, count,
+                              s_.recent.size()));
+  s_.recent_next = static_cast<std::size_t>(next);
+  s_.recent_count = static_cast<std::size_t>(count);
+}
+
 SimTime Link::MinDelay() const {
   SimTime d{p_.delay.ns - lower_ns_};
   if (p_.light_time)
@@ -315,6 +347,26 @@ LinkStats Network::Total() const {
   LinkStats t;
   for (const Link& l : links_) t.Add(l.stats());
   return t;
+}
+
+void Network::Save(core::StateWriter& w) const {
+  w.Tag("ISCN", "");
+  w.Put<std::uint64_t>(links_.size());
+  w.Put(unlinked_);
+  for (const Link& l : links_) l.Save(w);
+}
+
+void Network::Load(core::StateReader& r) {
+  if (!r.Expect("ISCN", "")) return;
+  const auto n = r.Get<std::uint64_t>();
+  r.Get(unlinked_);
+  if (r.ok() && n != links_.size())
+    return r.Fail(
+        fmt::format("isc network: {} links in the checkpoint where the formation has {}", n, links_.size()));
+  for (Link& l : links_) {
+    if (!r.ok()) return;
+    l.Load(r);
+  }
 }
 
 }  // namespace fast::isc

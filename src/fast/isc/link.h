@@ -36,6 +36,7 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/core/time.h"
 
@@ -179,6 +180,10 @@ class Link {
   const LinkStats& stats() const { return s_.stats; }
   const LinkState& state() const { return s_; }
   void set_state(const LinkState& s);
+  // Checkpoints: the LinkState, tagged with the link's ends ("0->1"). Load reads into a link made
+  // with the same parameters (the rate limiter's ring has the size they give it).
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
   // The stream: uniform [0, 1) pair and standard-normal pair of block `block` of message `seq`.
   std::array<double, 2> Uniforms(std::uint64_t seq, std::uint32_t block) const;
@@ -223,6 +228,11 @@ class Network {
   std::int64_t unlinked() const { return unlinked_; }
   // Sum over every link.
   LinkStats Total() const;
+  // Checkpoints: every link's state in the order they were added, and the unlinked count. Load reads
+  // into a network with the same links; another number of links fails the reader, and so does
+  // another pair (each link's tag names it).
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
  private:
   std::uint32_t n_;
