@@ -70,13 +70,15 @@ endif()
 # restore, block images and a program resumed from one (cds_test); the same across the host and
 # the PowerPC builds (cds_ppc_test, label ppc). tests/support holds their driver.
 fast_test(cds_test SOURCES cds_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig fsw_cds_probe fsw_app_rate_damping
-          LABELS rmem)
+                                         fsw_app_fct_formation fsw_app_tpf_formation LABELS rmem)
 if(TARGET cds_test)
   target_include_directories(cds_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(cds_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               FSW_CDS_PROBE="$<TARGET_FILE:cds_probe>"
-                                              FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
-  add_dependencies(cds_test cds_probe rate_damping)
+                                              FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>"
+                                              FSW_FCT_FORMATION="$<TARGET_FILE:fct_formation>"
+                                              FSW_TPF_FORMATION="$<TARGET_FILE:tpf_formation>")
+  add_dependencies(cds_test cds_probe rate_damping fct_formation tpf_formation)
 endif()
 fast_test(cds_ppc_test SOURCES cds_ppc_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig fsw_cds_probe LABELS "ppc;rmem")
 if(TARGET cds_ppc_test)

@@ -2,9 +2,9 @@
 // fsw_cds_register / fsw_ack / fsw_cds_restore, and the simulator's SaveImage / LoadImage.
 //   - the cds key read and checked (exact messages), in the layout hash and the generated header;
 //   - the stored form is big-endian with a fixed layout, whatever the struct's;
-//   - a program (fsw/tests/cds_probe.c, and rate_damping) stopped after N cycles and resumed by a
-//     fresh instance on a fresh block loaded from the image gives, over N + M cycles, the outputs of
-//     one uninterrupted run bit for bit, as a thread and as a process;
+//   - a program (fsw/tests/cds_probe.c, rate_damping, fct_formation, tpf_formation) stopped after
+//     N cycles and resumed by a fresh instance on a fresh block loaded from the image gives, over
+//     N + M cycles, the outputs of one uninterrupted run bit for bit, as a thread and as a process;
 //   - a state of another description, of another size or taken mid-write is refused.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -19,9 +19,11 @@
 #include "cds_driver.h"
 #include "fast/rmem/interface_file.h"
 #include "fast/rmem/memory.h"
+#include "fct_formation.h"
 #include "fsw_app.h"
 #include "fsw_hal.h"
 #include "test_rig_rmem.h"
+#include "tpf_formation.h"
 
 extern "C" int cds_probe_main(int argc, char** argv);
 
@@ -435,6 +437,83 @@ TEST(CdsRoundTrip, AProgramOfAnotherDescriptionRefusesTheState) {
   ASSERT_TRUE(d.fsw()->Wait(10'000'000'000));
   EXPECT_EQ(d.fsw()->exit_code(), 1) << "it leaves with the message rather than run on a wrong state";
   EXPECT_EQ(d.mem().acknowledged(), 5u) << "nothing handled";
+}
+
+// The formation programs on synthetic sensors (every sensor block sampled every cycle), their
+// command and telemetry blocks and ISC messages compared: every piece of state that survives a
+// cycle must be in the registered struct for these to agree.
+FswLaunch Formation(const char* program, FswMode mode, std::vector<std::string> args) {
+  FswLaunch l;
+  l.name = program;
+  l.mode = mode;
+  l.entry = std::string(program) == "fct_formation" ? &fct_formation_main : &tpf_formation_main;
+  l.program = std::string(program) == "fct_formation" ? FSW_FCT_FORMATION : FSW_TPF_FORMATION;
+  l.args = std::move(args);
+  return l;
+}
+
+const std::vector<std::string> kFctLeader = {
+    "--interface", "fct_robot", "--id",   "0",         "--count",      "3",           "--rti-hz",
+    "20",          "--leader",  "0",      "--centre",  "0,0,0",        "--slot",      "0:0.4,0,0",
+    "--slot",      "1:-0.2,0.35,0",       "--slot",    "2:-0.2,-0.35,0", "--manoeuvre", "rotate:3:4:30"};
+const std::vector<std::string> kTpfCollector = {
+    "--interface", "tpf",  "--id",     "1",     "--count", "2",         "--rti-hz", "10",
+    "--leader",    "0",    "--centre", "0,0,0", "--slot",  "0:0,0,0",   "--slot",   "1:20,0,0",
+    "--manoeuvre", "rotate:5:10:20"};
+
+// Cycles [n, n + m) of a program started afresh at cycle n (no image).
+std::vector<CycleOutput> ColdFrom(const FswLaunch& launch, const Layout& l, int n, int m, int tick_ms,
+                                  const std::string& tag) {
+  Driver d(tag, l);
+  std::vector<CycleOutput> out;
+  d.StartFsw(launch);
+  d.Run(n, n + m, &out, tick_ms);
+  EXPECT_EQ(d.StopFsw(), 0);
+  return out;
+}
+
+TEST(CdsRoundTrip, FctFormationResumedContinuesBitForBit) {
+  const Layout& l = cds_driver::Interface("fct_robot");
+  constexpr int n = 150, m = 150;  // 50 ms apart: 7.5 s, then 7.5 s (pings, the manoeuvre)
+  const auto whole = cds_driver::Uninterrupted(Formation("fct_formation", FswMode::kThread, kFctLeader), n + m,
+                                               "fw", l, 50);
+  std::vector<std::uint8_t> img;
+  const auto resumed = cds_driver::Resumed(Formation("fct_formation", FswMode::kThread, kFctLeader),
+                                           Formation("fct_formation", FswMode::kProcess, kFctLeader), n, m, "fr",
+                                           &img, l, 50);
+  ASSERT_EQ(whole.size(), resumed.size());
+  std::size_t messages = 0;
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    EXPECT_EQ(whole[i], resumed[i]) << "cycle " << i;
+    messages += whole[i].messages.size();
+  }
+  EXPECT_GT(messages, 10u) << "the leader pings its followers";
+  EXPECT_EQ(ReflectiveMemory::CdsOf(l, img).bytes, 9264u);
+  EXPECT_NE(ColdFrom(Formation("fct_formation", FswMode::kThread, kFctLeader), l, n, m, 50, "fc"),
+            std::vector<CycleOutput>(whole.begin() + n, whole.end()))
+      << "a program started afresh at cycle n does not continue the same";
+}
+
+TEST(CdsRoundTrip, TpfFormationResumedContinuesBitForBit) {
+  const Layout& l = cds_driver::Interface("tpf");
+  constexpr int n = 120, m = 120;  // 100 ms apart
+  const auto whole = cds_driver::Uninterrupted(Formation("tpf_formation", FswMode::kThread, kTpfCollector), n + m,
+                                               "gw", l, 100);
+  std::vector<std::uint8_t> img;
+  const auto resumed = cds_driver::Resumed(Formation("tpf_formation", FswMode::kProcess, kTpfCollector),
+                                           Formation("tpf_formation", FswMode::kThread, kTpfCollector), n, m, "gr",
+                                           &img, l, 100);
+  ASSERT_EQ(whole.size(), resumed.size());
+  std::size_t messages = 0;
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    EXPECT_EQ(whole[i], resumed[i]) << "cycle " << i;
+    messages += whole[i].messages.size();
+  }
+  EXPECT_GT(messages, 10u) << "the collector pings its leader";
+  EXPECT_EQ(ReflectiveMemory::CdsOf(l, img).bytes, 3232u);
+  EXPECT_NE(ColdFrom(Formation("tpf_formation", FswMode::kThread, kTpfCollector), l, n, m, 100, "gc"),
+            std::vector<CycleOutput>(whole.begin() + n, whole.end()))
+      << "a program started afresh at cycle n does not continue the same";
 }
 
 }  // namespace
