@@ -3,7 +3,8 @@
 //   - the same cycles give the same CDS bytes from both: the stored form is the interface's byte
 //     order, not the processor's, and its layout the description's, not the compiler's;
 //   - a host image resumed by the PowerPC program, and a PowerPC image by the host program, give
-//     the outputs of one uninterrupted host run bit for bit.
+//     the outputs of one uninterrupted host run bit for bit: the probe, fct_formation and
+//     tpf_formation (fsw-ppc).
 // Label ppc. Skipped only when this build has no PowerPC flight software (no cross compiler) or
 // there is no qemu-ppc.
 #include <fmt/format.h>
@@ -16,6 +17,9 @@
 
 #include "cds_driver.h"
 #include "fast/rmem/memory.h"
+
+#include "fct_formation.h"
+#include "tpf_formation.h"
 
 extern "C" int cds_probe_main(int argc, char** argv);
 
@@ -98,6 +102,56 @@ TEST(CdsPowerPc, AHostImageResumesOnPowerPcAndBack) {
     EXPECT_EQ(whole[i], to_ppc[i]) << "host then PowerPC, cycle " << i;
     EXPECT_EQ(whole[i], to_host[i]) << "PowerPC then host, cycle " << i;
   }
+}
+
+// A formation program natively (a thread) or from fsw-ppc under qemu-ppc.
+FswLaunch Formation(const std::string& program, bool ppc, const std::vector<std::string>& args) {
+  FswLaunch l;
+  l.name = program;
+  l.args = args;
+  if (ppc) {
+    l.mode = FswMode::kProcess;
+    l.program = kQemu;
+    l.args.insert(l.args.begin(), {"-cpu", "750", kPpcDir + "/fsw-ppc", program});
+  } else {
+    l.mode = FswMode::kThread;
+    l.entry = program == "fct_formation" ? &fct_formation_main : &tpf_formation_main;
+  }
+  return l;
+}
+
+void FormationAcrossProcessors(const std::string& program, const std::string& iface,
+                               const std::vector<std::string>& args, int n, int m, int tick_ms) {
+  const Layout& l = cds_driver::Interface(iface);
+  const auto whole = cds_driver::Uninterrupted(Formation(program, false, args), n + m, program + "w", l, tick_ms);
+  const auto to_ppc = cds_driver::Resumed(Formation(program, false, args), Formation(program, true, args), n, m,
+                                          program + "p", nullptr, l, tick_ms);
+  const auto to_host = cds_driver::Resumed(Formation(program, true, args), Formation(program, false, args), n, m,
+                                           program + "h", nullptr, l, tick_ms);
+  ASSERT_EQ(whole.size(), to_ppc.size());
+  ASSERT_EQ(whole.size(), to_host.size());
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    EXPECT_EQ(whole[i], to_ppc[i]) << program << ": host then PowerPC, cycle " << i;
+    EXPECT_EQ(whole[i], to_host[i]) << program << ": PowerPC then host, cycle " << i;
+  }
+}
+
+TEST(CdsPowerPc, FctFormationResumesAcrossProcessors) {
+  SKIP_WITHOUT_PPC();
+  FormationAcrossProcessors("fct_formation", "fct_robot",
+                            {"--interface", "fct_robot", "--id", "0", "--count", "3", "--rti-hz", "20", "--leader",
+                             "0", "--centre", "0,0,0", "--slot", "0:0.4,0,0", "--slot", "1:-0.2,0.35,0", "--slot",
+                             "2:-0.2,-0.35,0", "--manoeuvre", "rotate:3:4:30"},
+                            100, 100, 50);
+}
+
+TEST(CdsPowerPc, TpfFormationResumesAcrossProcessors) {
+  SKIP_WITHOUT_PPC();
+  FormationAcrossProcessors("tpf_formation", "tpf",
+                            {"--interface", "tpf", "--id", "1", "--count", "2", "--rti-hz", "10", "--leader", "0",
+                             "--centre", "0,0,0", "--slot", "0:0,0,0", "--slot", "1:20,0,0", "--manoeuvre",
+                             "rotate:5:10:20"},
+                            80, 80, 100);
 }
 
 }  // namespace
