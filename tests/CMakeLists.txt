@@ -6,4 +6,5 @@ add_subdirectory(scenarios)  # broken scenario files: fast run refuses each with
 add_subdirectory(fct)        # the FCT formation flight software and its scenarios
 add_subdirectory(formation5)  # the TPF-I five-spacecraft formation (scenarios/formation5.yaml) and its flight software
 add_subdirectory(ppc)        # flight software built for PowerPC, run under qemu-ppc (fsw: {arch: ppc})
+add_subdirectory(checkpoint)  # fast run --checkpoint-every / --resume: resumed runs end as uninterrupted ones
 add_subdirectory(browser)    # the viewer in headless Chromium, labels browser and slow

@@ -53,6 +53,8 @@ struct RunArgs {
   int threads = 0;
   bool fsw_processes = false;
   bool processes = false;
+  double checkpoint_every = 0;
+  std::string resume;
   // fast spacecraft
   std::string name, server = "127.0.0.1:7400", run, host_id, interfaces;
   double progress_lines = 0;  // > 0: machine-readable progress every this many simulated seconds
@@ -88,6 +90,7 @@ run::RunOptions Options(const RunArgs& a, const scenario::FormationSpec& spec) {
   o.fsw_process_host = SelfExe();
   o.interfaces_dir = a.interfaces;
   o.stop = &g_stop;
+  o.checkpoint_every_s = a.checkpoint_every;
   return o;
 }
 
@@ -139,12 +142,25 @@ void PrintSummary(const run::RunSummary& r, const std::filesystem::path& dir, co
 }
 
 int RunMain(const RunArgs& a) {
-  auto spec = Load(a.scenario);
-  if (!spec.ok()) {
-    std::fprintf(stderr, "%s\n", spec.error().message.c_str());
+  if (a.scenario.empty() && a.resume.empty()) {
+    std::fprintf(stderr, "fast run: a scenario file or --resume CHECKPOINT is needed\n");
     return 2;
   }
-  run::RunOptions o = Options(a, *spec);
+  core::Result<scenario::FormationSpec> spec = core::Error{""};
+  if (!a.scenario.empty()) {
+    spec = Load(a.scenario);
+    if (!spec.ok()) {
+      std::fprintf(stderr, "%s\n", spec.error().message.c_str());
+      return 2;
+    }
+  }
+  if (!a.resume.empty() && (a.processes || a.view)) {
+    std::fprintf(stderr,
+                 "fast run: --resume continues an embedded lockstep run (not --processes, not --view)\n");
+    return 2;
+  }
+  run::RunOptions o = Options(a, spec.ok() ? *spec : scenario::FormationSpec{});
+  if (!a.resume.empty() && a.out.empty()) o.out_dir.clear();  // the checkpoint's run directory
   // Flight-software processes (and, with --processes, spacecraft processes) die with this one.
   ::setenv(run::kSupervisorEnv, std::to_string(::getpid()).c_str(), 1);
   CatchStopSignals();
@@ -198,6 +214,9 @@ int RunMain(const RunArgs& a) {
     po.executable = SelfExe();
     po.scenario_file = std::filesystem::absolute(a.scenario).string();
     r = run::RunProcesses(*spec, o, po);
+  } else if (!a.resume.empty()) {
+    r = run::Resume(a.resume, o, spec.ok() ? &*spec : nullptr);
+    if (o.out_dir.empty()) o.out_dir = std::filesystem::path(a.resume).parent_path().parent_path();
   } else {
     r = run::Run(*spec, o);
   }
@@ -205,8 +224,13 @@ int RunMain(const RunArgs& a) {
   if (tty) std::printf("\n");
   if (!r.ok()) {
     if (live) live->Finish({}, "null");
-    std::fprintf(stderr, "fast run: %s\n", r.error().message.c_str());
-    return r.error().message == "interrupted" ? 130 : 1;
+    const std::string& m = r.error().message;
+    if (m.rfind(run::kRefusedCheckpoint, 0) == 0) {
+      std::fprintf(stderr, "fast run: %s\n", m.substr(run::kRefusedCheckpoint.size()).c_str());
+      return 2;
+    }
+    std::fprintf(stderr, "fast run: %s\n", m.c_str());
+    return m == "interrupted" ? 130 : 1;
   }
   PrintSummary(
       *r, o.out_dir,
@@ -353,8 +377,9 @@ int LaunchMain(const LaunchArgs& l) {
   return 0;
 }
 
-void AddScenarioOptions(CLI::App* cmd, RunArgs& a) {
-  cmd->add_option("scenario", a.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+void AddScenarioOptions(CLI::App* cmd, RunArgs& a, bool scenario_required = true) {
+  auto* scen = cmd->add_option("scenario", a.scenario, "Scenario file (YAML)")->check(CLI::ExistingFile);
+  if (scenario_required) scen->required();
   cmd->add_option("--out", a.out, "Run directory (default runs/<scenario name>)");
   cmd->add_option("--duration", a.duration, "Simulated seconds (default: the scenario's)")
       ->check(CLI::PositiveNumber);
@@ -371,7 +396,14 @@ void AddScenarioOptions(CLI::App* cmd, RunArgs& a) {
 void AddRunCommand(CLI::App& app) {
   auto a = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand("run", "Run a scenario and write its run directory");
-  AddScenarioOptions(cmd, *a);
+  AddScenarioOptions(cmd, *a, false);
+  cmd->add_option("--checkpoint-every", a->checkpoint_every,
+                  "Write a checkpoint into RUN_DIR/checkpoints/ every this many simulated seconds (lockstep)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--resume", a->resume,
+                  "Continue the run of a checkpoint (RUN_DIR/checkpoints/t...ms.ckpt) to its end; --out "
+                  "default: that run directory")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--mode", a->mode, "lockstep | realtime (default: the scenario's)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
   cmd->add_option(

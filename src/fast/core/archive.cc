@@ -14,6 +14,8 @@ void StateWriter::Tag(std::string_view code4, std::string_view name) {
 }
 
 void StateReader::GetBytes(void* p, std::size_t n) {
+  // memset and memcpy want a valid pointer even for 0 bytes: an empty vector's data() may be null.
+  if (n == 0) return;
   if (!ok_) {
     std::memset(p, 0, n);
     return;
@@ -23,7 +25,7 @@ void StateReader::GetBytes(void* p, std::size_t n) {
     Fail(fmt::format("truncated: {} bytes needed at byte {}, {} left", n, at_, remaining()));
     return;
   }
-  if (n > 0) std::memcpy(p, bytes_.data() + at_, n);
+  std::memcpy(p, bytes_.data() + at_, n);
   at_ += n;
 }
 

@@ -1,7 +1,6 @@
 #include "fast/run/fsw_hosting.h"
 
 #include <fmt/format.h>
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -127,12 +126,14 @@ core::Result<FswPpcTools> FindFswPpcTools(const FswHostOptions& o) {
   if (t.program.empty()) t.program = FAST_FSW_PPC_PROGRAM;
   if (t.program.empty() || ::access(t.program.c_str(), X_OK) != 0) {
     const char* why =
-        FAST_FSW_PPC_BUILT ? "build it: cmake --build BUILD_DIR"
-                           : "this build has no PowerPC flight software: install the cross compiler "
-                             "(scripts/setup: gcc-powerpc-linux-gnu, libc6-dev-powerpc-cross) and configure again";
-    return core::Error{fmt::format(
-        "flight software for arch ppc: no PowerPC flight-software binary{} ({}; or name one with FAST_FSW_PPC)",
-        t.program.empty() ? std::string() : " at " + t.program.string(), why)};
+        FAST_FSW_PPC_BUILT
+            ? "build it: cmake --build BUILD_DIR"
+            : "this build has no PowerPC flight software: install the cross compiler "
+              "(scripts/setup: gcc-powerpc-linux-gnu, libc6-dev-powerpc-cross) and configure again";
+    return core::Error{
+        fmt::format("flight software for arch ppc: no PowerPC flight-software binary{} ({}; or name one with "
+                    "FAST_FSW_PPC)",
+                    t.program.empty() ? std::string() : " at " + t.program.string(), why)};
   }
   t.qemu = !o.qemu_ppc.empty() ? o.qemu_ppc : fs::path(Env("FAST_QEMU_PPC"));
   if (t.qemu.empty() && ::access(FAST_QEMU_PPC, X_OK) == 0) t.qemu = FAST_QEMU_PPC;
@@ -242,6 +243,12 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
     auto mem = rmem::ReflectiveMemory::Create(*layout, *block, &report);
     if (!mem.ok()) return mem.error();
     e->mem = std::move(*mem);
+    if (o.restore_images && i < o.restore_images->size() && !(*o.restore_images)[i].empty()) {
+      auto loaded = e->mem->LoadImage((*o.restore_images)[i]);
+      if (!loaded.ok())
+        return core::Error{fmt::format("spacecraft '{}': the checkpoint's flight-software block: {}", s.name,
+                                       loaded.message())};
+    }
     auto args = FswArguments(spec, static_cast<int>(i), *block, iface);
     if (!args.ok()) return args.error();
     e->args = *args;
@@ -282,6 +289,61 @@ core::Result<std::unique_ptr<FswHost>> FswHost::Start(const scenario::FormationS
     h->entries_[i] = std::move(e);
   }
   return h;
+}
+
+std::vector<std::vector<std::uint8_t>> FswHost::SaveImages() const {
+  std::vector<std::vector<std::uint8_t>> images(entries_.size());
+  for (std::size_t i = 0; i < entries_.size(); ++i)
+    if (entries_[i]) images[i] = entries_[i]->mem->SaveImage();
+  return images;
+}
+
+void FswHost::Save(core::StateWriter& w) const {
+  w.Tag("FSWH", "");
+  w.Put<std::uint64_t>(entries_.size());
+  for (const auto& e : entries_) {
+    w.Put<std::uint8_t>(e ? 1 : 0);
+    if (!e) continue;
+    e->bridge->Save(w);
+    w.Put<std::uint64_t>(e->events.size());
+    for (const auto& ev : e->events) {
+      w.Put(ev.true_ns);
+      w.PutString(ev.kind);
+      w.PutString(ev.message);
+    }
+  }
+}
+
+void FswHost::Load(core::StateReader& r) {
+  if (!r.Expect("FSWH", "")) return;
+  if (r.Get<std::uint64_t>() != entries_.size()) {
+    r.Fail("flight software: saved for another number of spacecraft");
+    return;
+  }
+  for (std::size_t i = 0; i < entries_.size() && r.ok(); ++i) {
+    const bool has = r.Get<std::uint8_t>() != 0;
+    if (r.ok() && has != (entries_[i] != nullptr)) {
+      r.Fail(fmt::format("flight software: spacecraft {} {} flight software when saved", i,
+                         has ? "had" : "had no"));
+      return;
+    }
+    if (!has) continue;
+    Entry& e = *entries_[i];
+    e.bridge->Load(r);
+    const auto n = r.Get<std::uint64_t>();
+    if (!r.ok() || n > r.remaining()) {
+      r.Fail(fmt::format("flight software of '{}': {} events", e.sc->name(), n));
+      return;
+    }
+    e.events.clear();
+    for (std::uint64_t k = 0; k < n && r.ok(); ++k) {
+      FswEvent ev;
+      r.Get(ev.true_ns);
+      ev.kind = r.GetString();
+      ev.message = r.GetString();
+      e.events.push_back(std::move(ev));
+    }
+  }
 }
 
 void FswHost::Stop() {

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/scenario/scenario.h"
 #include "fast/spacecraft/spacecraft.h"
@@ -37,6 +38,10 @@ struct FswHostOptions {
   // arch: ppc. "": the environment's FAST_FSW_PPC / FAST_QEMU_PPC, else the build's (FswPpcTools).
   std::filesystem::path ppc_program;  // the PowerPC multi-program binary, fsw-ppc
   std::filesystem::path qemu_ppc;     // qemu-ppc (package qemu-user)
+  // Resuming a run: the saved block image of each spacecraft (indexed like spec.spacecraft; empty:
+  // none), written into its fresh block before its program starts, so the program restores its
+  // state from the block's critical data store (fsw_cds_restore) and the bridge's counters follow.
+  const std::vector<std::vector<std::uint8_t>>* restore_images = nullptr;
 };
 
 // Where the PowerPC flight software and its emulator are, for arch: ppc: the options' paths, else
@@ -75,6 +80,14 @@ class FswHost {
   bool hosts(int spacecraft) const;
   std::int64_t missed_interrupts(int spacecraft) const;
   const std::vector<FswEvent>& events(int spacecraft) const;
+
+  // Checkpoints, between lockstep windows (every program has acknowledged its last interrupt, so
+  // each block's critical data store holds its program's state after that interrupt). Images: the
+  // block of each spacecraft with flight software (empty for the others), for restore_images.
+  std::vector<std::vector<std::uint8_t>> SaveImages() const;
+  // The bridges' state and the events so far, per spacecraft with flight software.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
   struct Entry;
 

@@ -72,6 +72,9 @@ struct RunOptions {
   // duration_s says how far it got; events.jsonl has a "stopped" event).
   std::function<bool(const LiveState&)> observe;
   double observe_period_s = 0.05;
+  // > 0 (lockstep only): a checkpoint into out_dir/checkpoints/ at the first window boundary at or
+  // after every multiple of this many simulated seconds (checkpoint.h).
+  double checkpoint_every_s = 0;
 };
 
 struct SpacecraftSummary {
@@ -131,6 +134,14 @@ struct RunSummary {
 // The scenario with the options' overrides applied (what scenario.resolved.yaml holds).
 scenario::FormationSpec Resolve(const scenario::FormationSpec& spec, const RunOptions& o);
 core::Result<RunSummary> Run(const scenario::FormationSpec& spec, const RunOptions& o);
+// Continues the run a checkpoint was taken of (its own resolved scenario; the options' duration,
+// seed, mode and timing must be unset) to its end: the same outputs as the uninterrupted run.
+// out_dir "" means the checkpoint's run directory (the parent of its checkpoints/). `expect`, when
+// given, is a scenario the checkpoint must be of. Refusals (checkpoint.h) touch no file.
+core::Result<RunSummary> Resume(const std::filesystem::path& checkpoint, const RunOptions& o,
+                                const scenario::FormationSpec* expect = nullptr);
+// How a refused checkpoint is told apart from a failed run (exit status 2 of `fast run`).
+inline constexpr std::string_view kRefusedCheckpoint = "checkpoint refused: ";
 std::string SummaryJson(const RunSummary& s);
 // scenario.resolved.yaml, events.jsonl and summary.json of a run directory (created if missing).
 core::Status WriteRunFiles(const std::filesystem::path& dir, const scenario::FormationSpec& spec,

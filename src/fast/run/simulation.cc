@@ -239,7 +239,8 @@ double Simulation::LatestFormationError() const {
 
 core::Status Simulation::Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
                              const std::function<bool()>& stop, const std::function<bool(SimTime)>& observe,
-                             double observe_period_s) {
+                             double observe_period_s, const std::function<core::Status(SimTime)>& checkpoint,
+                             SimTime checkpoint_every) {
   spacecraft::Formation& f = *f_;
   const SimTime duration = SimTime::FromSeconds(spec_.duration_s);
   const std::int64_t t0 = spacecraft::MonotonicNs();
@@ -262,14 +263,29 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
     if (stop) period = std::min(period, 1.0);
     if (observe) period = std::min(period, observe_period_s);
     const std::int64_t chunk = std::max<std::int64_t>(1, SimTime::FromSeconds(period).ns / w) * w;
-    for (SimTime at{0}; at < duration;) {
+    const bool checkpoints = checkpoint && checkpoint_every.ns > 0;
+    // The window boundary at or after the next multiple of checkpoint_every past `t`.
+    auto next_checkpoint = [&](SimTime t) {
+      const std::int64_t k = t.ns / checkpoint_every.ns + 1;
+      const std::int64_t due = k * checkpoint_every.ns;
+      return SimTime{(due + w - 1) / w * w};
+    };
+    SimTime ckpt_at = checkpoints ? next_checkpoint(f.now()) : duration;
+    for (SimTime at = f.now(); at < duration;) {
       if (stop && stop()) {
         status = core::Error{"interrupted"};
         break;
       }
-      at = SimTime{std::min(duration.ns, at.ns + chunk)};
+      at = SimTime{std::min({duration.ns, at.ns + chunk, ckpt_at.ns})};
       status = f.RunLockstep(at);
       if (!status.ok()) break;
+      if (checkpoints && at == ckpt_at) {
+        if (at < duration) {
+          status = checkpoint(at);
+          if (!status.ok()) break;
+        }
+        ckpt_at = next_checkpoint(at);
+      }
       report(at);
       if (observe && !observe(at)) {
         if (at < duration) ended_early_ = at;
@@ -292,6 +308,173 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
   auto fin = Finish();
   if (!status.ok()) return status;
   return fin;
+}
+
+void Simulation::Save(core::StateWriter& w) const {
+  w.Tag("SIMU", spec_.name);
+  w.PutVector(local_);
+  f_->Save(w);
+  w.Put<std::uint8_t>(host_ ? 1 : 0);
+  if (host_) host_->Save(w);
+  w.Put<std::uint64_t>(lost_events_.size());
+  for (const auto& e : lost_events_) {
+    w.Put(e.true_ns);
+    w.PutString(e.spacecraft);
+    w.PutString(e.kind);
+    w.PutString(e.detail_json);
+  }
+  // How many outputs the journal must have given (checked at Load).
+  const OutputCursor c = Cursor();
+  w.PutVector(c.telemetry_rows);
+  w.PutVector(c.track_samples);
+  w.Put<std::uint64_t>(c.isc_records);
+}
+
+core::Status Simulation::Load(core::StateReader& r) {
+  r.Expect("SIMU", spec_.name);
+  std::vector<int> local;
+  r.GetVector(local);
+  if (r.ok() && local != local_) r.Fail("the checkpoint was written by a process that ran other spacecraft");
+  if (r.ok()) f_->Load(r);
+  const bool host = r.Get<std::uint8_t>() != 0;
+  if (r.ok() && host != (host_ != nullptr)) r.Fail("flight software hosted differently when saved");
+  if (r.ok() && host_) host_->Load(r);
+  const auto n = r.Get<std::uint64_t>();
+  if (r.ok() && n > r.remaining()) r.Fail(fmt::format("{} peer_lost events", n));
+  lost_events_.clear();
+  for (std::uint64_t i = 0; i < n && r.ok(); ++i) {
+    telemetry::Event e;
+    r.Get(e.true_ns);
+    e.spacecraft = r.GetString();
+    e.kind = r.GetString();
+    e.detail_json = r.GetString();
+    lost_events_.push_back(std::move(e));
+  }
+  OutputCursor saved;
+  r.GetVector(saved.telemetry_rows);
+  r.GetVector(saved.track_samples);
+  r.Get(saved.isc_records);
+  if (!r.ok())
+    return core::Error{
+        fmt::format("the checkpoint's state: {}", r.error().empty() ? "malformed" : r.error())};
+  if (r.remaining() != 0)
+    return core::Error{fmt::format("the checkpoint's state: {} bytes left over", r.remaining())};
+  const OutputCursor now = Cursor();
+  if (now.telemetry_rows != saved.telemetry_rows || now.track_samples != saved.track_samples ||
+      now.isc_records != saved.isc_records)
+    return core::Error{"the checkpoint's journal does not hold the outputs the checkpoint counts"};
+  return {};
+}
+
+std::vector<std::vector<std::uint8_t>> Simulation::SaveFswImages() const {
+  return host_ ? host_->SaveImages() : std::vector<std::vector<std::uint8_t>>{};
+}
+
+OutputCursor Simulation::Cursor() const {
+  OutputCursor c;
+  const int n = f_->size();
+  c.telemetry_rows.assign(static_cast<std::size_t>(n), 0);
+  c.track_samples.assign(static_cast<std::size_t>(n), 0);
+  auto& fm = const_cast<spacecraft::Formation&>(*f_);  // at() is not const
+  for (int i : local_) {
+    c.telemetry_rows[static_cast<std::size_t>(i)] = fm.at(i).telemetry().rows();
+    c.track_samples[static_cast<std::size_t>(i)] = tracks_[static_cast<std::size_t>(i)].p.size();
+  }
+  c.isc_records = isc_.size();
+  return c;
+}
+
+std::vector<std::uint8_t> Simulation::JournalChunk(OutputCursor& c) const {
+  const OutputCursor now = Cursor();
+  if (c.telemetry_rows.empty())
+    c = OutputCursor{std::vector<std::size_t>(now.telemetry_rows.size(), 0),
+                     std::vector<std::size_t>(now.track_samples.size(), 0), 0};
+  core::StateWriter w;
+  auto& fm = const_cast<spacecraft::Formation&>(*f_);
+  std::size_t size = 256 + 25 * (now.isc_records - c.isc_records);
+  for (int i : local_) {
+    const auto ui = static_cast<std::size_t>(i);
+    const auto& t = fm.at(i).telemetry();
+    size += 64 +
+            (now.telemetry_rows[ui] - c.telemetry_rows[ui]) * 8 * (t.time_columns.size() + t.columns.size()) +
+            (now.track_samples[ui] - c.track_samples[ui]) * 32;
+  }
+  w.bytes().reserve(size);  // one allocation: a minute of 100 spacecraft is tens of MB
+  w.Tag("JRNL", spec_.name);
+  w.PutVector(local_);
+  for (int i : local_) {
+    const auto ui = static_cast<std::size_t>(i);
+    const auto& t = fm.at(i).telemetry();
+    const std::size_t nt = t.time_columns.size(), nc = t.columns.size();
+    const std::size_t r0 = c.telemetry_rows[ui], r1 = now.telemetry_rows[ui];
+    w.PutSpan(std::span<const std::int64_t>(t.times.data() + r0 * nt, (r1 - r0) * nt));
+    w.PutSpan(std::span<const double>(t.values.data() + r0 * nc, (r1 - r0) * nc));
+    const Track& tr = tracks_[ui];
+    const std::size_t k0 = c.track_samples[ui], k1 = now.track_samples[ui];
+    w.PutSpan(std::span<const std::int64_t>(tr.true_ns.data() + k0, k1 - k0));
+    w.Put<std::uint64_t>(k1 - k0);
+    for (std::size_t k = k0; k < k1; ++k) w.PutDoubles(tr.p[k].data(), 3);
+  }
+  w.Put<std::uint64_t>(now.isc_records - c.isc_records);
+  for (std::size_t k = c.isc_records; k < now.isc_records; ++k) {
+    const IscRecord& x = isc_[k];
+    w.Put(x.sent_true_ns);
+    w.Put(x.from);
+    w.Put(x.to);
+    w.Put<std::uint8_t>(x.delivered ? 1 : 0);
+    w.Put(x.deliver_true_ns);
+  }
+  c = now;
+  return std::move(w.bytes());
+}
+
+core::Status Simulation::LoadJournalChunk(std::span<const std::uint8_t> chunk) {
+  core::StateReader r(chunk);
+  r.Expect("JRNL", spec_.name);
+  std::vector<int> local;
+  r.GetVector(local);
+  if (r.ok() && local != local_) r.Fail("written by a process that ran other spacecraft");
+  std::vector<std::int64_t> times;
+  std::vector<double> values;
+  for (int i : local_) {
+    if (!r.ok()) break;
+    auto& t = f_->at(i).telemetry();
+    const std::size_t nt = t.time_columns.size(), nc = t.columns.size();
+    r.GetVector(times);
+    r.GetVector(values);
+    if (r.ok() && (times.size() % nt != 0 || values.size() != times.size() / nt * nc)) {
+      r.Fail(fmt::format("telemetry of '{}' with other columns ({} times, {} values)", f_->name_of(i),
+                         times.size(), values.size()));
+      break;
+    }
+    t.times.insert(t.times.end(), times.begin(), times.end());
+    t.values.insert(t.values.end(), values.begin(), values.end());
+    Track& tr = tracks_[static_cast<std::size_t>(i)];
+    r.GetVector(times);
+    const auto k = r.Get<std::uint64_t>();
+    if (r.ok() && k != times.size()) r.Fail("formation samples without their times");
+    tr.true_ns.insert(tr.true_ns.end(), times.begin(), times.end());
+    for (std::uint64_t j = 0; j < k && r.ok(); ++j) {
+      Vec3 p;
+      r.GetDoubles(p.data(), 3);
+      tr.p.push_back(p);
+    }
+  }
+  const auto ni = r.Get<std::uint64_t>();
+  if (r.ok() && ni > r.remaining() / 25) r.Fail(fmt::format("{} ISC records", ni));
+  for (std::uint64_t k = 0; k < ni && r.ok(); ++k) {
+    IscRecord x;
+    r.Get(x.sent_true_ns);
+    r.Get(x.from);
+    r.Get(x.to);
+    x.delivered = r.Get<std::uint8_t>() != 0;
+    r.Get(x.deliver_true_ns);
+    isc_.push_back(x);
+  }
+  if (!r.ok()) return core::Error{fmt::format("a journal chunk: {}", r.error())};
+  if (r.remaining() != 0)
+    return core::Error{fmt::format("a journal chunk: {} bytes left over", r.remaining())};
+  return {};
 }
 
 ProcessPart Simulation::Collect() const {

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -73,6 +74,13 @@ struct SimulationOptions {
   std::function<void(spacecraft::Formation&)> on_built;
 };
 
+// Where the outputs of a run have been journaled up to (Simulation::JournalChunk).
+struct OutputCursor {
+  std::vector<std::size_t> telemetry_rows;  // by spacecraft index
+  std::vector<std::size_t> track_samples;   // by spacecraft index
+  std::size_t isc_records = 0;
+};
+
 class Simulation {
  public:
   // Builds and starts the formation (split: exchanges the hello with every peer).
@@ -82,14 +90,34 @@ class Simulation {
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
-  // Runs to the scenario's duration: lockstep in chunks whole windows long (so neither progress nor
-  // stop checks move a window boundary), or real time (one process only). `stop` is checked between
-  // chunks; true ends the run early and Run returns the error "interrupted".
-  // `observe` (lockstep), called after every chunk of at most observe_period_s, returning false
-  // ends the run there, successfully (ended_early() says when).
+  // Runs to the scenario's duration (from where a loaded state left off): lockstep in chunks whole
+  // windows long (so neither progress nor stop checks move a window boundary), or real time (one
+  // process only). `stop` is checked between chunks; true ends the run early and Run returns the
+  // error "interrupted". `observe` (lockstep), called after every chunk of at most
+  // observe_period_s, returning false ends the run there, successfully (ended_early() says when).
+  // `checkpoint` (lockstep), called at the first window boundary at or after every multiple of
+  // checkpoint_every (> 0) of simulated time, before the duration; its error ends the run.
   core::Status Run(const std::function<void(const Progress&)>& progress, double progress_period_s,
                    const std::function<bool()>& stop = {},
-                   const std::function<bool(core::SimTime)>& observe = {}, double observe_period_s = 0.05);
+                   const std::function<bool(core::SimTime)>& observe = {}, double observe_period_s = 0.05,
+                   const std::function<core::Status(core::SimTime)>& checkpoint = {},
+                   core::SimTime checkpoint_every = {});
+
+  // Checkpoints (between lockstep windows). The state: the formation (Formation::Save), the flight
+  // software's bridges and events, the lost peers' events and how many outputs there are so far.
+  void Save(core::StateWriter& w) const;
+  // Into a simulation built from the same resolved scenario with the same local spacecraft, the
+  // checkpoint's flight-software images and, first, its journal (LoadJournalChunk).
+  core::Status Load(core::StateReader& r);
+  // The flight-software blocks' images (FswHost::SaveImages).
+  std::vector<std::vector<std::uint8_t>> SaveFswImages() const;
+  // The outputs since `cursor` (telemetry rows, formation samples, ISC records) as one journal
+  // chunk; the cursor moves to now.
+  std::vector<std::uint8_t> JournalChunk(OutputCursor& cursor) const;
+  // Appends a chunk's outputs (a resumed run reads the journal's chunks in order).
+  core::Status LoadJournalChunk(std::span<const std::uint8_t> chunk);
+  // A cursor at the outputs held now.
+  OutputCursor Cursor() const;
   // When an observer ended the run before its duration (-1: it ran to its end).
   core::SimTime ended_early() const { return ended_early_; }
   // Every ISC message the local spacecraft presented to a link, in routing order.

@@ -63,6 +63,61 @@ void RelativeBoard::Publish(std::uint32_t id) {
   ++published_;
 }
 
+void RelativeBoard::Save(core::StateWriter& w) const {
+  w.Tag("BORD", "");
+  w.Put<std::uint64_t>(slots_.size());
+  for (const auto& s : slots_) {
+    std::lock_guard lock(s->mu);
+    w.Put(s->id);
+    w.Put<std::uint8_t>(s->gone ? 1 : 0);
+    w.Put(s->time);
+    w.PutVector(s->nodes);
+    w.Put<std::uint64_t>(s->states.size());
+    for (const auto& st : s->states) {
+      w.PutDoubles(st.T_WN.R.data(), 9);
+      w.PutDoubles(st.T_WN.p.data(), 3);
+      w.PutDoubles(st.v_W.data(), 3);
+    }
+  }
+}
+
+void RelativeBoard::Load(core::StateReader& r) {
+  if (!r.Expect("BORD", "")) return;
+  if (r.Get<std::uint64_t>() != slots_.size()) {
+    r.Fail(
+        fmt::format("relative board: another number of spacecraft than the formation's {}", slots_.size()));
+    return;
+  }
+  for (const auto& s : slots_) {
+    std::lock_guard lock(s->mu);
+    if (r.Get<std::uint32_t>() != s->id) {
+      r.Fail(fmt::format("relative board: spacecraft {} out of order", s->id));
+      return;
+    }
+    s->gone = r.Get<std::uint8_t>() != 0;
+    r.Get(s->time);
+    std::vector<int> nodes;
+    r.GetVector(nodes);
+    // Split formations add nodes that peers asked for at Start; the order is resolution order.
+    if (r.ok() && nodes != s->nodes) {
+      r.Fail(fmt::format("relative board: spacecraft {} resolves other nodes than when saved", s->id));
+      return;
+    }
+    const auto n = r.Get<std::uint64_t>();
+    if (!r.ok() || n > s->model->nodes().size()) {
+      r.Fail(fmt::format("relative board: spacecraft {}: {} node states for {} nodes", s->id, n,
+                         s->model->nodes().size()));
+      return;
+    }
+    s->states.resize(static_cast<std::size_t>(n));
+    for (auto& st : s->states) {
+      r.GetDoubles(st.T_WN.R.data(), 9);
+      r.GetDoubles(st.T_WN.p.data(), 3);
+      r.GetDoubles(st.v_W.data(), 3);
+    }
+  }
+}
+
 bool RelativeBoard::Query(std::uint32_t spacecraft, int node, core::SimTime t,
                           devices::RemoteNodeState* out) {
   ++queries_;
@@ -287,6 +342,56 @@ void Formation::RunWindow(SimTime end) {
     std::unique_lock lock(mu_);
     done_cv_.wait(lock, [&] { return busy_ == 0; });
   }
+}
+
+void Formation::Save(core::StateWriter& w) const {
+  FAST_CHECK(started_ && !finished_, "Formation::Save outside a run");
+  w.Tag("FORM", "");
+  w.Put<std::uint64_t>(sc_.size());
+  w.Put(now_);
+  w.Put(window_);
+  w.Put(xs_);
+  w.PutVector(gone_);
+  std::vector<std::uint8_t> lost;
+  for (const auto& p : peers_) lost.push_back(p.lost ? 1 : 0);
+  w.PutVector(lost);
+  board_.Save(w);
+  w.Put<std::uint8_t>(links_ ? 1 : 0);
+  if (links_) links_->Save(w);
+  for (int i : local_) sc_[static_cast<std::size_t>(i)]->Save(w);
+}
+
+void Formation::Load(core::StateReader& r) {
+  FAST_CHECK(started_ && !finished_, "Formation::Load outside a run");
+  if (!r.Expect("FORM", "")) return;
+  if (r.Get<std::uint64_t>() != sc_.size()) {
+    r.Fail(fmt::format("formation: saved with another number of spacecraft than {}", sc_.size()));
+    return;
+  }
+  r.Get(now_);
+  const auto window = r.Get<SimTime>();
+  if (r.ok() && window != window_) {
+    r.Fail(fmt::format("formation: saved with a {} ns window, this one's is {} ns", window.ns, window_.ns));
+    return;
+  }
+  r.Get(xs_);
+  std::vector<char> gone;
+  r.GetVector(gone);
+  std::vector<std::uint8_t> lost;
+  r.GetVector(lost);
+  if (r.ok() && (gone.size() != gone_.size() || lost.size() != peers_.size())) {
+    r.Fail("formation: saved with other spacecraft or peer processes");
+    return;
+  }
+  gone_ = gone;
+  for (std::size_t p = 0; p < peers_.size(); ++p) peers_[p].lost = lost[p] != 0;
+  board_.Load(r);
+  if ((r.Get<std::uint8_t>() != 0) != (links_ != nullptr)) {
+    r.Fail("formation: saved with other ISC links");
+    return;
+  }
+  if (links_) links_->Load(r);
+  for (int i : local_) sc_[static_cast<std::size_t>(i)]->Load(r);
 }
 
 core::Status Formation::RunLockstep(SimTime until) {

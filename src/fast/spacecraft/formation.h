@@ -51,7 +51,8 @@
 
 namespace fast::spacecraft {
 
-// Decides what happens to a message between spacecraft (delay, jitter and dropouts: isc_links.h). Must be deterministic (seeded streams, true time) for lockstep.
+// Decides what happens to a message between spacecraft (delay, jitter and dropouts: isc_links.h). Must be
+// deterministic (seeded streams, true time) for lockstep.
 class LinkModel {
  public:
   virtual ~LinkModel() = default;
@@ -59,6 +60,9 @@ class LinkModel {
   virtual bool Route(Message& m) = 0;
   // The smallest delay the link from -> to can give (bounds the lookahead window).
   virtual SimTime MinDelay(std::uint32_t from, std::uint32_t to) const = 0;
+  // What routing has changed (the links' queues, rate counters, statistics); none by default.
+  virtual void Save(core::StateWriter& w) const { (void)w; }
+  virtual void Load(core::StateReader& r) { (void)r; }
 };
 
 // Every message delivered after a fixed delay.
@@ -97,6 +101,10 @@ class RelativeBoard final : public devices::RelativeStateSource {
   // The spacecraft is gone (its process was lost): queries of it fail from now on.
   void SetGone(std::uint32_t id);
   void set_max_extrapolation(SimTime s) { max_extrapolation_ = s; }
+  // What every slot last published (local and remote) and which spacecraft are gone; the nodes
+  // resolved are the model's and are checked, not restored.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
   long queries() const { return queries_.load(); }
   long published() const { return published_.load(); }
 
@@ -273,6 +281,14 @@ class Formation {
   const std::vector<PeerReport>& peer_reports() const { return reports_; }
   void OnPeerLost(std::function<void(const PeerReport&)> f) { on_lost_ = std::move(f); }
   const WindowPeerLink* peer_link() const { return link_.get(); }
+  // Lockstep, between windows (after Start, before Finish): the formation's time and exchange
+  // counts, the relative board, the lost peers, and every local spacecraft (Spacecraft::Save).
+  // Load reads it into a formation built and started from the same scenario with the same local
+  // spacecraft; RunLockstep then continues from the saved time. The links (LinkModel::Save) are
+  // saved with it.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
+  SimTime now() const { return now_; }
   // CLOCK_MONOTONIC ns of true time 0 in the last real-time run: tick deadlines are this + true time.
   std::int64_t wall_origin_ns() const { return wall_origin_ns_; }
 

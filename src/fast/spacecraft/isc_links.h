@@ -23,6 +23,8 @@ class IscLinks final : public LinkModel {
 
   bool Route(Message& m) override;
   SimTime MinDelay(std::uint32_t from, std::uint32_t to) const override { return net_.MinDelay(from, to); }
+  void Save(core::StateWriter& w) const override { net_.Save(w); }
+  void Load(core::StateReader& r) override { net_.Load(r); }
 
   isc::Network& network() { return net_; }
   const isc::Network& network() const { return net_; }

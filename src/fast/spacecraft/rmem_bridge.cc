@@ -93,6 +93,11 @@ class FswTelemetry final : public devices::Device {
   void Telemetry(double* out) const override { std::copy(values_.begin(), values_.end(), out); }
   std::vector<double>& values() { return values_; }
 
+ protected:
+  std::string_view state_code() const override { return "FSWT"; }
+  void SaveState(core::StateWriter& w) const override { w.PutVector(values_); }
+  void LoadState(core::StateReader& r) override { r.GetSpan(std::span<double>(values_), who() + " values"); }
+
  private:
   std::vector<std::string> names_;
   std::vector<double> values_;
@@ -133,6 +138,61 @@ struct RmemBridge::CommandPlan {
   std::vector<Wheel> wheels;
   std::vector<Valve> valves;
 };
+
+void RmemBridge::Save(core::StateWriter& w) const {
+  w.Tag("BRDG", sc_.name());
+  w.Put(pending_irq_);
+  w.Put(last_irq_);
+  w.Put<std::uint8_t>(lost_ ? 1 : 0);
+  w.Put(rt_misses_in_row_);
+  for (std::int64_t v : {missed_, losses_, published_, isc_to_fsw_, isc_from_fsw_, isc_dropped_}) w.Put(v);
+  w.Put<std::uint64_t>(reports_.size());
+  for (const auto& s : reports_) w.PutString(s);
+  w.Put<std::uint64_t>(sensors_.size());
+  for (const auto& p : sensors_) w.Put(p->count);
+  w.Put<std::uint64_t>(commands_.size());
+  for (const auto& c : commands_) {
+    w.Put<std::uint64_t>(c->valves.size());
+    for (const auto& v : c->valves) w.Put(v.last_seq);
+  }
+}
+
+void RmemBridge::Load(core::StateReader& r) {
+  if (!r.Expect("BRDG", sc_.name())) return;
+  r.Get(pending_irq_);
+  r.Get(last_irq_);
+  first_ = true;  // the flight software was started again: its first RTI gets the start-up timeout
+  lost_ = r.Get<std::uint8_t>() != 0;
+  r.Get(rt_misses_in_row_);
+  for (std::int64_t* v : {&missed_, &losses_, &published_, &isc_to_fsw_, &isc_from_fsw_, &isc_dropped_})
+    r.Get(*v);
+  const auto nr = r.Get<std::uint64_t>();
+  if (!r.ok() || nr > r.remaining()) {
+    r.Fail(fmt::format("bridge of '{}': {} reports", sc_.name(), nr));
+    return;
+  }
+  reports_.clear();
+  for (std::uint64_t i = 0; i < nr && r.ok(); ++i) reports_.push_back(r.GetString());
+  if (r.Get<std::uint64_t>() != sensors_.size()) {
+    r.Fail(
+        fmt::format("bridge of '{}': another number of sensor blocks than {}", sc_.name(), sensors_.size()));
+    return;
+  }
+  for (auto& p : sensors_) r.Get(p->count);
+  if (r.Get<std::uint64_t>() != commands_.size()) {
+    r.Fail(fmt::format("bridge of '{}': another number of command blocks than {}", sc_.name(),
+                       commands_.size()));
+    return;
+  }
+  for (auto& c : commands_) {
+    if (r.Get<std::uint64_t>() != c->valves.size()) {
+      r.Fail(fmt::format("bridge of '{}': block '{}' has another number of thrusters", sc_.name(),
+                         c->block->name));
+      return;
+    }
+    for (auto& v : c->valves) r.Get(v.last_seq);
+  }
+}
 
 RmemBridge::RmemBridge(Spacecraft& sc, rmem::ReflectiveMemory& mem, RmemBridgeOptions o)
     : sc_(sc), mem_(mem), o_(std::move(o)) {}

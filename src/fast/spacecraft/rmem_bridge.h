@@ -78,6 +78,12 @@ class RmemBridge {
   const std::vector<std::string>& reports() const { return reports_; }
   const std::vector<std::string>& skipped() const { return skipped_; }
 
+  // The bridge's own state between ticks: interrupt bookkeeping, FSW loss, counters, reports, the
+  // sensor blocks' publish counts and the thrusters' last command sequence numbers. The block's
+  // bytes (registers, mailboxes, the FSW's saved state) are the ReflectiveMemory's to save.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
+
   struct SensorPlan;
   struct CommandPlan;
 

@@ -167,6 +167,42 @@ bool Spacecraft::Send(std::uint32_t to, const void* data, std::size_t size) {
   return true;
 }
 
+void Spacecraft::Save(core::StateWriter& w) const {
+  FAST_CHECK(started_, "Spacecraft::Save before Start");
+  w.Tag("SCFT", o_.name);
+  w.Put(tick_);
+  w.Put(next_true_);
+  w.Put(next_pulse_);
+  w.Put(seq_);
+  w.Put(interrupts_);
+  w.Put(delivered_);
+  w.PutVector(outbox_);
+  w.PutVector(inbox_);  // heap order kept: the same pops follow
+  devices_.Save(w);     // first: the system's derivative at Load depends on the actuators' inputs
+  sys_.Save(w);
+  integrator_->Save(w);
+  pps_.Save(w);
+}
+
+void Spacecraft::Load(core::StateReader& r) {
+  FAST_CHECK(started_, "Spacecraft::Load before Start");
+  if (!r.Expect("SCFT", o_.name)) return;
+  r.Get(tick_);
+  r.Get(next_true_);
+  r.Get(next_pulse_);
+  r.Get(seq_);
+  r.Get(interrupts_);
+  r.Get(delivered_);
+  r.GetVector(outbox_);
+  r.GetVector(inbox_);
+  devices_.Load(r);
+  sys_.Load(r);
+  integrator_->Load(r);
+  pps_.Load(r);
+  if (r.ok() && next_true_ != TrueTimeOf(tick_))
+    r.Fail(fmt::format("spacecraft '{}': tick {} is not at true time {} ns", o_.name, tick_, next_true_.ns));
+}
+
 void Spacecraft::Receive(const Message& m) {
   inbox_.push_back(m);
   std::push_heap(inbox_.begin(), inbox_.end(), LaterThan);

@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/core/time.h"
 #include "fast/devices/device.h"
@@ -145,6 +146,13 @@ class Spacecraft {
   std::int64_t interrupts() const { return interrupts_; }
   std::int64_t delivered() const { return delivered_; }
   std::int64_t sent() const { return static_cast<std::int64_t>(seq_); }
+
+  // The spacecraft's mutable state between ticks (after Start): the executive's counters and
+  // queues, the multibody system, the integrator, every device, the PPS discipline. Telemetry rows
+  // are outputs, kept by the run (not here). Load reads it into a spacecraft built and started from
+  // the same model and options; the next Tick then continues as the saved one would have.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
  private:
   Spacecraft(const dynamics::Model& model, SpacecraftOptions o);
