@@ -12,9 +12,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "fast/run/checkpointing.h"
 #include "fast/run/processes.h"
 #include "fast/run/run.h"
 #include "fast/view/live.h"
@@ -154,10 +156,25 @@ int RunMain(const RunArgs& a) {
       return 2;
     }
   }
-  if (!a.resume.empty() && (a.processes || a.view)) {
-    std::fprintf(stderr,
-                 "fast run: --resume continues an embedded lockstep run (not --processes, not --view)\n");
+  if (!a.resume.empty() && a.view) {
+    std::fprintf(stderr, "fast run: --resume and --view cannot go together\n");
     return 2;
+  }
+  // A split run's checkpoint (a directory of one file per spacecraft process) resumes with --processes.
+  if (!a.resume.empty() && a.processes) {
+    auto s = run::OpenSplitCheckpoint(a.resume, spec.ok() ? &*spec : nullptr);
+    if (!s.ok()) {
+      std::fprintf(stderr, "fast run: %s\n",
+                   s.error().message.substr(run::kRefusedCheckpoint.size()).c_str());
+      return 2;
+    }
+    if (a.duration > 0 || a.seed >= 0 || !a.mode.empty() || !a.timing.empty()) {
+      std::fprintf(
+          stderr,
+          "fast run: a resumed run is the checkpoint's: duration, seed, mode and timing cannot change\n");
+      return 2;
+    }
+    spec = std::move(*s);
   }
   run::RunOptions o = Options(a, spec.ok() ? *spec : scenario::FormationSpec{});
   if (!a.resume.empty() && a.out.empty()) o.out_dir.clear();  // the checkpoint's run directory
@@ -212,7 +229,13 @@ int RunMain(const RunArgs& a) {
     ::prctl(PR_SET_CHILD_SUBREAPER, 1);
     run::ProcessesOptions po;
     po.executable = SelfExe();
-    po.scenario_file = std::filesystem::absolute(a.scenario).string();
+    if (!a.resume.empty()) {
+      po.resume = std::filesystem::absolute(a.resume);
+      // Without --out: the run directory the checkpoint directory is in (RUN_DIR/checkpoints/tNNNms).
+      if (a.out.empty()) o.out_dir = po.resume.parent_path().parent_path();
+    } else {
+      po.scenario_file = std::filesystem::absolute(a.scenario).string();
+    }
     r = run::RunProcesses(*spec, o, po);
   } else if (!a.resume.empty()) {
     r = run::Resume(a.resume, o, spec.ok() ? &*spec : nullptr);
@@ -258,7 +281,27 @@ int SpacecraftMain(const RunArgs& a) {
   // Started by `fast run --processes`: die with it. Our flight software dies with us.
   if (!run::FollowSupervisor(SIGTERM)) return 1;
   ::setenv(run::kSupervisorEnv, std::to_string(::getpid()).c_str(), 1);
-  auto spec = Load(a.scenario);
+  // Resuming: the process's own checkpoint of a split run's checkpoint directory.
+  std::optional<run::ResumePoint> from;
+  core::Result<scenario::FormationSpec> spec =
+      core::Error{"fast spacecraft: a scenario file or --resume is needed"};
+  if (!a.resume.empty()) {
+    auto r = run::OpenCheckpoint(a.resume);
+    if (!r.ok()) {
+      std::fprintf(stderr, "fast spacecraft %s: %s\n", a.name.c_str(),
+                   r.error().message.substr(run::kRefusedCheckpoint.size()).c_str());
+      return 2;
+    }
+    if (r->process != a.name) {
+      std::fprintf(stderr, "fast spacecraft %s: %s is not this spacecraft's checkpoint\n", a.name.c_str(),
+                   a.resume.c_str());
+      return 2;
+    }
+    spec = r->spec;
+    from = std::move(*r);
+  } else if (!a.scenario.empty()) {
+    spec = Load(a.scenario);
+  }
   if (!spec.ok()) {
     std::fprintf(stderr, "%s\n", spec.error().message.c_str());
     return 2;
@@ -283,7 +326,7 @@ int SpacecraftMain(const RunArgs& a) {
     if (colon != std::string::npos && h.substr(0, colon) == a.name)
       p.abort_at_tick = std::strtoll(h.c_str() + colon + 1, nullptr, 10);
   }
-  auto r = run::RunSpacecraft(*spec, o, p);
+  auto r = run::RunSpacecraft(*spec, o, p, from ? &from->checkpoint : nullptr);
   if (!r.ok()) {
     std::fprintf(stderr, "fast spacecraft %s: %s\n", a.name.c_str(), r.error().message.c_str());
     return r.error().message == "interrupted" ? 130 : 1;
@@ -400,10 +443,11 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--checkpoint-every", a->checkpoint_every,
                   "Write a checkpoint into RUN_DIR/checkpoints/ every this many simulated seconds (lockstep)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--resume", a->resume,
-                  "Continue the run of a checkpoint (RUN_DIR/checkpoints/t...ms.ckpt) to its end; --out "
-                  "default: that run directory")
-      ->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--resume", a->resume,
+         "Continue the run of a checkpoint (RUN_DIR/checkpoints/tNNNms.ckpt; with --processes a split "
+         "run's directory RUN_DIR/checkpoints/tNNNms) to its end; --out default: that run directory")
+      ->check(CLI::ExistingPath);
   cmd->add_option("--mode", a->mode, "lockstep | realtime (default: the scenario's)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
   cmd->add_option(
@@ -429,8 +473,15 @@ void AddRunCommand(CLI::App& app) {
   CLI::App* sc = app.add_subcommand(
       "spacecraft",
       "Run one spacecraft of a scenario, joined to the others' processes through a HYDRA server");
-  AddScenarioOptions(sc, *s);
+  AddScenarioOptions(sc, *s, false);
   sc->add_option("--name", s->name, "The spacecraft to run")->required();
+  sc->add_option(
+        "--checkpoint-every", s->checkpoint_every,
+        "Write this spacecraft's checkpoint into RUN_DIR/checkpoints/tNNNms/NAME.ckpt every this many "
+        "simulated seconds")
+      ->check(CLI::PositiveNumber);
+  sc->add_option("--resume", s->resume, "Continue from this spacecraft's file of a split run's checkpoint")
+      ->check(CLI::ExistingFile);
   sc->add_option("--server", s->server, "HYDRA server host:port")->capture_default_str();
   sc->add_option("--mode", s->mode, "lockstep (real time across processes is not supported)")
       ->check(CLI::IsMember({"lockstep"}));

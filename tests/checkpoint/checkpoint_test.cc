@@ -1,9 +1,10 @@
 // Checkpoint and resume of whole runs, as a user does it: `fast run SCENARIO --checkpoint-every S`
 // writes RUN_DIR/checkpoints/, `fast run --resume CHECKPOINT --out DIR` continues the run. A resumed
 // run must end with the uninterrupted run's telemetry_sha256, events.jsonl and isc/*.csv, from any
-// checkpoint, on one thread or two, with flight software as threads or processes, with CVODE, and
-// after the first run was killed with SIGKILL; checkpoints of another scenario or build, or corrupt
-// or truncated ones, are refused with their own message and change nothing in the run directory.
+// checkpoint, on one thread or two, with flight software as threads or processes, with one process
+// per spacecraft (--processes), with CVODE, and after the first run was killed with SIGKILL; checkpoints of
+// another scenario or build, or corrupt or truncated ones, are refused with their own message and change
+// nothing in the run directory.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -166,6 +167,50 @@ TEST_F(FctRuns, FlightSoftwareAsProcessesSavesAndRestoresItsState) {
 
 TEST_F(FctRuns, FlightSoftwareThreadsStateResumesInProcesses) {
   CheckpointAndResume(*plain_, "fsw_mixed", "", "--fsw-processes");
+}
+
+// A run of one process per spacecraft (`--processes`): each process writes its own file of the
+// checkpoint directory tNNNms/; `fast run --processes --resume tNNNms` starts each from its own.
+TEST_F(FctRuns, ASplitRunResumesWithProcesses) {
+  const fs::path run = Dir("split");
+  const Ran r = Fast("run " + kFct + " --duration 45 --processes --checkpoint-every 10 --out " + run.string(),
+                     run.string() + ".log");
+  ASSERT_EQ(r.code, 0) << r.log;
+  const auto want = Outputs(*plain_);
+  ExpectSame(Outputs(run), want, "the checkpointed split run");
+  std::vector<fs::path> dirs;
+  for (const auto& e : fs::directory_iterator(run / "checkpoints"))
+    if (e.is_directory()) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+  ASSERT_EQ(dirs.size(), 4u);
+  for (const auto& d : dirs)
+    for (const char* name : {"robot1", "robot2", "robot3"})
+      EXPECT_TRUE(fs::exists(d / (std::string(name) + ".ckpt"))) << d << " " << name;
+  for (int k = 0; k < 3; ++k) {
+    const fs::path out = Dir("split_from" + std::to_string(k));
+    const Ran rr = Fast(
+        "run --processes --resume " + dirs[static_cast<std::size_t>(k)].string() + " --out " + out.string(),
+        out.string() + ".log");
+    ASSERT_EQ(rr.code, 0) << rr.log;
+    ExpectSame(Outputs(out), want, "split run resumed from " + dirs[static_cast<std::size_t>(k)].string());
+  }
+  // The embedded path refuses a split checkpoint, and an incomplete one is refused.
+  const Ran e = Fast("run --resume " + dirs[0].string() + " --out " + Dir("split_embedded").string(),
+                     run.string() + ".embedded.log");
+  EXPECT_EQ(e.code, 2);
+  EXPECT_NE(
+      e.log.find(
+          "the checkpoint of a split run (one file per spacecraft process): resume it with --processes"),
+      std::string::npos)
+      << e.log;
+  fs::remove(dirs[3] / "robot3.ckpt");
+  const Ran i =
+      Fast("run --processes --resume " + dirs[3].string() + " --out " + Dir("split_incomplete").string(),
+           run.string() + ".incomplete.log");
+  EXPECT_EQ(i.code, 2);
+  EXPECT_NE(i.log.find("incomplete: no robot3.ckpt (the process of 'robot3' did not write it)"),
+            std::string::npos)
+      << i.log;
 }
 
 TEST_F(FctRuns, AKilledRunResumesFromItsLastCheckpoint) {

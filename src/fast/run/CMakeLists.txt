@@ -1,5 +1,5 @@
 find_package(yaml-cpp REQUIRED)
-fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc checkpoint.cc
+fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc checkpoint.cc checkpointing.cc
            DEPS FAST::scenario FAST::telemetry FAST::spacecraft FAST::spacecraft_rmem FAST::spacecraft_hydra
                 FAST::hydra FAST::rmem fmt::fmt NO_INSTALL)
 # Flight software run as threads comes from the build's registry (fsw/apps/fsw_registry.h); part

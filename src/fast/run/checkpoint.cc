@@ -146,6 +146,20 @@ std::string CheckpointName(core::SimTime t) {
   return fmt::format("t{:013d}ms.ckpt", t.ns / 1'000'000);
 }
 
+fs::path CheckpointPath(const fs::path& checkpoints, core::SimTime t, const std::string& process) {
+  if (process.empty()) return checkpoints / CheckpointName(t);
+  return checkpoints / fs::path(CheckpointName(t)).stem() / (process + ".ckpt");
+}
+
+fs::path JournalPath(const fs::path& checkpoints, const std::string& process) {
+  return checkpoints / (process.empty() ? std::string("journal.bin") : process + ".journal");
+}
+
+fs::path JournalOf(const fs::path& checkpoint, const std::string& process) {
+  return process.empty() ? JournalPath(checkpoint.parent_path(), process)
+                         : JournalPath(checkpoint.parent_path().parent_path(), process);
+}
+
 namespace {
 
 // The checkpoint's bytes: header then payload.
@@ -218,8 +232,8 @@ struct CheckpointWriter::Sync {
   core::Status status;
 };
 
-CheckpointWriter::CheckpointWriter(fs::path dir, Journal journal)
-    : dir_(std::move(dir)), journal_(std::move(journal)) {}
+CheckpointWriter::CheckpointWriter(fs::path dir, Journal journal, std::string process)
+    : dir_(std::move(dir)), journal_(std::move(journal)), process_(std::move(process)) {}
 
 CheckpointWriter::~CheckpointWriter() {
   (void)Wait();
@@ -236,19 +250,23 @@ core::Status CheckpointWriter::Wait() {
 core::Status CheckpointWriter::Write(std::vector<std::uint8_t> chunk, Checkpoint& c) {
   if (auto s = Wait(); !s.ok()) return s;
   c.header.journal_bytes = journal_.bytes() + kChunkHeaderBytes + chunk.size();
+  const fs::path path = CheckpointPath(dir_, c.header.time, process_);
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);
+  if (ec) return core::Error{fmt::format("{}: cannot create: {}", path.parent_path().string(), ec.message())};
   pending_ = std::make_unique<Sync>();
   Sync* p = pending_.get();
-  p->thread = std::thread([this, p, path = dir_ / CheckpointName(c.header.time), bytes = Encode(c),
-                           chunk = std::move(chunk), want = c.header.journal_bytes] {
-    auto len = journal_.Append(chunk, true);
-    if (!len.ok()) {
-      p->status = len.error();
-      return;
-    }
-    FAST_CHECK(*len == want, "the journal grew by another length than its chunk");
-    auto fd = WriteTemp(path, bytes);
-    p->status = fd.ok() ? Publish(path, *fd) : core::Status(fd.error());
-  });
+  p->thread = std::thread(
+      [this, p, path, bytes = Encode(c), chunk = std::move(chunk), want = c.header.journal_bytes] {
+        auto len = journal_.Append(chunk, true);
+        if (!len.ok()) {
+          p->status = len.error();
+          return;
+        }
+        FAST_CHECK(*len == want, "the journal grew by another length than its chunk");
+        auto fd = WriteTemp(path, bytes);
+        p->status = fd.ok() ? Publish(path, *fd) : core::Status(fd.error());
+      });
   return {};
 }
 

@@ -74,6 +74,15 @@ std::array<std::uint8_t, 32> ScenarioHash(const std::string& resolved_text,
                                           const std::vector<std::string>& vehicle_files);
 // The checkpoint file name for simulated time t: "t0000000060000ms.ckpt".
 std::string CheckpointName(core::SimTime t);
+// Where the checkpoints of a run directory go: RUN_DIR/checkpoints/tNNNms.ckpt and journal.bin for
+// an embedded run; for each process of a split run (`fast run --processes`, `fast spacecraft`)
+// RUN_DIR/checkpoints/tNNNms/PROCESS.ckpt (the directory is the checkpoint of the whole run, one file
+// per spacecraft process) and RUN_DIR/checkpoints/PROCESS.journal.
+std::filesystem::path CheckpointPath(const std::filesystem::path& checkpoints, core::SimTime t,
+                                     const std::string& process);
+std::filesystem::path JournalPath(const std::filesystem::path& checkpoints, const std::string& process);
+// The journal a checkpoint file continues (beside it, or, a split run's, beside its directory).
+std::filesystem::path JournalOf(const std::filesystem::path& checkpoint, const std::string& process);
 
 // Serialises the checkpoint (header filled from `c`: payload length and CRC computed here) and
 // writes it atomically to `path` (temporary file, fsync, rename, fsync of the directory).
@@ -110,7 +119,9 @@ class Journal {
 // an error there is returned by the next Write or by Finish, which waits for the last.
 class CheckpointWriter {
  public:
-  CheckpointWriter(std::filesystem::path dir, Journal journal);
+  // `process` "": an embedded run's checkpoints, dir/tNNNms.ckpt; else one process's of a split
+  // run, dir/tNNNms/PROCESS.ckpt (CheckpointPath).
+  CheckpointWriter(std::filesystem::path dir, Journal journal, std::string process = {});
   ~CheckpointWriter();
   CheckpointWriter(const CheckpointWriter&) = delete;
   CheckpointWriter& operator=(const CheckpointWriter&) = delete;
@@ -124,6 +135,7 @@ class CheckpointWriter {
   core::Status Wait();
   std::filesystem::path dir_;
   Journal journal_;
+  std::string process_;
   std::unique_ptr<Sync> pending_;
 };
 

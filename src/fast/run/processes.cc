@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "fast/hydra/server.h"
+#include "fast/run/checkpointing.h"
 #include "fast/run/simulation.h"
 #include "fast/scenario/wiring.h"
 #include "fast/spacecraft/hydra_peers.h"
@@ -461,8 +462,8 @@ bool FollowSupervisor(int sig) {
 // ---- one spacecraft ----
 
 core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const RunOptions& o,
-                                       const SpacecraftProcessOptions& p) {
-  const scenario::FormationSpec spec = Resolve(in, o);
+                                       const SpacecraftProcessOptions& p, const Checkpoint* from) {
+  const scenario::FormationSpec spec = from ? in : Resolve(in, o);
   if (spec.timing.mode != scenario::TimingSpec::Mode::kLockstep)
     return core::Error{
         "a spacecraft process runs lockstep only: real time across processes is not supported (the split "
@@ -500,6 +501,7 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   so.fsw.interfaces_dir = o.interfaces_dir;
   so.fsw.process_host = o.fsw_process_host;
   so.fsw.force_processes = o.fsw_processes;
+  if (from) so.fsw.restore_images = &from->fsw_images;
   if (p.abort_at_tick >= 0) {
     const std::int64_t at = p.abort_at_tick;
     so.on_built = [index, at](spacecraft::Formation& f) {
@@ -515,6 +517,18 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   auto sim = Simulation::Build(spec, std::move(so));
   if (!sim.ok()) return sim.error();
   Simulation* s = sim->get();
+  if (from) {
+    auto r = Restore(*s, *from, p.name);
+    if (!r.ok()) return r.error();
+  }
+  std::unique_ptr<Checkpointing> checkpointing;
+  std::function<core::Status(core::SimTime)> checkpoint;
+  if (o.checkpoint_every_s > 0) {
+    auto c = Checkpointing::Start(*s, spec, o.out_dir / "checkpoints", p.name, from);
+    if (!c.ok()) return c.error();
+    checkpointing = std::move(*c);
+    checkpoint = checkpointing->Function();
+  }
   std::function<void(const Progress&)> progress;
   if (p.progress_lines)
     progress = [s, index](const Progress& pr) {
@@ -529,7 +543,12 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
     };
   std::function<bool()> stop;
   if (o.stop) stop = [flag = o.stop] { return flag->load(); };
-  auto ran = s->Run(progress, o.progress_period_s, stop);
+  auto ran = s->Run(progress, o.progress_period_s, stop, {}, 0.05, checkpoint,
+                    core::SimTime::FromSeconds(o.checkpoint_every_s));
+  if (checkpointing) {
+    auto f = checkpointing->Finish();
+    if (ran.ok() && !f.ok()) return f.error();
+  }
   if (!ran.ok()) return ran.error();
 
   const ProcessPart part = s->Collect();
@@ -595,9 +614,41 @@ core::Result<RunSummary> MergeRun(const fs::path& dir, const scenario::Formation
 
 // ---- every spacecraft as a process ----
 
+core::Result<scenario::FormationSpec> OpenSplitCheckpoint(const fs::path& dir,
+                                                          const scenario::FormationSpec* expect) {
+  if (!fs::is_directory(dir))
+    return RefusedCheckpoint(
+        fmt::format("{}: not the checkpoint of a split run (a directory of NAME.ckpt files)", dir.string()));
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().extension() == ".ckpt") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  if (files.empty())
+    return RefusedCheckpoint(fmt::format("{}: no checkpoint files (NAME.ckpt)", dir.string()));
+  auto first = OpenCheckpoint(files.front(), expect);
+  if (!first.ok()) return first.error();
+  for (const auto& s : first->spec.spacecraft) {
+    const fs::path f = dir / (s.name + ".ckpt");
+    if (!fs::exists(f))
+      return RefusedCheckpoint(fmt::format("{}: incomplete: no {} (the process of '{}' did not write it)",
+                                           dir.string(), f.filename().string(), s.name));
+    auto c = OpenCheckpoint(f, &first->spec);
+    if (!c.ok()) return c.error();
+    if (c->process != s.name)
+      return RefusedCheckpoint(
+          fmt::format("{}: written by the process of '{}'", f.string(),
+                      c->process.empty() ? std::string("every spacecraft") : c->process));
+    if (c->checkpoint.header.time != first->checkpoint.header.time)
+      return RefusedCheckpoint(
+          fmt::format("{}: taken at another time than {}", f.string(), files.front().string()));
+  }
+  return std::move(first->spec);
+}
+
 core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const RunOptions& o,
                                       const ProcessesOptions& p) {
-  const scenario::FormationSpec spec = Resolve(in, o);
+  const scenario::FormationSpec spec = p.resume.empty() ? Resolve(in, o) : in;
   if (spec.timing.mode != scenario::TimingSpec::Mode::kLockstep)
     return core::Error{
         "--processes runs lockstep only: real time across processes is not supported (the split formation "
@@ -605,7 +656,7 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   const core::SimTime duration = core::SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
-  if (p.executable.empty() || p.scenario_file.empty())
+  if (p.executable.empty() || (p.scenario_file.empty() && p.resume.empty()))
     return core::Error{"--processes needs the fast executable and the scenario file"};
   // A clean directory: no part or telemetry of an earlier run may pass for this one's.
   if (auto s = Ensure(o.out_dir / "telemetry"); !s.ok()) return s.error();
@@ -631,26 +682,19 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
 
   Children kids;
   for (const auto& s : spec.spacecraft) {
-    std::vector<std::string> args = {
-        p.executable,
-        "spacecraft",
-        p.scenario_file,
-        "--name",
-        s.name,
-        "--server",
-        (*server)->address(),
-        "--run",
-        run,
-        "--out",
-        o.out_dir.string(),
-        "--duration",
-        fmt::format("{}", spec.duration_s),
-        "--seed",
-        std::to_string(spec.seed),
-        "--mode",
-        "lockstep",
-        "--timing",
-        spec.timing.timing == scenario::TimingSpec::Timing::kLocal ? "local" : "global"};
+    std::vector<std::string> args = {p.executable, "spacecraft",         "--name", s.name,
+                                     "--server",   (*server)->address(), "--run",  run,
+                                     "--out",      o.out_dir.string()};
+    if (p.resume.empty()) {
+      args.insert(args.end(),
+                  {p.scenario_file, "--duration", fmt::format("{}", spec.duration_s), "--seed",
+                   std::to_string(spec.seed), "--mode", "lockstep", "--timing",
+                   spec.timing.timing == scenario::TimingSpec::Timing::kLocal ? "local" : "global"});
+    } else {
+      args.insert(args.end(), {"--resume", (p.resume / (s.name + ".ckpt")).string()});
+    }
+    if (o.checkpoint_every_s > 0)
+      args.insert(args.end(), {"--checkpoint-every", fmt::format("{}", o.checkpoint_every_s)});
     if (o.fsw_processes) args.push_back("--fsw-processes");
     if (!o.interfaces_dir.empty()) args.insert(args.end(), {"--interfaces", o.interfaces_dir.string()});
     if (o.progress) args.insert(args.end(), {"--progress-lines", fmt::format("{}", o.progress_period_s)});

@@ -27,6 +27,7 @@
 #include <string>
 
 #include "fast/core/error.h"
+#include "fast/run/checkpoint.h"
 #include "fast/run/run.h"
 #include "fast/scenario/scenario.h"
 
@@ -51,8 +52,11 @@ struct SpacecraftProcessOptions {
 // Runs one spacecraft of `spec` (with `o`'s overrides; o.out_dir is its directory) and writes its
 // files; o.stop (SIGINT, SIGTERM) ends it at its next chunk, telling the peers. Returns its part of
 // the summary (this spacecraft's figures, the digest of its telemetry file alone).
+// With `from` (its own checkpoint of a split run's checkpoint directory), `spec` is the checkpoint's
+// scenario (o's overrides unset) and the process continues from it; o.checkpoint_every_s > 0 makes
+// it write checkpoints (checkpoint.h: RUN_DIR/checkpoints/tNNNms/NAME.ckpt, NAME.journal).
 core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& spec, const RunOptions& o,
-                                       const SpacecraftProcessOptions& p);
+                                       const SpacecraftProcessOptions& p, const Checkpoint* from = nullptr);
 
 // Merges the parts in `dir` (see the top) into summary.json and events.jsonl. `spec`: the resolved
 // scenario; null: dir/scenario.resolved.yaml.
@@ -62,7 +66,15 @@ core::Result<RunSummary> MergeRun(const std::filesystem::path& dir,
 struct ProcessesOptions {
   std::string executable;     // the fast binary (`EXE spacecraft ...`)
   std::string scenario_file;  // given to each process
+  // Resuming: a split run's checkpoint directory (RUN_DIR/checkpoints/tNNNms/, one NAME.ckpt per
+  // spacecraft); each process is started with its own file. `spec` is then its scenario.
+  std::filesystem::path resume;
 };
+
+// The checkpoint of a split run at one time: the scenario of its files (each checked) and every
+// spacecraft's file, or a refusal naming what is missing.
+core::Result<scenario::FormationSpec> OpenSplitCheckpoint(const std::filesystem::path& dir,
+                                                          const scenario::FormationSpec* expect = nullptr);
 
 // `fast run --processes`: a HYDRA server on loopback (a free port) in this process, one `fast
 // spacecraft` process per spacecraft, each in its own process group (Ctrl-C reaches this process,

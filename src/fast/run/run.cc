@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "fast/run/checkpoint.h"
+#include "fast/run/checkpointing.h"
 #include "fast/run/simulation.h"
 #include "fast/telemetry/telemetry.h"
 
@@ -30,34 +31,6 @@ scenario::FormationSpec Resolve(const scenario::FormationSpec& spec, const RunOp
 }
 
 namespace {
-
-std::vector<std::string> VehicleFiles(const scenario::FormationSpec& spec) {
-  std::vector<std::string> v;
-  for (const auto& s : spec.spacecraft) v.push_back(s.vehicle_file);
-  return v;
-}
-
-core::Error Refused(const std::string& why) {
-  return core::Error{std::string(kRefusedCheckpoint) + why};
-}
-
-// Copies the first `bytes` bytes of `from` to `to` (a resumed run's own journal).
-core::Status CopyPrefix(const fs::path& from, const fs::path& to, std::uint64_t bytes) {
-  std::ifstream in(from, std::ios::binary);
-  std::ofstream out(to, std::ios::binary | std::ios::trunc);
-  std::vector<char> buf(1 << 16);
-  std::uint64_t left = bytes;
-  while (left > 0 && in) {
-    const auto n = static_cast<std::streamsize>(std::min<std::uint64_t>(left, buf.size()));
-    in.read(buf.data(), n);
-    out.write(buf.data(), in.gcount());
-    left -= static_cast<std::uint64_t>(in.gcount());
-  }
-  out.flush();
-  if (left != 0 || !out)
-    return core::Error{fmt::format("{}: cannot copy the journal into {}", from.string(), to.string())};
-  return {};
-}
 
 // The run itself; `from` is the checkpoint it continues (null: from the start).
 core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunOptions& o,
@@ -86,52 +59,17 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
   if (from) so.fsw.restore_images = &from->fsw_images;
   auto sim = Simulation::Build(spec, std::move(so));
   if (!sim.ok()) return sim.error();
-  const fs::path ckdir = o.out_dir / "checkpoints";
-  if (from) {
-    const fs::path journal = from->file.parent_path() / "journal.bin";
-    auto chunks = ReadJournal(journal, from->header.journal_bytes);
-    if (!chunks.ok()) return Refused(chunks.error().message);
-    for (const auto& c : *chunks) {
-      auto l = (*sim)->LoadJournalChunk(c);
-      if (!l.ok()) return Refused(fmt::format("journal {}: {}", journal.string(), l.message()));
-    }
-    core::StateReader r(from->state);
-    auto l = (*sim)->Load(r);
-    if (!l.ok()) return Refused(fmt::format("{}: {}", from->file.string(), l.message()));
-    std::printf("resumed from %s at %.3f s\n", from->file.string().c_str(), from->header.time.seconds());
-    std::fflush(stdout);
-  }
   std::function<core::Status(core::SimTime)> checkpoint;
-  std::optional<CheckpointWriter> writer;
-  OutputCursor cursor = (*sim)->Cursor();
-  Checkpoint ck;
+  std::unique_ptr<Checkpointing> checkpointing;
+  if (from) {
+    auto r = Restore(**sim, *from, "");
+    if (!r.ok()) return r.error();
+  }
   if (o.checkpoint_every_s > 0) {
-    std::error_code ec;
-    fs::create_directories(ckdir, ec);
-    if (ec) return core::Error{fmt::format("{}: cannot create: {}", ckdir.string(), ec.message())};
-    const std::uint64_t keep = from ? from->header.journal_bytes : 0;
-    if (from) {
-      const fs::path src = from->file.parent_path() / "journal.bin";
-      if (!fs::equivalent(src.parent_path(), ckdir, ec)) {
-        auto c = CopyPrefix(src, ckdir / "journal.bin", keep);
-        if (!c.ok()) return c.error();
-      }
-    }
-    auto j = Journal::Open(ckdir / "journal.bin", keep);
-    if (!j.ok()) return j.error();
-    writer.emplace(ckdir, std::move(*j));
-    ck.scenario_text = from ? from->scenario_text : scenario::WriteResolved(spec);
-    ck.header.scenario_hash = ScenarioHash(ck.scenario_text, VehicleFiles(spec));
-    ck.header.build_id = BuildId();
-    ck.local = (*sim)->local();
-    checkpoint = [&, s = sim->get()](core::SimTime at) -> core::Status {
-      ck.header.time = at;
-      ck.fsw_images = s->SaveFswImages();
-      core::StateWriter w;
-      s->Save(w);
-      ck.state = std::move(w.bytes());
-      return writer->Write(s->JournalChunk(cursor), ck);
-    };
+    auto c = Checkpointing::Start(**sim, spec, o.out_dir / "checkpoints", "", from);
+    if (!c.ok()) return c.error();
+    checkpointing = std::move(*c);
+    checkpoint = checkpointing->Function();
   }
   std::function<bool()> stop;
   if (o.stop) stop = [flag = o.stop] { return flag->load(); };
@@ -148,8 +86,8 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
     };
   auto ran = (*sim)->Run(o.progress, o.progress_period_s, stop, observe, o.observe_period_s, checkpoint,
                          core::SimTime::FromSeconds(o.checkpoint_every_s));
-  if (writer) {
-    auto f = writer->Finish();  // the last checkpoint on disk
+  if (checkpointing) {
+    auto f = checkpointing->Finish();  // the last checkpoint on disk
     if (ran.ok() && !f.ok()) return f.error();
   }
   if (!ran.ok()) return ran.error();
@@ -182,35 +120,23 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& in, const RunOptions
 core::Result<RunSummary> Resume(const fs::path& file, const RunOptions& in,
                                 const scenario::FormationSpec* expect) {
   if (in.duration_s || in.seed || in.mode || in.timing)
-    return Refused("a resumed run is the checkpoint's: duration, seed, mode and timing cannot change");
-  auto c = ReadCheckpoint(file);
-  if (!c.ok()) return Refused(c.error().message);
-  const std::string who = fmt::format("checkpoint {}", file.string());
-  auto spec = scenario::ParseScenario(c->scenario_text, file.string());
-  if (!spec.ok())
-    return Refused(fmt::format("{}: its scenario no longer loads: {}", who, spec.error().message));
-  // A scenario named beside the checkpoint is compared as the checkpoint ran it (its duration and
-  // seed, which the first run may have set on the command line).
-  bool other = false;
-  if (expect) {
-    scenario::FormationSpec e = *expect;
-    e.duration_s = spec->duration_s;
-    e.seed = spec->seed;
-    other = scenario::WriteResolved(e) != c->scenario_text;
-  }
-  if (other || ScenarioHash(c->scenario_text, VehicleFiles(*spec)) != c->header.scenario_hash)
-    return Refused(
-        fmt::format("{}: a checkpoint of another scenario (or its vehicle files changed since)", who));
-  if (spec->timing.mode != scenario::TimingSpec::Mode::kLockstep)
-    return Refused(fmt::format("{}: not of a lockstep run", who));
-  std::vector<int> all;
-  for (int i = 0; i < static_cast<int>(spec->spacecraft.size()); ++i) all.push_back(i);
-  if (c->local != all)
-    return Refused(
-        fmt::format("{}: written by one process of a split run (resume it with --processes)", who));
+    return RefusedCheckpoint(
+        "a resumed run is the checkpoint's: duration, seed, mode and timing cannot change");
+  if (fs::is_directory(file))
+    return RefusedCheckpoint(
+        fmt::format("{}: the checkpoint of a split run (one file per spacecraft process): "
+                    "resume it with --processes",
+                    file.string()));
+  auto p = OpenCheckpoint(file, expect);
+  if (!p.ok()) return p.error();
+  if (!p->process.empty())
+    return RefusedCheckpoint(
+        fmt::format("checkpoint {}: written by the process of spacecraft '{}' of a split run: "
+                    "resume its directory {} with --processes",
+                    file.string(), p->process, file.parent_path().string()));
   RunOptions o = in;
   if (o.out_dir.empty()) o.out_dir = file.parent_path().parent_path();
-  return RunFrom(*spec, o, &*c);
+  return RunFrom(p->spec, o, &p->checkpoint);
 }
 
 core::Status WriteRunFiles(const fs::path& dir, const scenario::FormationSpec& spec, const RunSummary& sum,

@@ -140,8 +140,7 @@ core::Result<RunSummary> Run(const scenario::FormationSpec& spec, const RunOptio
 // given, is a scenario the checkpoint must be of. Refusals (checkpoint.h) touch no file.
 core::Result<RunSummary> Resume(const std::filesystem::path& checkpoint, const RunOptions& o,
                                 const scenario::FormationSpec* expect = nullptr);
-// How a refused checkpoint is told apart from a failed run (exit status 2 of `fast run`).
-inline constexpr std::string_view kRefusedCheckpoint = "checkpoint refused: ";
+// A refused checkpoint's error begins with kRefusedCheckpoint (checkpointing.h): `fast run` exits 2.
 std::string SummaryJson(const RunSummary& s);
 // scenario.resolved.yaml, events.jsonl and summary.json of a run directory (created if missing).
 core::Status WriteRunFiles(const std::filesystem::path& dir, const scenario::FormationSpec& spec,
