@@ -656,8 +656,7 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   const core::SimTime duration = core::SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
-  if (p.executable.empty() || (p.scenario_file.empty() && p.resume.empty()))
-    return core::Error{"--processes needs the fast executable and the scenario file"};
+  if (p.executable.empty()) return core::Error{"--processes needs the fast executable"};
   // A clean directory: no part or telemetry of an earlier run may pass for this one's.
   if (auto s = Ensure(o.out_dir / "telemetry"); !s.ok()) return s.error();
   std::error_code ec;
@@ -666,6 +665,11 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   for (const char* f : {"summary.json", "events.jsonl"}) fs::remove(o.out_dir / f, ec);
   fs::remove_all(o.out_dir / "logs", ec);
   if (auto s = Ensure(o.out_dir / "logs"); !s.ok()) return s.error();
+  // Every process runs the scenario as resolved here (overrides applied, defaults filled in,
+  // vehicle files by absolute path), not the file it came from with the options again.
+  const fs::path resolved = fs::absolute(o.out_dir / "scenario.resolved.yaml");
+  if (p.resume.empty())
+    if (auto s = WriteAtomically(resolved, scenario::WriteResolved(spec)); !s.ok()) return s.error();
 
   hydra::ServerOptions so;
   so.listen = "127.0.0.1:0";
@@ -686,10 +690,7 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
                                      "--server",   (*server)->address(), "--run",  run,
                                      "--out",      o.out_dir.string()};
     if (p.resume.empty()) {
-      args.insert(args.end(),
-                  {p.scenario_file, "--duration", fmt::format("{}", spec.duration_s), "--seed",
-                   std::to_string(spec.seed), "--mode", "lockstep", "--timing",
-                   spec.timing.timing == scenario::TimingSpec::Timing::kLocal ? "local" : "global"});
+      args.push_back(resolved.string());
     } else {
       args.insert(args.end(), {"--resume", (p.resume / (s.name + ".ckpt")).string()});
     }

@@ -65,7 +65,7 @@ core::Result<RunSummary> MergeRun(const std::filesystem::path& dir,
 
 struct ProcessesOptions {
   std::string executable;     // the fast binary (`EXE spacecraft ...`)
-  std::string scenario_file;  // given to each process
+  std::string scenario_file;  // the scenario's file (each process gets RUN_DIR/scenario.resolved.yaml)
   // Resuming: a split run's checkpoint directory (RUN_DIR/checkpoints/tNNNms/, one NAME.ckpt per
   // spacecraft); each process is started with its own file. `spec` is then its scenario.
   std::filesystem::path resume;
@@ -77,9 +77,10 @@ core::Result<scenario::FormationSpec> OpenSplitCheckpoint(const std::filesystem:
                                                           const scenario::FormationSpec* expect = nullptr);
 
 // `fast run --processes`: a HYDRA server on loopback (a free port) in this process, one `fast
-// spacecraft` process per spacecraft, each in its own process group (Ctrl-C reaches this process,
-// which forwards it), told to die with this one; waits for them, stops whatever is left of them
-// and (if this process is a child subreaper, as `fast run` makes itself) of their flight-software
+// spacecraft` process per spacecraft (each given the scenario as resolved here, written first to
+// RUN_DIR/scenario.resolved.yaml, so no process resolves it again), each in its own process group (Ctrl-C
+// reaches this process, which forwards it), told to die with this one; waits for them, stops whatever is left
+// of them and (if this process is a child subreaper, as `fast run` makes itself) of their flight-software
 // processes, removes the run's shared-memory objects and merges. o's
 // progress gets the slowest process's simulated time and the formation error. o.stop (SIGINT,
 // SIGTERM) is forwarded to every process as SIGTERM; each stops at its next chunk (a process still

@@ -92,7 +92,10 @@ std::vector<sclk::Sclk> ScenarioClocks(const scenario::FormationSpec& spec) {
   for (const auto& s : spec.spacecraft) {
     const auto o = scenario::SpacecraftOptionsFor(spec, s);
     auto c = sclk::Sclk::Create(o.clock, devices::StreamKey{o.seed, o.id, 0});
-    clocks.push_back(c.ok() ? *c : sclk::Sclk());
+    // The scenario loader made each of these clocks once already and refused the scenario if one
+    // failed: a failure here is a broken invariant, never a reason to use another clock.
+    FAST_CHECK(c.ok(), "a clock of a loaded scenario no longer builds");
+    clocks.push_back(*c);
   }
   return clocks;
 }

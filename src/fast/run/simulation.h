@@ -166,7 +166,8 @@ class Simulation {
 RunSummary Summarize(const scenario::FormationSpec& spec, const std::vector<ProcessPart>& processes,
                      telemetry::EventLog* events);
 
-// Every spacecraft's simulated clock, from the scenario (Sclk::Fine needs no state).
+// Every spacecraft's simulated clock, from the (loaded, so checked) scenario (Sclk::Fine needs no
+// state).
 std::vector<sclk::Sclk> ScenarioClocks(const scenario::FormationSpec& spec);
 
 }  // namespace fast::run
