@@ -28,28 +28,18 @@
 #include <string>
 #include <vector>
 
+#include "common/runs.h"
 #include "fast/run/checkpoint.h"
 #include "fast/run/simulation.h"
 #include "fast/scenario/scenario.h"
-
-extern char** environ;
 
 namespace {
 
 namespace fs = std::filesystem;
 using namespace fast;
-
-double Now() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n == 0 ? 0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+using bench::Median;
+using bench::Now;
+using bench::Spawn;
 
 double Load1() {
   double l = 0;
@@ -156,24 +146,12 @@ core::Result<Row> Measure(const scenario::FormationSpec& in, const std::string& 
   return row;
 }
 
-int Spawn(const std::vector<std::string>& argv) {
-  std::vector<char*> a;
-  for (const auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
-  a.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, a[0], nullptr, nullptr, a.data(), environ) != 0) return -1;
-  int st = 0;
-  if (waitpid(pid, &st, 0) != pid) return -1;
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-}
-
 double RealtimeFactor(const fs::path& dir) {
   std::ifstream in(dir / "summary.json");
   std::stringstream ss;
   ss << in.rdbuf();
-  const std::string j = ss.str();
-  const auto at = j.find("\"realtime_factor\": ");
-  return at == std::string::npos ? -1 : std::strtod(j.c_str() + at + 19, nullptr);
+  double f = -1;
+  return bench::Field(ss.str(), "realtime_factor", &f) ? f : -1;
 }
 
 }  // namespace
