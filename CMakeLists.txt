@@ -50,6 +50,13 @@ if(FAST_SANITIZE)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     target_compile_options(fast_warnings INTERFACE -Wno-maybe-uninitialized)
   endif()
+  # GCC warns (-Wtsan) that ThreadSanitizer does not model atomic_thread_fence: the reflective
+  # memory (src/fast/rmem/memory.cc) and the HAL (fsw/hal/fsw_hal.c) order their seqlocks and
+  # wake-up flags with fences. Every word they share is an atomic access, so TSan still sees each
+  # one; it may miss an ordering a fence alone provides. A warning here, not an error.
+  if("thread" IN_LIST FAST_SANITIZE AND CMAKE_C_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-error=tsan)
+  endif()
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

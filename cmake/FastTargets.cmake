@@ -56,8 +56,8 @@ function(fast_optional_missing part)
 endfunction()
 
 if(FAST_BUILD_TESTS)
-  # The main of every fast_test executable: exit status 77 when every selected test was skipped,
-  # 1 on any failure, fixtures' included (src/fast/core/testing/gtest_main.cc).
+  # The main of every fast_test executable: a failed fixture fails its tests, exit status 77 when
+  # every selected test was skipped (src/fast/core/testing/gtest_main.cc).
   add_library(fast_gtest_main STATIC ${PROJECT_SOURCE_DIR}/src/fast/core/testing/gtest_main.cc)
   target_link_libraries(fast_gtest_main PUBLIC GTest::gtest PRIVATE fast_warnings)
 endif()
@@ -92,11 +92,12 @@ function(_fast_test_stage_record labels)
   endforeach()
 endfunction()
 
-# fast_test(NAME SOURCES ... DEPS ... [LABELS ...] [SLOW] [TIMEOUT SECONDS]): a GoogleTest executable
-# whose tests are registered with CTest one by one, labelled `fast` (or `slow` with SLOW), with a
-# timeout of SECONDS (default FAST_TEST_TIMEOUT) each.
+# fast_test(NAME SOURCES ... DEPS ... [LABELS ...] [SLOW] [SLOW_CASES REGEX] [TIMEOUT SECONDS]): a
+# GoogleTest executable whose tests are registered with CTest one by one, labelled `fast` (or
+# `slow` with SLOW; the tests whose name matches REGEX `slow` too), with a timeout of SECONDS
+# (default FAST_TEST_TIMEOUT) each.
 function(fast_test name)
-  cmake_parse_arguments(T "SLOW" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SLOW" "TIMEOUT;SLOW_CASES" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT FAST_BUILD_TESTS)
     return()
   endif()
@@ -104,20 +105,39 @@ function(fast_test name)
   target_link_libraries(${name} PRIVATE ${T_DEPS} fast_gtest_main fast_warnings)
   _fast_test_labels(labels "${T_SLOW}" ${T_LABELS})
   _fast_test_timeout(timeout "${T_TIMEOUT}")
-  # Skips are read from the exit status (77, fast_gtest_main) and not from GoogleTest's
-  # "[  SKIPPED ]" line, which it prints for a skipped test even when its fixture failed.
+  # fast_gtest_main fails a test whose fixture failed (GoogleTest would print "[  SKIPPED ]" for
+  # it, which gtest_discover_tests' SKIP_REGULAR_EXPRESSION takes as a skip) and exits 77 when
+  # every selected test skipped.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS
-                       PROPERTIES TIMEOUT ${timeout} SKIP_RETURN_CODE 77 SKIP_REGULAR_EXPRESSION FAST_TEST_SKIPPED)
-  fast_gtest_labels(${name} "${labels}")
+                       PROPERTIES TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
+  if(T_SLOW_CASES)
+    _fast_test_labels(slow_labels TRUE ${T_LABELS})
+    fast_gtest_labels(${name} "${labels}" "${T_SLOW_CASES}" "${slow_labels}")
+  else()
+    fast_gtest_labels(${name} "${labels}")
+  endif()
   _fast_test_stage_record("${labels}" ${name})
 endfunction()
 
-# fast_gtest_labels(TARGET LABELS): LABELS (a list) on every test gtest_discover_tests(TARGET
-# TEST_LIST TARGET_TESTS) finds, set when ctest reads the directory. gtest_discover_tests'
-# PROPERTIES cannot carry a list: its ';' is lost on the way and each label becomes a property name.
+# fast_gtest_labels(TARGET LABELS [REGEX OTHER_LABELS]): LABELS (a list) on every test
+# gtest_discover_tests(TARGET TEST_LIST TARGET_TESTS) finds, OTHER_LABELS on those whose name
+# matches REGEX; set when ctest reads the directory. gtest_discover_tests' PROPERTIES cannot carry
+# a list: its ';' is lost on the way and each label becomes a property name.
 function(fast_gtest_labels target labels)
   set(f ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
-  file(WRITE ${f} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  if(ARGC GREATER 3)
+    string(REPLACE "\\" "\\\\" regex "${ARGV2}")  # a quoted argument in the file
+    file(WRITE ${f} "foreach(t IN LISTS ${target}_TESTS)
+  if(t MATCHES \"${regex}\")
+    set_tests_properties(\${t} PROPERTIES LABELS \"${ARGV3}\")
+  else()
+    set_tests_properties(\${t} PROPERTIES LABELS \"${labels}\")
+  endif()
+endforeach()
+")
+  else()
+    file(WRITE ${f} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  endif()
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${f})
 endfunction()
 

@@ -1,6 +1,8 @@
 find_package(Threads REQUIRED)
 fast_layer(spacecraft SOURCES spacecraft.cc formation.cc realtime.cc isc_links.cc DEPS FAST::sclk FAST::isc FAST::devices Threads::Threads fmt::fmt)
-fast_test(spacecraft_test SOURCES spacecraft_test.cc DEPS FAST::spacecraft LABELS concurrent)
+# Executive.PpsKeeps...: 30 simulated minutes (13 s here, over 3 min under ASan): the dev stage only.
+fast_test(spacecraft_test SOURCES spacecraft_test.cc DEPS FAST::spacecraft LABELS concurrent
+          SLOW_CASES "^Executive\\.PpsKeeps")
 fast_test(isc_links_test SOURCES isc_links_test.cc DEPS FAST::spacecraft FAST::scenario LABELS concurrent)
 
 # Split formations over HYDRA (hydra_peers.h). In the build tree only: HYDRA is not in the package.
