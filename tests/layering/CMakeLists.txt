@@ -18,5 +18,5 @@ add_test(NAME layering_check_catches_a_wrong_include
 set_tests_properties(layering_check_catches_a_wrong_include PROPERTIES
                      PASS_REGULAR_EXPRESSION
                      "devices/device.cc:3: layer 'devices' includes 'fast/hydra/packet.h': it does not link layer 'hydra'.*devices/rig_helper.h: includes GoogleTest")
-set_tests_properties(layering_libraries_include_only_what_they_link layering_check_catches_a_wrong_include
-                     PROPERTIES LABELS layering TIMEOUT 60)
+fast_test_properties(layering_libraries_include_only_what_they_link layering_check_catches_a_wrong_include
+                     LABELS layering TIMEOUT 60)
