@@ -487,6 +487,10 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   ho.processes = static_cast<int>(spec.spacecraft.size());
   ho.host_id = p.host_id;
   ho.connect_timeout_ns = p.connect_timeout_ns;
+  // A killed peer is seen at once (its connection closes) and a hung one after peer_timeout_ns; the
+  // lease only has to outlast a loaded machine's scheduling gaps: at 200 ms the heartbeat of a
+  // spacecraft process under a sanitizer on two busy cores was missed and a live peer dropped.
+  ho.lease_ns = 2'000'000'000;
   auto link = spacecraft::ConnectHydraPeers(ho);
   if (!link.ok()) return link.error();
   std::printf("spacecraft '%s': %s\n", p.name.c_str(), (*link)->Describe().c_str());
