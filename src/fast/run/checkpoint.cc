@@ -221,12 +221,6 @@ core::Status Publish(const fs::path& path, int fd) {
 
 }  // namespace
 
-core::Status WriteCheckpoint(const fs::path& path, const Checkpoint& c) {
-  auto fd = WriteTemp(path, Encode(c));
-  if (!fd.ok()) return fd.error();
-  return Publish(path, *fd);
-}
-
 struct CheckpointWriter::Sync {
   std::thread thread;
   core::Status status;
@@ -258,7 +252,7 @@ core::Status CheckpointWriter::Write(std::vector<std::uint8_t> chunk, Checkpoint
   Sync* p = pending_.get();
   p->thread = std::thread(
       [this, p, path, bytes = Encode(c), chunk = std::move(chunk), want = c.header.journal_bytes] {
-        auto len = journal_.Append(chunk, true);
+        auto len = journal_.Append(chunk);
         if (!len.ok()) {
           p->status = len.error();
           return;
@@ -371,13 +365,7 @@ Journal::~Journal() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-core::Status Journal::Sync() {
-  if (::fdatasync(fd_) != 0)
-    return core::Error{fmt::format("{}: cannot sync: {}", path_.string(), std::strerror(errno))};
-  return {};
-}
-
-core::Result<std::uint64_t> Journal::Append(const std::vector<std::uint8_t>& chunk, bool sync) {
+core::Result<std::uint64_t> Journal::Append(const std::vector<std::uint8_t>& chunk) {
   std::uint8_t head[kChunkHeaderBytes];
   const std::uint32_t crc = Crc(chunk);
   const std::uint64_t n = chunk.size();
@@ -386,7 +374,8 @@ core::Result<std::uint64_t> Journal::Append(const std::vector<std::uint8_t>& chu
   std::memcpy(head + 8, &n, 8);
   auto s = WriteAll(fd_, head, sizeof head, path_);
   if (s.ok()) s = WriteAll(fd_, chunk.data(), chunk.size(), path_);
-  if (s.ok() && sync) s = Sync();
+  if (s.ok() && ::fdatasync(fd_) != 0)
+    s = core::Error{fmt::format("{}: cannot sync: {}", path_.string(), std::strerror(errno))};
   if (!s.ok()) {
     // Leave the file as the last checkpoint knows it.
     if (::ftruncate(fd_, static_cast<off_t>(bytes_)) == 0)

@@ -84,9 +84,6 @@ std::filesystem::path JournalPath(const std::filesystem::path& checkpoints, cons
 // The journal a checkpoint file continues (beside it, or, a split run's, beside its directory).
 std::filesystem::path JournalOf(const std::filesystem::path& checkpoint, const std::string& process);
 
-// Serialises the checkpoint (header filled from `c`: payload length and CRC computed here) and
-// writes it atomically to `path` (temporary file, fsync, rename, fsync of the directory).
-core::Status WriteCheckpoint(const std::filesystem::path& path, const Checkpoint& c);
 // Reads and checks a checkpoint: magic, version, byte order, header CRC, length, payload CRC, and
 // that it was written by this build. Each refusal says which check failed.
 core::Result<Checkpoint> ReadCheckpoint(const std::filesystem::path& path);
@@ -100,9 +97,8 @@ class Journal {
   Journal(Journal&&) noexcept;
   Journal& operator=(Journal&&) noexcept;
   ~Journal();
-  // Appends one chunk and syncs it (sync false: the caller syncs, Sync); returns the new length.
-  core::Result<std::uint64_t> Append(const std::vector<std::uint8_t>& chunk, bool sync = true);
-  core::Status Sync();
+  // Appends one chunk and syncs it; returns the journal's new length.
+  core::Result<std::uint64_t> Append(const std::vector<std::uint8_t>& chunk);
   std::uint64_t bytes() const { return bytes_; }
 
  private:
