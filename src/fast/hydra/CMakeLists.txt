@@ -10,7 +10,7 @@ target_include_directories(fast_hydra_frame PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 
 fast_layer(hydra
   SOURCES crc32c.cc packet.cc ring.cc local_connectors.cc dds_wrapper.cc dds_connector.cc connector.cc
-          service.cc control.cc net.cc server.cc client.cc demo.cc
+          service.cc control.cc net.cc server.cc client.cc pps.cc demo.cc
   DEPS FAST::core fmt::fmt Threads::Threads)
 target_link_libraries(fast_hydra PRIVATE fast_hydra_frame PUBLIC CycloneDDS::ddsc)
 
@@ -18,6 +18,7 @@ fast_test(hydra_packet_test SOURCES packet_test.cc DEPS FAST::hydra LABELS hydra
 fast_test(hydra_local_connectors_test SOURCES local_connectors_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 fast_test(hydra_connector_equivalence_test SOURCES connector_equivalence_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 fast_test(hydra_server_client_test SOURCES server_client_test.cc DEPS FAST::hydra LABELS hydra concurrent)
+fast_test(hydra_pps_test SOURCES pps_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 
 # Multi-process and network-namespace tests, and the decoder fuzzer.
 if(FAST_BUILD_TESTS)
