@@ -24,11 +24,11 @@ void ParamChecker::Require(bool cond, const std::string& key, const std::string&
   error_ = Fail(key, why);
 }
 core::Error ParamChecker::Fail(const std::string& key, const std::string& why) const {
-  return core::Error{fmt::format("{} '{}': {} {}", kind_, name_, key, why)};
+  return core::Error{fmt::format("{} '{}': {} {}", kind_, name_, key, why), core::JoinKey(key_prefix_, key)};
 }
 
 core::Result<int> ResolveConfig(const char* kind, const DeviceConfig& c, const dynamics::Model& m) {
-  ParamChecker pc(kind, c.name);
+  ParamChecker pc(kind, c.name, "config");
   pc.Require(!c.name.empty(), "name", "must not be empty");
   pc.Require(c.device_id < 65536, "device_id", fmt::format("must be < 65536 (got {})", c.device_id));
   pc.Require(c.spacecraft_id < 65536, "spacecraft_id",

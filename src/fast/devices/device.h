@@ -49,10 +49,13 @@ struct DeviceConfig {
   Rate rate;
 };
 
-// Builds validation errors of the form "gyro 'g1': noise.arw_deg_per_rth must be >= 0 (got -1)".
+// Builds validation errors of the form "gyro 'g1': noise.arw_deg_per_rth must be >= 0 (got -1)",
+// whose Error::key is the key named ("noise.arw_deg_per_rth"), under `key_prefix` when one is given
+// (a checker of the params' `config` member has "config": key "config.rate.divider").
 class ParamChecker {
  public:
-  ParamChecker(const char* kind, const std::string& name) : kind_(kind), name_(name) {}
+  ParamChecker(const char* kind, const std::string& name, std::string key_prefix = {})
+      : kind_(kind), name_(name), key_prefix_(std::move(key_prefix)) {}
   bool ok() const { return ok_; }
   const core::Error& error() const { return error_; }
   // Each records the first failure only.
@@ -66,11 +69,14 @@ class ParamChecker {
  private:
   const char* kind_;
   std::string name_;
+  std::string key_prefix_;
   core::Error error_;
   bool ok_ = true;
 };
 
-// Validates the common configuration against the model; returns the node index or an Error.
+// Validates the common configuration against the model; returns the node index or an Error whose
+// key is that of the params' `config` member ("config.node", "config.rate.divider": every Create
+// passes its params' config).
 core::Result<int> ResolveConfig(const char* kind, const DeviceConfig& c, const dynamics::Model& m);
 
 // Gravitational acceleration of the model's environment at an inertial point, m/s^2 (the field the

@@ -33,18 +33,21 @@ const char* FaultKindName(FaultKind k) {
 
 core::Status FaultSchedule::Add(const char* device, const std::string& name, const Fault& f,
                                 std::initializer_list<FaultKind> allowed) {
-  const auto fail = [&](const std::string& why) {
-    return core::Error{fmt::format("{} '{}': fault {} {}", device, name, FaultKindName(f.kind), why)};
+  // `key`: the Fault member refused.
+  const auto fail = [&](const char* key, const std::string& why) {
+    return core::Error{fmt::format("{} '{}': fault {} {}", device, name, FaultKindName(f.kind), why), key};
   };
-  if (std::find(allowed.begin(), allowed.end(), f.kind) == allowed.end()) return fail("does not apply to it");
+  if (std::find(allowed.begin(), allowed.end(), f.kind) == allowed.end())
+    return fail("kind", "does not apply to it");
   if (f.start.ns < 0 || f.end <= f.start)
-    return fail(fmt::format("needs 0 <= start < end (got {} ns, {} ns)", f.start.ns, f.end.ns));
-  if (!f.value.allFinite()) return fail("value must be finite");
+    return fail(f.start.ns < 0 ? "start" : "end",
+                fmt::format("needs 0 <= start < end (got {} ns, {} ns)", f.start.ns, f.end.ns));
+  if (!f.value.allFinite()) return fail("value", "value must be finite");
   if (f.kind == FaultKind::kThrustDegraded && !(f.factor >= 0 && f.factor <= 1))
-    return fail(fmt::format("factor must be in [0, 1] (got {})", f.factor));
+    return fail("factor", fmt::format("factor must be in [0, 1] (got {})", f.factor));
   if ((f.kind == FaultKind::kNoiseIncrease || f.kind == FaultKind::kWheelFriction) &&
       !(f.factor >= 0 && std::isfinite(f.factor)))
-    return fail(fmt::format("factor must be >= 0 (got {})", f.factor));
+    return fail("factor", fmt::format("factor must be >= 0 (got {})", f.factor));
   faults_.push_back(f);
   phase_.push_back(0);
   log_.reserve(2 * faults_.size());

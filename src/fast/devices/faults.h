@@ -61,7 +61,8 @@ struct FaultEvent {
 class FaultSchedule {
  public:
   // Before the run. `device` and `name` name the device in errors; `allowed` lists the kinds that
-  // apply to it.
+  // apply to it. A refusal's Error::key is the Fault member at fault: "kind", "start" (a negative
+  // start), "end" (an end not after the start), "value" or "factor".
   core::Status Add(const char* device, const std::string& name, const Fault& f,
                    std::initializer_list<FaultKind> allowed);
   // Effects at time t (non-decreasing between calls); logs faults that start or end. No allocation.

@@ -219,8 +219,10 @@ core::Result<std::shared_ptr<Imu>> Imu::Create(const dynamics::Model& m, const I
   g.config = p.config;
   AccelerometerParams a = p.accelerometer;
   a.config = p.config;
-  if (auto r = Gyro::Create(m, g); !r.ok()) return core::Error{"imu: " + r.error().message};
-  if (auto r = Accelerometer::Create(m, a); !r.ok()) return core::Error{"imu: " + r.error().message};
+  if (auto r = Gyro::Create(m, g); !r.ok())
+    return core::Error{"imu: " + r.error().message, core::JoinKey("gyro", r.error().key)};
+  if (auto r = Accelerometer::Create(m, a); !r.ok())
+    return core::Error{"imu: " + r.error().message, core::JoinKey("accelerometer", r.error().key)};
   return std::shared_ptr<Imu>(new Imu(p, *node));
 }
 

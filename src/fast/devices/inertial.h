@@ -167,6 +167,8 @@ struct ImuState {
 
 class Imu final : public Device {
  public:
+  // A triad's refusal is "imu: " and the triad's error, its key under "gyro" or "accelerometer"
+  // ("accelerometer.range_m_s2").
   static core::Result<std::shared_ptr<Imu>> Create(const dynamics::Model& m, const ImuParams& p);
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;

@@ -21,14 +21,24 @@ std::string Shape(const Eigen::MatrixXd& m) {
   return fmt::format("{}x{}", m.rows(), m.cols());
 }
 
-// Checks a matrix is rows x cols; names body and matrix in the error.
+// Checks a matrix is rows x cols; names body and matrix in the error, whose key is `key`.
 std::optional<Error> CheckShape(const std::string& body, const char* what, const Eigen::MatrixXd& m,
-                                Eigen::Index rows, Eigen::Index cols) {
+                                Eigen::Index rows, Eigen::Index cols, const std::string& key) {
   if (m.rows() != rows || m.cols() != cols) {
-    return Error{fmt::format("body '{}': {} matrix is {}, expected {}x{}", body, what, Shape(m), rows, cols)};
+    return Error{fmt::format("body '{}': {} matrix is {}, expected {}x{}", body, what, Shape(m), rows, cols),
+                 key};
   }
-  if (!AllFinite(m)) return Error{fmt::format("body '{}': {} matrix has a non-finite entry", body, what)};
+  if (!AllFinite(m))
+    return Error{fmt::format("body '{}': {} matrix has a non-finite entry", body, what), key};
   return std::nullopt;
+}
+
+// Error::key of body i's member ("bodies[2].inertia"; "bodies[2]" for the body itself).
+std::string BodyKey(int i, std::string_view member = {}) {
+  return core::JoinKey(fmt::format("bodies[{}]", i), member);
+}
+std::string NodeKey(int i, std::string_view member = {}) {
+  return core::JoinKey(fmt::format("nodes[{}]", i), member);
 }
 
 // Symmetric to a relative 1e-9 and eigenvalues >= -1e-12 * scale (> when strict).
@@ -137,66 +147,84 @@ ModelBuilder& ModelBuilder::SetEnvironment(const Environment& env) {
 }
 
 core::Result<Model> ModelBuilder::Compile() const {
-  if (bodies_.empty()) return Error{"model has no bodies"};
+  if (bodies_.empty()) return Error{"model has no bodies", "bodies"};
   const int n = static_cast<int>(bodies_.size());
   std::map<std::string, int> index;
   for (int i = 0; i < n; ++i) {
     const BodySpec& b = bodies_[i];
-    if (b.name.empty()) return Error{fmt::format("body #{} has no name", i)};
-    if (b.name == "ground") return Error{"body name 'ground' is reserved for the inertial frame"};
-    if (!index.emplace(b.name, i).second) return Error{fmt::format("body '{}' is defined twice", b.name)};
+    if (b.name.empty()) return Error{fmt::format("body #{} has no name", i), BodyKey(i, "name")};
+    if (b.name == "ground")
+      return Error{"body name 'ground' is reserved for the inertial frame", BodyKey(i, "name")};
+    if (!index.emplace(b.name, i).second)
+      return Error{fmt::format("body '{}' is defined twice", b.name), BodyKey(i, "name")};
   }
 
   // Per-body checks: mass properties, joint type, flexible data.
-  for (const BodySpec& b : bodies_) {
+  for (int i = 0; i < n; ++i) {
+    const BodySpec& b = bodies_[i];
     if (!(b.mass > 0) || !std::isfinite(b.mass)) {
-      return Error{fmt::format("body '{}': mass must be positive and finite (got {})", b.name, b.mass)};
+      return Error{fmt::format("body '{}': mass must be positive and finite (got {})", b.name, b.mass),
+                   BodyKey(i, "mass")};
     }
-    if (!b.com.allFinite()) return Error{fmt::format("body '{}': centre of mass is not finite", b.name)};
-    if (auto e = CheckShape(b.name, "inertia", b.inertia, 3, 3)) return *e;
+    if (!b.com.allFinite())
+      return Error{fmt::format("body '{}': centre of mass is not finite", b.name), BodyKey(i, "com")};
+    if (auto e = CheckShape(b.name, "inertia", b.inertia, 3, 3, BodyKey(i, "inertia"))) return *e;
     if (!SymmetricDefinite(b.inertia, true)) {
-      return Error{fmt::format("body '{}': inertia is not symmetric positive definite", b.name)};
+      return Error{fmt::format("body '{}': inertia is not symmetric positive definite", b.name),
+                   BodyKey(i, "inertia")};
     }
     const Eigen::Vector3d pm = Eigen::SelfAdjointEigenSolver<Mat3>(b.inertia).eigenvalues();
     const double tol = 1e-12 * pm.maxCoeff();
     if (pm[0] + pm[1] < pm[2] - tol) {
-      return Error{fmt::format(
-          "body '{}': inertia breaks the triangle inequality (principal moments {:g}, {:g}, {:g})", b.name,
-          pm[0], pm[1], pm[2])};
+      return Error{
+          fmt::format(
+              "body '{}': inertia breaks the triangle inequality (principal moments {:g}, {:g}, {:g})",
+              b.name, pm[0], pm[1], pm[2]),
+          BodyKey(i, "inertia")};
     }
     if (!JointTypeFromName(b.joint.type)) {
-      return Error{fmt::format(
-          "joint of body '{}': unknown joint type '{}' (expected pin, slider, planar, gimbal, translation, "
-          "spherical, ball or free)",
-          b.name, b.joint.type)};
+      return Error{fmt::format("joint of body '{}': unknown joint type '{}' (expected pin, slider, planar, "
+                               "gimbal, translation, "
+                               "spherical, ball or free)",
+                               b.name, b.joint.type),
+                   BodyKey(i, "joint.type")};
     }
     if (!b.joint.T_PF.R.allFinite() || !b.joint.T_PF.p.allFinite() || !b.joint.T_BM.R.allFinite() ||
         !b.joint.T_BM.p.allFinite() ||
         (b.joint.T_PF.R.transpose() * b.joint.T_PF.R - Mat3::Identity()).norm() > 1e-9 ||
         (b.joint.T_BM.R.transpose() * b.joint.T_BM.R - Mat3::Identity()).norm() > 1e-9) {
-      return Error{fmt::format("joint of body '{}': joint frame rotation is not orthonormal", b.name)};
+      return Error{fmt::format("joint of body '{}': joint frame rotation is not orthonormal", b.name),
+                   BodyKey(i, "joint")};
     }
     if (b.flex) {
       const FlexSpec& f = *b.flex;
       const Eigen::Index nm = f.stiffness.rows();
-      if (nm == 0) return Error{fmt::format("body '{}': flexible body has no modes", b.name)};
-      if (nm > 64) return Error{fmt::format("body '{}': {} modes, at most 64 per body", b.name, nm)};
-      if (auto e = CheckShape(b.name, "stiffness", f.stiffness, nm, nm)) return *e;
-      if (auto e = CheckShape(b.name, "damping", f.damping, nm, nm)) return *e;
-      if (auto e = CheckShape(b.name, "participation", f.participation, 6, nm)) return *e;
+      if (nm == 0)
+        return Error{fmt::format("body '{}': flexible body has no modes", b.name), BodyKey(i, "flex")};
+      if (nm > 64)
+        return Error{fmt::format("body '{}': {} modes, at most 64 per body", b.name, nm), BodyKey(i, "flex")};
+      if (auto e = CheckShape(b.name, "stiffness", f.stiffness, nm, nm, BodyKey(i, "flex.stiffness")))
+        return *e;
+      if (auto e = CheckShape(b.name, "damping", f.damping, nm, nm, BodyKey(i, "flex.damping"))) return *e;
+      if (auto e =
+              CheckShape(b.name, "participation", f.participation, 6, nm, BodyKey(i, "flex.participation")))
+        return *e;
       if (f.modal_mass.size() != 0) {
-        if (auto e = CheckShape(b.name, "modal mass", f.modal_mass, nm, nm)) return *e;
+        if (auto e = CheckShape(b.name, "modal mass", f.modal_mass, nm, nm, BodyKey(i, "flex.modal_mass")))
+          return *e;
         if (!SymmetricDefinite(f.modal_mass, true)) {
-          return Error{
-              fmt::format("body '{}': modal mass matrix is not symmetric positive definite", b.name)};
+          return Error{fmt::format("body '{}': modal mass matrix is not symmetric positive definite", b.name),
+                       BodyKey(i, "flex.modal_mass")};
         }
       }
       if (!SymmetricDefinite(f.stiffness, false)) {
         return Error{
-            fmt::format("body '{}': stiffness matrix is not symmetric positive semidefinite", b.name)};
+            fmt::format("body '{}': stiffness matrix is not symmetric positive semidefinite", b.name),
+            BodyKey(i, "flex.stiffness")};
       }
       if (!SymmetricDefinite(f.damping, false)) {
-        return Error{fmt::format("body '{}': damping matrix is not symmetric positive semidefinite", b.name)};
+        return Error{fmt::format("body '{}': damping matrix is not symmetric positive semidefinite", b.name),
+                     BodyKey(i, "flex.damping")};
       }
     }
   }
@@ -208,11 +236,13 @@ core::Result<Model> ModelBuilder::Compile() const {
     if (b.parent.empty() || b.parent == "ground") {
       if (root >= 0) {
         return Error{fmt::format("bodies '{}' and '{}' both attach to ground: a model has exactly one root",
-                                 bodies_[root].name, b.name)};
+                                 bodies_[root].name, b.name),
+                     BodyKey(i)};
       }
       root = i;
     } else if (!index.count(b.parent)) {
-      return Error{fmt::format("body '{}': parent '{}' is not a body of the model", b.name, b.parent)};
+      return Error{fmt::format("body '{}': parent '{}' is not a body of the model", b.name, b.parent),
+                   BodyKey(i, "parent")};
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -227,11 +257,11 @@ core::Result<Model> ModelBuilder::Compile() const {
       if (cur == i || steps > n) {
         std::string s;
         for (const auto& nm : path) s += (s.empty() ? "" : " -> ") + nm;
-        return Error{fmt::format("bodies form a cycle: {}", s)};
+        return Error{fmt::format("bodies form a cycle: {}", s), BodyKey(i, "parent")};
       }
     }
   }
-  if (root < 0) return Error{"no body attaches to ground: the model has no root"};
+  if (root < 0) return Error{"no body attaches to ground: the model has no root", "bodies"};
 
   // Topological order: breadth first from the root, children in declaration order.
   std::vector<int> order{root};
@@ -312,7 +342,8 @@ core::Result<Model> ModelBuilder::Compile() const {
         return Error{
             fmt::format("body '{}': participation matrix is too large for the mass: [inertia, participation; "
                         "participation^T, modal mass] is not positive definite",
-                        b.name)};
+                        b.name),
+            BodyKey(order[k], "flex.participation")};
       }
       b.q_modes = qi;
       b.u_modes = ui;
@@ -333,11 +364,15 @@ core::Result<Model> ModelBuilder::Compile() const {
   }
 
   // Nodes: user nodes first, then one inboard node per joint given by a pose.
-  for (const NodeSpec& s : nodes_) {
-    if (s.name.empty()) return Error{"a node has no name"};
-    if (m.FindNode(s.name) >= 0) return Error{fmt::format("node '{}' is defined twice", s.name)};
+  for (int i = 0; i < static_cast<int>(nodes_.size()); ++i) {
+    const NodeSpec& s = nodes_[i];
+    if (s.name.empty()) return Error{"a node has no name", NodeKey(i, "name")};
+    if (m.FindNode(s.name) >= 0)
+      return Error{fmt::format("node '{}' is defined twice", s.name), NodeKey(i, "name")};
     const int bi = m.FindBody(s.body);
-    if (bi < 0) return Error{fmt::format("node '{}': body '{}' is not a body of the model", s.name, s.body)};
+    if (bi < 0)
+      return Error{fmt::format("node '{}': body '{}' is not a body of the model", s.name, s.body),
+                   NodeKey(i, "body")};
     Node nd;
     nd.name = s.name;
     nd.body = bi;
@@ -345,7 +380,8 @@ core::Result<Model> ModelBuilder::Compile() const {
     const Body& b = m.bodies_[bi];
     const bool has_shapes = s.translation_shapes.size() || s.rotation_shapes.size();
     if (has_shapes && b.n_modes == 0) {
-      return Error{fmt::format("node '{}': mode shapes given but body '{}' is rigid", s.name, s.body)};
+      return Error{fmt::format("node '{}': mode shapes given but body '{}' is rigid", s.name, s.body),
+                   NodeKey(i, s.translation_shapes.size() ? "translation_shapes" : "rotation_shapes")};
     }
     if (b.n_modes > 0) {
       nd.Phi = s.translation_shapes.size() ? s.translation_shapes : Eigen::MatrixXd::Zero(3, b.n_modes);
@@ -353,7 +389,8 @@ core::Result<Model> ModelBuilder::Compile() const {
       if (nd.Phi.rows() != 3 || nd.Phi.cols() != b.n_modes || nd.Psi.rows() != 3 ||
           nd.Psi.cols() != b.n_modes) {
         return Error{fmt::format("node '{}': mode shapes are {} and {}, expected 3x{} each", s.name,
-                                 Shape(nd.Phi), Shape(nd.Psi), b.n_modes)};
+                                 Shape(nd.Phi), Shape(nd.Psi), b.n_modes),
+                     NodeKey(i)};
       }
       nd.flexible = !nd.Phi.isZero(0) || !nd.Psi.isZero(0);
     }
@@ -365,7 +402,8 @@ core::Result<Model> ModelBuilder::Compile() const {
     if (b.parent < 0) {
       if (!s.joint.parent_node.empty()) {
         return Error{
-            fmt::format("joint of body '{}': a root joint takes a pose in ground, not a node", b.name)};
+            fmt::format("joint of body '{}': a root joint takes a pose in ground, not a node", b.name),
+            BodyKey(order[k], "joint.parent_node")};
       }
       b.T_WF = s.joint.T_PF;
       continue;
@@ -374,7 +412,8 @@ core::Result<Model> ModelBuilder::Compile() const {
       const int ni = m.FindNode(s.joint.parent_node);
       if (ni < 0 || m.nodes_[ni].body != b.parent) {
         return Error{fmt::format("joint of body '{}': node '{}' is not a node of parent '{}'", b.name,
-                                 s.joint.parent_node, m.bodies_[b.parent].name)};
+                                 s.joint.parent_node, m.bodies_[b.parent].name),
+                     BodyKey(order[k], "joint.parent_node")};
       }
       b.parent_node = ni;
     } else {

@@ -161,7 +161,11 @@ class ModelBuilder {
   ModelBuilder& AddBody(BodySpec spec);
   ModelBuilder& AddNode(NodeSpec spec);
   ModelBuilder& SetEnvironment(const Environment& env);
-  // Refuses a bad model with an error naming the body, joint or node.
+  // Refuses a bad model with an error naming the body, joint or node. Its Error::key is the
+  // rejected spec, by the order it was added: "bodies[i]" or "nodes[i]", then the member when one
+  // is at fault ("bodies[2].inertia", "bodies[0].joint.parent_node", "bodies[1].flex.stiffness",
+  // "nodes[3].translation_shapes"); a cycle names its first body's parent ("bodies[i].parent"),
+  // two roots the second root ("bodies[i]"); a model without bodies or without a root is "bodies".
   core::Result<Model> Compile() const;
 
  private:

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace fast::dynamics {
 namespace {
 
@@ -105,6 +107,77 @@ TEST(ModelErrors, Nodes) {
   arm.joint.parent_node = "nowhere";
   EXPECT_EQ(CompileError(ModelBuilder().AddBody(Body("bus")).AddBody(arm)),
             "joint of body 'arm': node 'nowhere' is not a node of parent 'bus'");
+}
+
+// Error::key names the rejected spec by the order it was added, and its member: the data a caller
+// maps onto its own input (a vehicle file's entries), the message unchanged.
+std::string CompileKey(const ModelBuilder& mb) {
+  auto r = mb.Compile();
+  return r.ok() ? std::string("<compiled>") : r.error().key;
+}
+
+TEST(ModelErrors, KeyNamesTheSpecAndMember) {
+  BodySpec bus = Body("bus");
+  BodySpec bad = Body("arm", "bus", "pin");
+  bad.mass = -1.0;
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddBody(bad)), "bodies[1].mass");
+  bad = Body("arm", "bus", "pin");
+  bad.com = Vec3(0, std::nan(""), 0);
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddBody(bad)), "bodies[1].com");
+  bad = Body("arm", "bus", "pin");
+  bad.inertia = Vec3(1.0, 1.0, 3.0).asDiagonal();
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddBody(bad)), "bodies[1].inertia");
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(Body("a", "", "hinge"))), "bodies[0].joint.type");
+  bad = Body("arm", "bus", "pin");
+  bad.joint.T_BM.R = 2 * Mat3::Identity();
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddBody(bad)), "bodies[1].joint");
+
+  // Tree structure: the second root; the parent that is not a body; a cycle at its first body.
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(Body("a")).AddBody(Body("b"))), "bodies[1]");
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(Body("a")).AddBody(Body("b", "c", "pin"))), "bodies[1].parent");
+  auto cycle =
+      ModelBuilder().AddBody(Body("root")).AddBody(Body("a", "b", "pin")).AddBody(Body("b", "a", "pin"));
+  auto r = cycle.Compile();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().key, "bodies[1].parent");
+  EXPECT_EQ(r.error().message, "bodies form a cycle: a -> b -> a");
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(Body("a")).AddBody(Body("a", "a", "pin"))), "bodies[1].name");
+  EXPECT_EQ(CompileKey(ModelBuilder()), "bodies");
+
+  // Flexible data: the matrix at fault.
+  BodySpec array = Body("array", "bus", "pin");
+  FlexSpec f;
+  f.stiffness = Eigen::MatrixXd::Identity(2, 2);
+  f.damping = Eigen::MatrixXd::Zero(2, 3);
+  f.participation = Eigen::MatrixXd::Zero(6, 2);
+  array.flex = f;
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddBody(array)), "bodies[1].flex.damping");
+  f.damping = Eigen::MatrixXd::Zero(2, 2);
+  f.participation(3, 0) = 5.0;
+  array.flex = f;
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(array).AddBody(Body("bus"))), "bodies[0].flex.participation");
+  f.participation(3, 0) = 0.1;
+  array.flex = f;
+
+  // Nodes and the joints that name them.
+  NodeSpec n;
+  n.name = "star_tracker";
+  n.body = "bus2";
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddNode(NodeSpec{"x", "bus", {}, {}, {}}).AddNode(n)),
+            "nodes[1].body");
+  n.body = "array";
+  n.translation_shapes = Eigen::MatrixXd::Ones(3, 3);
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddBody(array).AddNode(n)), "nodes[0]");
+  n.body = "bus";
+  n.translation_shapes.resize(0, 0);
+  n.rotation_shapes = Eigen::MatrixXd::Ones(3, 1);
+  EXPECT_EQ(CompileKey(ModelBuilder().AddBody(bus).AddNode(n)), "nodes[0].rotation_shapes");
+  BodySpec arm = Body("arm", "bus", "pin");
+  arm.joint.parent_node = "nowhere";
+  r = ModelBuilder().AddBody(arm).AddBody(bus).Compile();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().key, "bodies[0].joint.parent_node");
+  EXPECT_EQ(r.error().message, "joint of body 'arm': node 'nowhere' is not a node of parent 'bus'");
 }
 
 TEST(Model, LayoutAndTopologicalOrder) {

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "fast/hydra/ring.h"
@@ -233,8 +234,10 @@ TEST(Shm, AnotherProcessReadsEveryMessageInOrderInBothWaitModes) {
         if (!n.ok() || *n != 1 + i % 128) {
           _exit(3);
         }
-        if (std::vector<std::byte>(buf.begin(), buf.begin() + static_cast<long>(*n)) !=
-            Message(i, 1 + i % 128)) {
+        // Compared in place: GCC 12 reports a copy of the prefix here under -Wfree-nonheap-object
+        // where nothing is freed wrongly.
+        const std::vector<std::byte> want = Message(i, 1 + i % 128);
+        if (!std::equal(buf.begin(), buf.begin() + static_cast<long>(*n), want.begin(), want.end())) {
           _exit(4);
         }
       }

@@ -20,8 +20,9 @@ std::int64_t MulDivFloor(std::int64_t a, std::int64_t b, std::int64_t c) {
   return static_cast<std::int64_t>(q);
 }
 
-core::Error Bad(const std::string& key, const std::string& why) {
-  return core::Error{fmt::format("clock: {} {}", key, why)};
+// "clock: <what> <why>", with the key path of the rejected SclkParams member as data.
+core::Error Bad(const std::string& what, const std::string& why, std::string key) {
+  return core::Error{fmt::format("clock: {} {}", what, why), std::move(key)};
 }
 
 }  // namespace
@@ -29,14 +30,20 @@ core::Error Bad(const std::string& key, const std::string& why) {
 Sclk::Sclk() = default;
 
 core::Result<Sclk> Sclk::Create(const SclkParams& p, devices::StreamKey key) {
-  if (p.tick.ns <= 0) return Bad("tick", fmt::format("must be > 0 ns (got {})", p.tick.ns));
+  if (p.tick.ns <= 0) return Bad("tick", fmt::format("must be > 0 ns (got {})", p.tick.ns), "tick");
   if (!std::isfinite(p.drift_ppm) || std::abs(p.drift_ppm) > 1e4)
-    return Bad("drift_ppm", fmt::format("must be within +-10000 (got {})", p.drift_ppm));
+    return Bad("drift_ppm", fmt::format("must be within +-10000 (got {})", p.drift_ppm), "drift_ppm");
   if (p.jitter_rms.ns < 0 || p.jitter_rms.ns * 64 > p.tick.ns)
-    return Bad("jitter", fmt::format("rms must be in [0, tick/64] = [0, {} ns] (got {} ns)", p.tick.ns / 64,
-                                     p.jitter_rms.ns));
-  for (const auto& s : p.steps)
-    if (s.at.ns < 0) return Bad("steps.at", fmt::format("must be >= 0 (got {} ns)", s.at.ns));
+    return Bad(
+        "jitter",
+        fmt::format("rms must be in [0, tick/64] = [0, {} ns] (got {} ns)", p.tick.ns / 64, p.jitter_rms.ns),
+        "jitter_rms");
+  for (size_t i = 0; i < p.steps.size(); ++i) {
+    const ClockStep& s = p.steps[i];
+    if (s.at.ns < 0)
+      return Bad("steps.at", fmt::format("must be >= 0 (got {} ns)", s.at.ns),
+                 fmt::format("steps[{}].at", i));
+  }
   Sclk c;
   c.p_ = p;
   std::stable_sort(c.p_.steps.begin(), c.p_.steps.end(),

@@ -49,7 +49,8 @@ inline constexpr std::uint32_t kClockStreamDevice = 0xFFFF;
 
 class Sclk {
  public:
-  // Validates the parameters (errors name the key and why). `key.device` is ignored: the clock uses
+  // Validates the parameters (errors name the key and why; Error::key is the SclkParams member:
+  // "tick", "drift_ppm", "jitter_rms" or "steps[i].at"). `key.device` is ignored: the clock uses
   // kClockStreamDevice.
   static core::Result<Sclk> Create(const SclkParams& p, devices::StreamKey key);
   // An ideal clock: no offset, drift, jitter or steps.

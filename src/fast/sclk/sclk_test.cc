@@ -104,6 +104,33 @@ TEST(Sclk, RefusesBadParametersNamingTheKey) {
             "clock: jitter rms must be in [0, tick/64] = [0, 15625 ns] (got 20000 ns)");
 }
 
+// The rejected member's key path is data: a caller maps it onto its own input, never the text.
+TEST(Sclk, ErrorCarriesTheKeyOfTheRejectedMember) {
+  SclkParams p;
+  p.drift_ppm = 2e6;
+  auto e = Sclk::Create(p, {});
+  ASSERT_FALSE(e.ok());
+  EXPECT_EQ(e.error().key, "drift_ppm");
+  EXPECT_EQ(e.error().message, "clock: drift_ppm must be within +-10000 (got 2000000)");
+  EXPECT_EQ(e.error().file, "");
+  EXPECT_EQ(e.error().line, 0);
+
+  p.drift_ppm = 0;
+  p.jitter_rms = SimTime::Microseconds(20);
+  EXPECT_EQ(Sclk::Create(p, {}).error().key, "jitter_rms");
+
+  p.jitter_rms = {};
+  p.steps = {{SimTime::Seconds(1), SimTime::Milliseconds(1)}, {SimTime{-5}, SimTime::Milliseconds(1)}};
+  e = Sclk::Create(p, {});
+  ASSERT_FALSE(e.ok());
+  EXPECT_EQ(e.error().key, "steps[1].at");
+  EXPECT_EQ(e.error().message, "clock: steps.at must be >= 0 (got -5 ns)");
+
+  p.steps.clear();
+  p.tick = SimTime{0};
+  EXPECT_EQ(Sclk::Create(p, {}).error().key, "tick");
+}
+
 // Integrator time against true time at every tick of a 30-minute run of one clock; `pps` applies
 // the pulses at each whole true second as an executive does (at the first tick at or after it).
 double MaxIntegratorError(const Sclk& c, bool pps, SimTime horizon) {
