@@ -17,6 +17,11 @@ bool ReadDeviceEntry(const View& entry, int index, DeviceSpec& d, bool override_
 void WriteDeviceFields(YAML::Emitter& out, const DeviceSpec& d);
 // The kind's keys as YAML text (for comparisons).
 std::string ParamsText(const DeviceSpec& d);
+// The key, in a device entry, of the params key path a device's Create refused (Error::key): the
+// stock kinds' field tables use the params' member names as keys, and the entry holds the config's
+// members at its top level (config.node -> node; the rate as rate_hz or rate_divider, and
+// rate_phase). "" (the entry itself) for a member no key sets.
+std::string EntryKey(const View& entry, const std::string& key);
 // Creates the device once against `model` (no system, any relative target) and reports a refusal
 // at the key of `entry` it names.
 void ValidateDevice(const View& entry, const DeviceSpec& spec, const dynamics::Model& model);

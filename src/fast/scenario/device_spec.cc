@@ -265,55 +265,10 @@ class AnyTarget final : public devices::RelativeStateSource {
   bool Query(std::uint32_t, int, core::SimTime, devices::RemoteNodeState*) override { return false; }
 };
 
-// The view a device layer's error names: "kind 'name': key why" -> the key's node in the entry.
-void ReportDeviceError(const View& entry, const DeviceSpec& spec, const std::string& message) {
-  std::string msg = message;
-  std::string prefix;
-  std::string sub;  // key prefix inside the entry (IMU triads)
-  if (msg.rfind("imu: ", 0) == 0) {
-    prefix = "imu: ";
-    msg = msg.substr(5);
-    if (msg.rfind("gyro ", 0) == 0) sub = "gyro.";
-    if (msg.rfind("accelerometer ", 0) == 0) sub = "accelerometer.";
-  }
-  const std::string marker = "'" + spec.config.name + "': ";
-  const auto pos = msg.find(marker);
-  if (pos == std::string::npos) {
-    entry.Error(message);
-    return;
-  }
-  const std::string head = prefix + msg.substr(0, pos + marker.size());
-  const std::string rest = msg.substr(pos + marker.size());
-  const auto sp = rest.find(' ');
-  const std::string key = sub + rest.substr(0, sp);
-  const std::string why = sp == std::string::npos ? std::string() : rest.substr(sp + 1);
-  // Walk "a.b[2].c" through the entry.
-  View v = entry;
-  std::string part;
-  auto step = [&](const std::string& p) {
-    const auto br = p.find('[');
-    View c = v.Get(p.substr(0, br));
-    if (br != std::string::npos) {
-      const int i = std::atoi(p.c_str() + br + 1);
-      auto items = c.Items();
-      c = i >= 0 && i < static_cast<int>(items.size()) ? items[static_cast<size_t>(i)] : View();
-    }
-    v = c;
-  };
-  for (char c : key) {
-    if (c == '.') {
-      step(part);
-      part.clear();
-    } else {
-      part += c;
-    }
-  }
-  step(part);
-  if (v.present()) {
-    v.Error(head + why);
-  } else {
-    entry.Error(message);
-  }
+// Reports a device layer's refusal at the node of the entry its key names (the nearest present
+// one), with the device's message.
+void ReportDeviceError(const View& entry, const core::Error& error) {
+  entry.Find(detail::EntryKey(entry, error.key)).Error(error.message);
 }
 
 }  // namespace
@@ -374,6 +329,19 @@ std::vector<devices::FaultKind> FaultKindsFor(const std::string& kind) {
 // ---- Reading and writing entries ----
 
 namespace detail {
+
+std::string EntryKey(const View& entry, const std::string& key) {
+  const auto steps = detail::SplitKey(key);
+  if (steps.empty() || steps[0].key != "config") return key;
+  if (steps.size() < 2) return "";
+  const std::string& member = steps[1].key;
+  if (member == "name" || member == "node" || member == "device_id") return member;
+  if (member == "rate") {
+    if (steps.size() > 2 && steps[2].key == "phase") return "rate_phase";
+    return entry.Has("rate_hz") ? "rate_hz" : "rate_divider";
+  }
+  return "";
+}
 
 bool ReadDeviceEntry(const View& e, int index, DeviceSpec& d, bool override_layer) {
   if (!e.CheckMap()) return false;
@@ -471,7 +439,7 @@ void ValidateDevice(const View& entry, const DeviceSpec& spec, const dynamics::M
   if (!spec.enabled) return;
   AnyTarget any;
   auto dev = CreateDevice(spec, model, nullptr, 0, 0, &any);
-  if (!dev.ok()) ReportDeviceError(entry, spec, dev.error().message);
+  if (!dev.ok()) ReportDeviceError(entry, dev.error());
 }
 
 }  // namespace detail

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fast/scenario/reader.h"
@@ -68,6 +69,23 @@ struct Access {
   // The same node reporting into doc (to re-read a vehicle file's entry during a scenario load).
   static View Rebind(const View& v, const Document& doc);
 };
+
+// One step of a key path in core::Error's convention: a mapping key, or (key empty) item `index`.
+struct KeyStep {
+  std::string key;
+  int index = -1;
+};
+// "bodies[3].joint" -> bodies, [3], joint. A malformed index ends the path there.
+std::vector<KeyStep> SplitKey(std::string_view path);
+
+// The key, in a clock mapping, of the SclkParams member Sclk::Create's Error::key names (as
+// ClockSpec::ToSclkParams fills it; steps keep their order): "drift_ppm", "jitter_us",
+// "steps[i].at_s", ...; "" (the mapping itself) for a member no key sets.
+std::string ClockKey(const std::string& sclk_key);
+// The key, in a fault entry, of the devices::Fault member a refusal's Error::key names (as
+// FaultSpec::ToFault fills it): "factor", "value", "kind", "at_s" (start), "until_s" (end); ""
+// (the entry) for any other.
+std::string FaultKey(const std::string& fault_key);
 
 // Round-trip decimal text of a double ("0.1", "1e-05").
 inline std::string Num(double v) {

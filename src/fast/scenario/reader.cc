@@ -29,6 +29,10 @@ std::string Diagnostic::ToString() const {
   return s + message;
 }
 
+core::Error Diagnostic::ToError() const {
+  return core::Error{message, key, file, line, column};
+}
+
 int EditDistance(std::string_view a, std::string_view b) {
   std::vector<int> prev(b.size() + 1), cur(b.size() + 1);
   for (size_t j = 0; j <= b.size(); ++j) prev[j] = static_cast<int>(j);
@@ -64,6 +68,31 @@ std::string Suggest(std::string_view word, std::span<const std::string> candidat
 }
 
 namespace detail {
+
+std::vector<KeyStep> SplitKey(std::string_view path) {
+  std::vector<KeyStep> steps;
+  size_t i = 0;
+  while (i < path.size()) {
+    if (path[i] == '[') {
+      const size_t close = path.find(']', i);
+      if (close == std::string_view::npos || close == i + 1) break;
+      int index = 0;
+      for (size_t k = i + 1; k < close; ++k) {
+        const char c = path[k];
+        if (c < '0' || c > '9' || index > 100000000) return steps;
+        index = index * 10 + (c - '0');
+      }
+      steps.push_back(KeyStep{"", index});
+      i = close + 1;
+      if (i < path.size() && path[i] == '.') ++i;
+    } else {
+      const size_t end = std::min(path.find_first_of(".[", i), path.size());
+      steps.push_back(KeyStep{std::string(path.substr(i, end - i)), -1});
+      i = end < path.size() && path[end] == '.' ? end + 1 : end;
+    }
+  }
+  return steps;
+}
 
 namespace {
 // Position of a node: its own mark, 1-based.
@@ -437,6 +466,25 @@ int View::OneOf(std::initializer_list<std::string_view> keys, bool required) con
   return -1;
 }
 
+View View::Find(std::string_view path) const {
+  View at = *this;
+  for (const detail::KeyStep& s : detail::SplitKey(path)) {
+    View next;
+    if (s.index < 0) {
+      if (!at.is_map()) break;
+      next = at.Get(s.key);
+    } else {
+      if (!at.is_sequence()) break;
+      const size_t n = at.d_->top().node.size();
+      if (static_cast<size_t>(s.index) >= n) break;
+      next = at.Items()[static_cast<size_t>(s.index)];
+    }
+    if (!next.present()) break;
+    at = next;
+  }
+  return at;
+}
+
 bool View::CheckMap() const {
   if (!present()) return false;
   if (is_map()) return true;
@@ -761,13 +809,23 @@ bool View::ReadRate(std::string_view prefix, devices::Rate& out, bool with_phase
 
 // ---- Document ----
 
+namespace {
+// A file that cannot be read or parsed: one diagnostic, as the text and as the only detail.
+core::Error FileError(const Diagnostic& d) {
+  core::Error e = d.ToError();
+  e.message = d.ToString();
+  e.details.push_back(d.ToError());
+  return e;
+}
+}  // namespace
+
 core::Result<Document> Document::Load(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
-    return core::Error{fmt::format("{}: is a directory (expected a YAML file)", path)};
+    return FileError(Diagnostic{path, 0, 0, "", "is a directory (expected a YAML file)"});
   }
   std::ifstream f(path);
-  if (!f) return core::Error{fmt::format("{}: cannot open the file", path)};
+  if (!f) return FileError(Diagnostic{path, 0, 0, "", "cannot open the file"});
   std::stringstream ss;
   ss << f.rdbuf();
   return Parse(ss.str(), path);
@@ -778,11 +836,9 @@ core::Result<Document> Document::Parse(const std::string& text, const std::strin
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    if (e.mark.line >= 0) {
-      return core::Error{
-          fmt::format("{}:{}:{}: syntax error: {}", name, e.mark.line + 1, e.mark.column + 1, e.msg)};
-    }
-    return core::Error{fmt::format("{}: syntax error: {}", name, e.msg)};
+    const bool at = e.mark.line >= 0;
+    return FileError(
+        Diagnostic{name, at ? e.mark.line + 1 : 0, at ? e.mark.column + 1 : 0, "", "syntax error: " + e.msg});
   }
   Document d;
   d.ctx_ = std::make_shared<Context>();
@@ -828,16 +884,18 @@ core::Status Document::Finish() const {
   ctx_->CheckUnknownKeys();
   const auto d = ctx_->Sorted();
   if (d.empty()) return {};
-  std::string msg;
+  core::Error e;
   const int shown = std::min<int>(static_cast<int>(d.size()), kMaxDiagnostics);
   for (int i = 0; i < shown; ++i) {
-    if (i > 0) msg += '\n';
-    msg += d[i].ToString();
+    if (i > 0) e.message += '\n';
+    e.message += d[i].ToString();
   }
   if (static_cast<int>(d.size()) > shown) {
-    msg += fmt::format("\n... and {} more errors", static_cast<int>(d.size()) - shown);
+    e.message += fmt::format("\n... and {} more errors", static_cast<int>(d.size()) - shown);
   }
-  return core::Error{msg};
+  e.details.reserve(d.size());
+  for (const Diagnostic& x : d) e.details.push_back(x.ToError());
+  return e;
 }
 
 // ---- Tree ----

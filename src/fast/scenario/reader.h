@@ -43,6 +43,8 @@ struct Diagnostic {
   std::string message;
   // "FILE:LINE:COL: key 'a.b': message" (parts that are unknown are left out).
   std::string ToString() const;
+  // The same as data: an Error with this message, key, file, line and column.
+  core::Error ToError() const;
 };
 
 inline constexpr int kMaxDiagnostics = 20;
@@ -91,6 +93,11 @@ class View {
   void AllowAnyKeys() const;
   // Sequences: the items (reports an error if present and not a sequence).
   std::vector<View> Items() const;
+  // The node at a key path relative to this one, in core::Error's key convention ("gyro.noise.x",
+  // "steps[1].at_s"), walked key by key (Get) and item by item; where the path leaves the file
+  // (an absent key or item, a step into a scalar), the nearest present node on the way, this one
+  // at worst. Where a lower layer's Error::key (mapped onto this file's keys) belongs.
+  View Find(std::string_view path) const;
 
   // ---- Scalars and small arrays. Each reports "expected ..., got ..." on a mismatch.
   std::optional<double> Number() const;  // finite
@@ -144,7 +151,8 @@ class View {
 class Document {
  public:
   // Loads and parses a file; a missing file or a YAML syntax error is the returned Error
-  // ("FILE:LINE:COL: syntax error: ...").
+  // ("FILE:LINE:COL: syntax error: ..."), with its file, line and column as data and as its only
+  // detail (the shape of Finish's Error).
   static core::Result<Document> Load(const std::string& path);
   // The same for text (tests); `name` stands for the file in messages.
   static core::Result<Document> Parse(const std::string& text, const std::string& name);
@@ -156,8 +164,10 @@ class Document {
   // Errors so far (unknown keys are checked only by Finish).
   bool ok() const;
   int error_count() const;
-  // Checks every mapping read for unknown keys and returns all diagnostics as one Error (one per
-  // line, sorted by position), or OK. Call once, when reading is done.
+  // Checks every mapping read for unknown keys and returns all diagnostics as one Error, or OK:
+  // its message is their ToString(), one per line, sorted by position (at most kMaxDiagnostics,
+  // then "... and N more errors"); its details are every one of them as an Error (ToError), in the
+  // same order. Call once, when reading is done.
   core::Status Finish() const;
   std::vector<Diagnostic> diagnostics() const;
 

@@ -112,6 +112,35 @@ std::vector<Vec3> FormationPlanSpec::Reference(double t) const {
 
 // ---- Reading ----
 
+namespace detail {
+
+std::string ClockKey(const std::string& sclk_key) {
+  const auto steps = detail::SplitKey(sclk_key);
+  if (steps.empty()) return "";
+  const std::string& k = steps[0].key;
+  if (k == "offset") return "offset_ms";
+  if (k == "drift_ppm") return "drift_ppm";
+  if (k == "jitter_rms") return "jitter_us";
+  if (k == "steps") {
+    if (steps.size() < 2 || steps[1].index < 0) return "steps";
+    const std::string item = fmt::format("steps[{}]", steps[1].index);
+    if (steps.size() < 3) return item;
+    if (steps[2].key == "at") return item + ".at_s";
+    if (steps[2].key == "delta") return item + ".delta_ms";
+    return item;
+  }
+  return "";
+}
+
+std::string FaultKey(const std::string& fault_key) {
+  if (fault_key == "kind" || fault_key == "value" || fault_key == "factor") return fault_key;
+  if (fault_key == "start") return "at_s";
+  if (fault_key == "end") return "until_s";
+  return "";
+}
+
+}  // namespace detail
+
 namespace {
 
 const std::vector<std::string> kEnvKinds = {"none", "uniform", "central_body"};
@@ -276,14 +305,7 @@ struct Loader {
     }
     if (!doc.ok()) return;
     auto made = sclk::Sclk::Create(clock.ToSclkParams(), devices::StreamKey{});
-    if (!made.ok()) {
-      const std::string& m = made.error().message;
-      const char* key = m.find("drift_ppm") != std::string::npos ? "drift_ppm"
-                        : m.find("jitter") != std::string::npos  ? "jitter_us"
-                        : m.find("steps") != std::string::npos   ? "steps"
-                                                                 : "offset_ms";
-      (c.Has(key) ? c.Get(key) : c).Error(m);
-    }
+    if (!made.ok()) c.Find(detail::ClockKey(made.error().key)).Error(made.error().message);
   }
 
   void ReadFsw(const View& f, FswSpec& fsw) {
@@ -776,13 +798,7 @@ struct Loader {
               fs.accelerometer
                   ? std::static_pointer_cast<devices::Imu>(*dev)->ScheduleAccelerometerFault(fs.ToFault())
                   : (*dev)->ScheduleFault(fs.ToFault());
-          if (!st.ok()) {
-            const std::string& m = st.message();
-            View at = m.find("factor") != std::string::npos && f.Has("factor") ? f.Get("factor")
-                      : m.find("value") != std::string::npos && f.Has("value") ? f.Get("value")
-                                                                               : f;
-            at.Error(m);
-          }
+          if (!st.ok()) f.Find(detail::FaultKey(st.error().key)).Error(st.message());
         }
       }
       spec.faults.push_back(fs);

@@ -226,7 +226,9 @@ struct FormationSpec {
 };
 
 // Reads a scenario and the vehicle files it names; every error of the files in one Error, one
-// per line, "FILE:LINE:COL: key 'a.b': ...".
+// per line, "FILE:LINE:COL: key 'a.b': ...", and the same as data in Error::details: one Error
+// per diagnostic with its file, line, column, key path (from the top of that file) and message.
+// A file that cannot be read or parsed is one such diagnostic, its fields also set on the Error.
 core::Result<FormationSpec> LoadScenario(const std::string& path);
 // The same from text; `name` stands for the file (vehicle paths are relative to its directory).
 core::Result<FormationSpec> ParseScenario(const std::string& text, const std::string& name);

@@ -12,7 +12,10 @@
 #include <set>
 
 #include "fast/dynamics/multibody.h"
+#include "fast/scenario/device_internal.h"
+#include "fast/scenario/internal.h"
 #include "fast/scenario/vehicle.h"
+#include "fast/scenario/vehicle_internal.h"
 #include "fast/scenario/wiring.h"
 
 namespace fast::scenario {
@@ -177,11 +180,14 @@ TEST(Vehicles, ReferencesAreResolved) {
 }
 
 TEST(Vehicles, DeviceParameterErrorIsMappedToItsKey) {
-  EXPECT_EQ(VehicleError(kBusImu + "  - {name: g, kind: gyro, node: imu, noise: {arw_deg_per_rth: -1}}\n"),
-            "v.yaml:9:63: key 'devices[0].noise.arw_deg_per_rth': gyro 'g': must be >= 0 (got -1)");
-  EXPECT_EQ(VehicleError(kBusImu + "  - {name: i, kind: imu, node: imu, accelerometer: {range_m_s2: -1}}\n"),
-            "v.yaml:9:65: key 'devices[0].accelerometer.range_m_s2': imu: accelerometer 'i': must be >= 0 "
-            "(got -1)");
+  EXPECT_EQ(
+      VehicleError(kBusImu + "  - {name: g, kind: gyro, node: imu, noise: {arw_deg_per_rth: -1}}\n"),
+      "v.yaml:9:63: key 'devices[0].noise.arw_deg_per_rth': gyro 'g': noise.arw_deg_per_rth must be >= 0 "
+      "(got -1)");
+  EXPECT_EQ(
+      VehicleError(kBusImu + "  - {name: i, kind: imu, node: imu, accelerometer: {range_m_s2: -1}}\n"),
+      "v.yaml:9:65: key 'devices[0].accelerometer.range_m_s2': imu: accelerometer 'i': range_m_s2 must be "
+      ">= 0 (got -1)");
   EXPECT_EQ(VehicleError(kBusImu +
                          "  - {name: s, kind: star_tracker, node: imu, outages: [{from_s: 2, to_s: 1}]}\n"),
             "v.yaml:9:56: key 'devices[0].outages[0]': expected from_s < to_s");
@@ -671,8 +677,8 @@ TEST(ScenarioErrors, OverridesAreCheckedWhereTheyAreWritten) {
           "name: x\nduration_s: 10\nspacecraft:\n"
           "  - {name: a, vehicle: probe.yaml, devices: {gyro: {noise: {arw_deg_per_rth: -2, colour: 1}}}}\n"),
       kS +
-          ":4:78: key 'spacecraft[0].devices.gyro.noise.arw_deg_per_rth': gyro 'gyro': must be >= 0 (got "
-          "-2)\n" +
+          ":4:78: key 'spacecraft[0].devices.gyro.noise.arw_deg_per_rth': gyro 'gyro': noise.arw_deg_per_rth "
+          "must be >= 0 (got -2)\n" +
           kS +
           ":4:82: key 'spacecraft[0].devices.gyro.noise.colour': unknown key (expected one of: "
           "arw_deg_per_rth, bias_instability_deg_per_h, bias_correlation_time_s, rrw_deg_per_h_rth)");
@@ -714,6 +720,254 @@ TEST(ScenarioErrors, VehicleFileProblemsAreReportedInTheirOwnFile) {
             kData + "/bad_vehicle.yaml:6:5: key 'bodies[0].mas_kg': unknown key (did you mean 'mass_kg'?)\n" +
                 kS + ":4:24: key 'spacecraft[0].vehicle': vehicle file '" + kData +
                 "/bad_vehicle.yaml' has errors");
+}
+
+// ---- Errors as data: a load's Error carries every diagnostic as fields ----
+
+// The only diagnostic of a load that must fail.
+core::Error OnlyDetail(const core::Result<FormationSpec>& r) {
+  EXPECT_FALSE(r.ok());
+  if (r.ok()) return {};
+  EXPECT_EQ(r.error().details.size(), 1u) << r.error().message;
+  return r.error().details.empty() ? core::Error{} : r.error().details[0];
+}
+core::Error OnlyDetail(const core::Result<VehicleSpec>& r) {
+  EXPECT_FALSE(r.ok());
+  if (r.ok()) return {};
+  EXPECT_EQ(r.error().details.size(), 1u) << r.error().message;
+  return r.error().details.empty() ? core::Error{} : r.error().details[0];
+}
+// "FILE:LINE:COL: key 'K': MESSAGE" of one detail: the text the load's message has for it.
+std::string Text(const core::Error& e) {
+  return fmt::format("{}:{}:{}: key '{}': {}", e.file, e.line, e.column, e.key, e.message);
+}
+
+TEST(ErrorsAsData, ClockDriftIsAtItsKey) {
+  auto r = ParseScenario(
+      "name: x\nduration_s: 10\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml, clock: {drift_ppm: 2e6}}\n",
+      kS);
+  const core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.file, kS);
+  EXPECT_EQ(d.line, 4);
+  EXPECT_EQ(d.column, 55);
+  EXPECT_EQ(d.key, "spacecraft[0].clock.drift_ppm");
+  EXPECT_EQ(d.message, "clock: drift_ppm must be within +-10000 (got 2000000)");
+  EXPECT_TRUE(d.details.empty());
+  EXPECT_EQ(r.error().message, Text(d));
+  // The list itself is about no one key or place.
+  EXPECT_EQ(r.error().key, "");
+  EXPECT_EQ(r.error().file, "");
+  EXPECT_EQ(r.error().line, 0);
+}
+
+TEST(ErrorsAsData, ClockJitterIsAtItsKey) {
+  auto r = ParseScenario(
+      "name: x\nduration_s: 10\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml, clock: {jitter_us: 20}}\n",
+      kS);
+  const core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "spacecraft[0].clock.jitter_us");
+  EXPECT_EQ(d.line, 4);
+  EXPECT_EQ(d.column, 55);
+  EXPECT_EQ(d.message, "clock: jitter rms must be in [0, tick/64] = [0, 15625 ns] (got 20000 ns)");
+  EXPECT_EQ(r.error().message, Text(d));
+}
+
+// A clock step before time 0 and the tick are refused by the scenario's own reading (at_s >= 0) or
+// set by no key, so no file reaches Sclk::Create with them: their mapping is checked directly.
+TEST(ErrorsAsData, ClockKeysMapOntoTheClockMapping) {
+  EXPECT_EQ(detail::ClockKey("drift_ppm"), "drift_ppm");
+  EXPECT_EQ(detail::ClockKey("jitter_rms"), "jitter_us");
+  EXPECT_EQ(detail::ClockKey("offset"), "offset_ms");
+  EXPECT_EQ(detail::ClockKey("steps[1].at"), "steps[1].at_s");
+  EXPECT_EQ(detail::ClockKey("steps[1].delta"), "steps[1].delta_ms");
+  EXPECT_EQ(detail::ClockKey("tick"), "");
+  auto doc = Document::Parse("clock: {offset_ms: 1, steps: [{at_s: 1, delta_ms: 2}]}\n", "c.yaml");
+  ASSERT_TRUE(doc.ok());
+  const View c = doc->root().Get("clock");
+  EXPECT_EQ(c.Find(detail::ClockKey("steps[0].at")).path(), "clock.steps[0].at_s");
+  EXPECT_EQ(c.Find(detail::ClockKey("steps[0].at")).location(), "c.yaml:1:38");
+  EXPECT_EQ(c.Find(detail::ClockKey("steps[3].at")).path(), "clock.steps");  // the nearest present
+  EXPECT_EQ(c.Find(detail::ClockKey("tick")).path(), "clock");
+}
+
+TEST(ErrorsAsData, FaultFactorIsAtItsKey) {
+  auto r = ParseScenario(
+      kTwo + "faults:\n  - {at_s: 1, spacecraft: a, device: thruster, kind: thrust_degraded, factor: 2}\n",
+      kS);
+  core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "faults[0].factor");
+  EXPECT_EQ(d.line, 7);
+  EXPECT_EQ(d.column, 79);
+  EXPECT_EQ(d.message, "thruster 'thruster': fault thrust_degraded factor must be in [0, 1] (got 2)");
+  r = ParseScenario(
+      kTwo + "faults:\n  - {at_s: 1, spacecraft: a, device: gyro, kind: noise_increase, factor: -1}\n", kS);
+  d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "faults[0].factor");
+  EXPECT_EQ(d.line, 7);
+  EXPECT_EQ(d.column, 74);
+  EXPECT_EQ(d.message, "gyro 'gyro': fault noise_increase factor must be >= 0 (got -1)");
+  EXPECT_EQ(r.error().message, Text(d));
+}
+
+// A fault's value is a finite number by the reader's rules, and its window and kind are checked by
+// the scenario first: their mapping is checked directly.
+TEST(ErrorsAsData, FaultKeysMapOntoTheFaultEntry) {
+  EXPECT_EQ(detail::FaultKey("value"), "value");
+  EXPECT_EQ(detail::FaultKey("factor"), "factor");
+  EXPECT_EQ(detail::FaultKey("kind"), "kind");
+  EXPECT_EQ(detail::FaultKey("start"), "at_s");
+  EXPECT_EQ(detail::FaultKey("end"), "until_s");
+  EXPECT_EQ(detail::FaultKey("other"), "");
+  auto doc = Document::Parse("faults:\n  - {at_s: 1, kind: bias_step, value: [1, 2, 3]}\n", "f.yaml");
+  ASSERT_TRUE(doc.ok());
+  const View f = doc->root().Get("faults").Items()[0];
+  EXPECT_EQ(f.Find(detail::FaultKey("value")).path(), "faults[0].value");
+  EXPECT_EQ(f.Find(detail::FaultKey("value")).location(), "f.yaml:2:39");
+  EXPECT_EQ(f.Find(detail::FaultKey("end")).path(), "faults[0]");  // no until_s: the entry
+}
+
+TEST(ErrorsAsData, DeviceParameterIsAtItsKey) {
+  auto r = ParseVehicle(kBusImu + "  - {name: g, kind: gyro, node: imu, noise: {arw_deg_per_rth: -1}}\n",
+                        "v.yaml");
+  core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.file, "v.yaml");
+  EXPECT_EQ(d.line, 9);
+  EXPECT_EQ(d.column, 63);
+  EXPECT_EQ(d.key, "devices[0].noise.arw_deg_per_rth");
+  EXPECT_EQ(d.message, "gyro 'g': noise.arw_deg_per_rth must be >= 0 (got -1)");
+  EXPECT_EQ(r.error().message, Text(d));
+}
+
+TEST(ErrorsAsData, ImuGyroParameterIsAtItsKey) {
+  auto r = ParseVehicle(
+      kBusImu + "  - {name: i, kind: imu, node: imu, gyro: {noise: {arw_deg_per_rth: -1}}}\n", "v.yaml");
+  const core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.line, 9);
+  EXPECT_EQ(d.column, 69);
+  EXPECT_EQ(d.key, "devices[0].gyro.noise.arw_deg_per_rth");
+  EXPECT_EQ(d.message, "imu: gyro 'i': noise.arw_deg_per_rth must be >= 0 (got -1)");
+}
+
+TEST(ErrorsAsData, ImuAccelerometerParameterIsAtItsKey) {
+  auto r = ParseVehicle(kBusImu + "  - {name: i, kind: imu, node: imu, accelerometer: {range_m_s2: -1}}\n",
+                        "v.yaml");
+  const core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.line, 9);
+  EXPECT_EQ(d.column, 65);
+  EXPECT_EQ(d.key, "devices[0].accelerometer.range_m_s2");
+  EXPECT_EQ(d.message, "imu: accelerometer 'i': range_m_s2 must be >= 0 (got -1)");
+}
+
+// The config's members are checked by the reader before any Create (nodes, rates): their mapping is
+// checked directly.
+TEST(ErrorsAsData, DeviceConfigKeysMapOntoTheEntry) {
+  auto doc =
+      Document::Parse("d: {name: g, node: imu, rate_hz: 100}\ne: {name: g, rate_divider: 4}\n", "d.yaml");
+  ASSERT_TRUE(doc.ok());
+  const View d = doc->root().Get("d"), e = doc->root().Get("e");
+  EXPECT_EQ(detail::EntryKey(d, "config.node"), "node");
+  EXPECT_EQ(detail::EntryKey(d, "config.rate.divider"), "rate_hz");
+  EXPECT_EQ(detail::EntryKey(e, "config.rate.divider"), "rate_divider");
+  EXPECT_EQ(detail::EntryKey(e, "config.rate.phase"), "rate_phase");
+  EXPECT_EQ(detail::EntryKey(e, "config.spacecraft_id"), "");
+  EXPECT_EQ(detail::EntryKey(e, "noise.arw_deg_per_rth"), "noise.arw_deg_per_rth");
+  EXPECT_EQ(d.Find(detail::EntryKey(d, "config.rate.divider")).location(), "d.yaml:1:34");
+  EXPECT_EQ(e.Find(detail::EntryKey(e, "config.rate.phase")).path(), "e");  // absent: the entry
+}
+
+TEST(ErrorsAsData, BodyCycleIsAtTheParentOfItsFirstBody) {
+  auto r = ParseVehicle(kBus +
+                            "  - name: a\n    parent: b\n    mass_kg: 1\n    inertia_kg_m2: [1, 1, 1]\n"
+                            "  - name: b\n    parent: a\n    mass_kg: 1\n    inertia_kg_m2: [1, 1, 1]\n",
+                        "v.yaml");
+  const core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.file, "v.yaml");
+  EXPECT_EQ(d.line, 7);
+  EXPECT_EQ(d.column, 13);
+  EXPECT_EQ(d.key, "bodies[1].parent");
+  EXPECT_EQ(d.message, "bodies form a cycle: a -> b -> a");
+  EXPECT_EQ(r.error().message, Text(d));
+}
+
+TEST(ErrorsAsData, BodyMassAndSecondRootAreAtTheirKeys) {
+  auto r = ParseVehicle("vehicle: v\nbodies:\n  - name: bus\n    mass_kg: -1\n    inertia_kg_m2: [1, 1, 1]\n",
+                        "v.yaml");
+  core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "bodies[0].mass_kg");
+  EXPECT_EQ(d.line, 4);
+  EXPECT_EQ(d.column, 14);
+  EXPECT_EQ(d.message, "body 'bus': mass must be positive and finite (got -1)");
+  r = ParseVehicle(kBus + "  - name: b2\n    mass_kg: 1\n    inertia_kg_m2: [1, 1, 1]\n", "v.yaml");
+  d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "bodies[1]");
+  EXPECT_EQ(d.line, 6);
+  EXPECT_EQ(d.column, 5);
+  EXPECT_EQ(d.message, "bodies 'bus' and 'b2' both attach to ground: a model has exactly one root");
+}
+
+// Joint and node refusals of the builder are caught by the vehicle reader's own checks first
+// (unknown or misplaced nodes, shapes of the wrong size): their mapping is checked directly.
+TEST(ErrorsAsData, JointAndNodeKeysMapOntoTheirEntries) {
+  auto doc =
+      Document::Parse(kBus +
+                          "  - name: arm\n    parent: bus\n    mass_kg: 1\n    inertia_kg_m2: [1, 1, 1]\n"
+                          "    joint: {type: pin, parent_node: hinge}\n"
+                          "  - name: flap\n    parent: bus\n    mass_kg: 1\n    inertia_kg_m2: [1, 1, 1]\n"
+                          "nodes:\n  - {name: hinge, body: bus}\n",
+                      "v.yaml");
+  ASSERT_TRUE(doc.ok());
+  const View root = doc->root();
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies[1].joint.parent_node").path(), "bodies[1].joint.parent_node");
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies[1].joint.parent_node").location(), "v.yaml:10:37");
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies[1].joint").path(), "bodies[1].joint");
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies[2].joint").path(), "bodies[2]");  // no joint mapping
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies[1].inertia").path(), "bodies[1].inertia_kg_m2");
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies[2].flex.stiffness").path(), "bodies[2]");
+  EXPECT_EQ(detail::ModelErrorAt(root, "nodes[0].body").path(), "nodes[0].body");
+  EXPECT_EQ(detail::ModelErrorAt(root, "nodes[0]").location(), "v.yaml:16:5");
+  EXPECT_EQ(detail::ModelErrorAt(root, "nodes[4].body").path(), "nodes");
+  EXPECT_EQ(detail::ModelErrorAt(root, "bodies").path(), "bodies");
+  EXPECT_EQ(detail::ModelErrorAt(root, "").path(), "bodies");
+}
+
+TEST(ErrorsAsData, EveryDiagnosticIsADetailInOrder) {
+  auto r = ParseScenario(
+      "name: x\nduration_s: 10.0005\ntiming: {tick_ms: 2, mode: lock}\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml}\n",
+      kS);
+  ASSERT_FALSE(r.ok());
+  const auto& d = r.error().details;
+  ASSERT_EQ(d.size(), 3u);
+  EXPECT_EQ(d[0].key, "duration_s");
+  EXPECT_EQ(d[1].key, "timing.tick_ms");
+  EXPECT_EQ(d[2].key, "timing.mode");
+  EXPECT_EQ(d[2].line, 3);
+  EXPECT_EQ(d[2].column, 28);
+  EXPECT_EQ(d[2].message, "expected one of lockstep or realtime, got 'lock'");
+  EXPECT_EQ(r.error().message, Text(d[0]) + "\n" + Text(d[1]) + "\n" + Text(d[2]));
+}
+
+TEST(ErrorsAsData, SyntaxAndMissingFileAreOneDetail) {
+  auto r = ParseScenario("name: x\nspacecraft: [\n", kS);
+  ASSERT_FALSE(r.ok());
+  ASSERT_EQ(r.error().details.size(), 1u);
+  const core::Error& d = r.error().details[0];
+  EXPECT_EQ(d.file, kS);
+  EXPECT_GT(d.line, 0);
+  EXPECT_EQ(r.error().file, kS);
+  EXPECT_EQ(r.error().line, d.line);
+  EXPECT_EQ(r.error().column, d.column);
+  EXPECT_EQ(r.error().message, fmt::format("{}:{}:{}: {}", kS, d.line, d.column, d.message));
+  EXPECT_EQ(d.message.rfind("syntax error: ", 0), 0u) << d.message;
+  auto m = LoadScenario(kData + "/nothere.yaml");
+  ASSERT_FALSE(m.ok());
+  ASSERT_EQ(m.error().details.size(), 1u);
+  EXPECT_EQ(m.error().details[0].file, kData + "/nothere.yaml");
+  EXPECT_EQ(m.error().details[0].line, 0);
+  EXPECT_EQ(m.error().details[0].message, "cannot open the file");
+  EXPECT_EQ(m.error().message, kData + "/nothere.yaml: cannot open the file");
 }
 
 }  // namespace

@@ -295,72 +295,38 @@ bool ReadShapes(const View& n, const char* key, int nm, Eigen::MatrixXd& out) {
   return true;
 }
 
-// Where a ModelBuilder refusal belongs: the entry (and key) of the body, joint or node it names.
-View Locate(const std::string& msg, const View& root, const std::vector<BodyEntry>& bodies,
-            const std::vector<NodeEntry>& nodes) {
-  auto quoted = [&](const std::string& after) -> std::string {
-    const auto p = msg.find(after);
-    if (p == std::string::npos) return "";
-    const auto b = p + after.size();
-    const auto e = msg.find('\'', b);
-    return e == std::string::npos ? "" : msg.substr(b, e - b);
-  };
-  auto body = [&](const std::string& name) -> const BodyEntry* {
-    for (const auto& b : bodies) {
-      if (b.spec.name == name) return &b;
-    }
-    return nullptr;
-  };
-  auto key_of = [&](const BodyEntry& b) -> View {
-    const View& v = b.view;
-    auto has = [&](const char* k) { return msg.find(k) != std::string::npos; };
-    auto mass_key = [&](const char* k) { return v.Has(k) ? v.Get(k) : v.Has("parts") ? v.Get("parts") : v; };
-    if (has("stiffness") || has("damping") || has("participation") || has("modal mass") || has("modes")) {
-      View f = v.Get("flex");
-      for (const char* k : {"participation", "stiffness", "damping", "modal_mass"}) {
-        std::string word = k;
-        std::replace(word.begin(), word.end(), '_', ' ');
-        if (has(word.c_str()) && f.Has(k)) return f.Get(k);
-      }
-      return f.present() ? f : v;
-    }
-    if (has("centre of mass")) return mass_key("com_m");
-    if (has("inertia")) return mass_key("inertia_kg_m2");
-    if (has("mass")) return mass_key("mass_kg");
-    if (has("parent")) return v.Has("parent") ? v.Get("parent") : v;
-    return v;
-  };
-  if (msg.rfind("joint of body '", 0) == 0) {
-    if (const BodyEntry* b = body(quoted("joint of body '")))
-      return b->joint_view.present() ? b->joint_view : b->view;
-  }
-  if (msg.rfind("body '", 0) == 0) {
-    if (const BodyEntry* b = body(quoted("body '"))) return key_of(*b);
-  }
-  if (msg.rfind("node '", 0) == 0) {
-    const std::string n = quoted("node '");
-    for (const auto& e : nodes) {
-      if (e.spec.name == n) return e.view;
-    }
-  }
-  if (msg.rfind("bodies '", 0) == 0) {
-    // "bodies 'a' and 'b' both attach to ground": the second one.
-    const auto p = msg.find("' and '");
-    if (p != std::string::npos) {
-      const auto e = msg.find('\'', p + 7);
-      if (const BodyEntry* b = body(msg.substr(p + 7, e - p - 7))) return b->view;
-    }
-  }
-  if (msg.rfind("bodies form a cycle: ", 0) == 0) {
-    const std::string first = msg.substr(21, msg.find(' ', 21) - 21);
-    if (const BodyEntry* b = body(first)) return b->view.Has("parent") ? b->view.Get("parent") : b->view;
-  }
-  return root.Has("bodies") ? root.Get("bodies") : root;
-}
-
 }  // namespace
 
 namespace detail {
+
+View ModelErrorAt(const View& root, const std::string& key) {
+  const View list = root.Has("bodies") ? root.Get("bodies") : root;
+  const auto steps = SplitKey(key);
+  if (steps.size() < 2 || steps[1].index < 0 || (steps[0].key != "bodies" && steps[0].key != "nodes"))
+    return list;
+  const std::string item = fmt::format("{}[{}]", steps[0].key, steps[1].index);
+  const std::string member = steps.size() > 2 ? steps[2].key : std::string();
+  const std::string sub = steps.size() > 3 ? steps[3].key : std::string();
+  // NodeSpec's members are the node entry's keys.
+  if (steps[0].key == "nodes") return root.Find(core::JoinKey(item, member));
+  const View v = root.Find(item);
+  if (v.path() != item) return list;
+  // Mass properties are given directly or as parts summed into them.
+  auto mass_key = [&](const char* k) { return v.Has(k) ? v.Get(k) : v.Has("parts") ? v.Get("parts") : v; };
+  if (member == "mass") return mass_key("mass_kg");
+  if (member == "com") return mass_key("com_m");
+  if (member == "inertia") return mass_key("inertia_kg_m2");
+  if (member == "name" || member == "parent") return v.Find(member);
+  if (member == "joint") {
+    const View j = v.Find("joint");
+    if (sub == "type" || sub == "parent_node") return j.Find(sub);
+    if (sub == "T_PF") return j.Find("parent_frame");
+    if (sub == "T_BM") return j.Find("body_frame");
+    return j;
+  }
+  if (member == "flex") return v.Find(core::JoinKey("flex", sub));
+  return v;
+}
 
 bool ReadVehicle(const Document& doc, VehicleSpec& v) {
   const View root = doc.root();
@@ -504,7 +470,7 @@ bool ReadVehicle(const Document& doc, VehicleSpec& v) {
       v.model = std::move(*m);
       compiled = true;
     } else {
-      Locate(m.error().message, root, bodies, nodes).Error(m.error().message);
+      ModelErrorAt(root, m.error().key).Error(m.error().message);
     }
   }
   for (const auto& e : bodies) {

@@ -35,7 +35,8 @@ struct VehicleSpec {
 };
 
 // Reads and compiles a vehicle file; every error of the file in one Error, one per line
-// ("FILE:LINE:COL: key 'bodies[1].inertia_kg_m2': body 'bus': inertia breaks ...").
+// ("FILE:LINE:COL: key 'bodies[1].inertia_kg_m2': body 'bus': inertia breaks ..."), with
+// Error::details as LoadScenario's.
 core::Result<VehicleSpec> LoadVehicle(const std::string& path);
 // The same from text; `name` stands for the file in messages.
 core::Result<VehicleSpec> ParseVehicle(const std::string& text, const std::string& name);
