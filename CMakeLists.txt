@@ -76,6 +76,11 @@ include(cmake/FswPpc.cmake)
 
 # The viewer page: web/ bundled into viewer.html by Node.js (target fast_web).
 add_subdirectory(web)
+# The test helpers (tests/support): the gtest main, the allocation counter, test models. The
+# benchmarks use some of them too; nothing there is installed.
+if(FAST_BUILD_TESTS OR FAST_BUILD_BENCH)
+  add_subdirectory(tests/support)
+endif()
 add_subdirectory(src/fast)
 add_subdirectory(fsw)
 add_subdirectory(apps)

@@ -55,13 +55,6 @@ function(fast_optional_missing part)
   message(STATUS "${part}: skipped, ${why}")
 endfunction()
 
-if(FAST_BUILD_TESTS)
-  # The main of every fast_test executable: a failed fixture fails its tests, exit status 77 when
-  # every selected test was skipped (src/fast/core/testing/gtest_main.cc).
-  add_library(fast_gtest_main STATIC ${PROJECT_SOURCE_DIR}/src/fast/core/testing/gtest_main.cc)
-  target_link_libraries(fast_gtest_main PUBLIC GTest::gtest PRIVATE fast_warnings)
-endif()
-
 # _fast_test_labels(OUT SLOW LABELS...): LABELS with `slow` or `fast` added.
 function(_fast_test_labels out slow)
   set(labels ${ARGN})
@@ -92,12 +85,13 @@ function(_fast_test_stage_record labels)
   endforeach()
 endfunction()
 
-# fast_test(NAME SOURCES ... DEPS ... [LABELS ...] [SLOW] [SLOW_CASES REGEX] [TIMEOUT SECONDS]): a
+# fast_test(NAME SOURCES ... DEPS ... [LABELS ...] [SLOW] [SERIAL] [SLOW_CASES REGEX] [TIMEOUT SECONDS]): a
 # GoogleTest executable whose tests are registered with CTest one by one, labelled `fast` (or
 # `slow` with SLOW; the tests whose name matches REGEX `slow` too), with a timeout of SECONDS
-# (default FAST_TEST_TIMEOUT) each.
+# (default FAST_TEST_TIMEOUT) each, run alone with SERIAL. Its main is fast_gtest_main (tests/support/gtest_main.cc), which
+# also puts tests/support, the test helpers, on its include path.
 function(fast_test name)
-  cmake_parse_arguments(T "SLOW" "TIMEOUT;SLOW_CASES" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SLOW;SERIAL" "TIMEOUT;SLOW_CASES" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT FAST_BUILD_TESTS)
     return()
   endif()
@@ -108,8 +102,13 @@ function(fast_test name)
   # fast_gtest_main fails a test whose fixture failed (GoogleTest would print "[  SKIPPED ]" for
   # it, which gtest_discover_tests' SKIP_REGULAR_EXPRESSION takes as a skip) and exits 77 when
   # every selected test skipped.
+  # SERIAL: the cases run alone (real time, which other tests on the same cores would disturb).
+  set(serial "")
+  if(T_SERIAL)
+    set(serial RUN_SERIAL TRUE)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS
-                       PROPERTIES TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
+                       PROPERTIES TIMEOUT ${timeout} SKIP_RETURN_CODE 77 ${serial})
   if(T_SLOW_CASES)
     _fast_test_labels(slow_labels TRUE ${T_LABELS})
     fast_gtest_labels(${name} "${labels}" "${T_SLOW_CASES}" "${slow_labels}")

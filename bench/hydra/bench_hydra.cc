@@ -29,7 +29,7 @@
 #include "fast/hydra/connector.h"
 #include "fast/hydra/net.h"
 #include "fast/hydra/packet.h"
-#include "fast/hydra/test_support.h"
+#include "network_namespace.h"
 
 namespace hy = fast::hydra;
 

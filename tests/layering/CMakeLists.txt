@@ -2,12 +2,9 @@
 # it links (fast_layer DEPS, transitively) and no test helper lives in a library folder. The second
 # test runs it on fixture/, a tree with a wrong include and a test helper, and expects both named.
 #
-# Known and reported, to be moved to tests/support (each needs the include path of every test
-# that uses it; the installed package already leaves them out by name: test_*, testing/).
-set(_fast_layering_known
-    core/testing/alloc_counter.cc core/testing/alloc_counter.h core/testing/gtest_main.cc
-    devices/test_support.h dynamics/test_models.cc dynamics/test_models.h hydra/test_support.h
-    spacecraft/test_formation.h view/test_run.h)
+# Known and reported, to be moved to tests/support (fast_test puts that folder on every test's include
+# path; the installed package already leaves them out by name: test_*, testing/).
+set(_fast_layering_known spacecraft/test_formation.h)
 list(JOIN _fast_layering_known "," _fast_layering_known)  # one argument; the script splits it
 add_test(NAME layering_libraries_include_only_what_they_link
          COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/src/fast "-DKNOWN=${_fast_layering_known}"

@@ -18,10 +18,10 @@
 
 #include "fast/devices/actuators.h"
 #include "fast/devices/inertial.h"
-#include "fast/devices/test_support.h"
 #include "fast/rmem/fsw_host.h"
 #include "fast/rmem/interface_file.h"
 #include "fast/spacecraft/rmem_bridge.h"
+#include "free_body.h"
 #include "fsw_app.h"
 
 namespace fast::rmem::rig {

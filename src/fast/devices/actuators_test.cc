@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <numbers>
 
-#include "fast/devices/test_support.h"
 #include "fast/integrate/integrator.h"
+#include "free_body.h"
 
 namespace fast::devices {
 namespace {

@@ -3,13 +3,13 @@
 // counted with a global operator new.
 #include <gtest/gtest.h>
 
-#include "fast/core/testing/alloc_counter.h"
+#include "alloc_counter.h"
 #include "fast/devices/actuators.h"
 #include "fast/devices/inertial.h"
 #include "fast/devices/relative.h"
 #include "fast/devices/star_tracker.h"
-#include "fast/devices/test_support.h"
 #include "fast/integrate/integrator.h"
+#include "free_body.h"
 
 namespace fast::devices {
 namespace {

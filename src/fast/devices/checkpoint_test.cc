@@ -14,7 +14,7 @@
 #include "fast/devices/inertial.h"
 #include "fast/devices/relative.h"
 #include "fast/devices/star_tracker.h"
-#include "fast/devices/test_support.h"
+#include "free_body.h"
 
 namespace fast::devices {
 namespace {

@@ -6,7 +6,7 @@
 #include <numbers>
 
 #include "fast/devices/inertial.h"
-#include "fast/devices/test_support.h"
+#include "free_body.h"
 
 namespace fast::devices {
 namespace {

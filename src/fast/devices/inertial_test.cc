@@ -10,8 +10,8 @@
 #include <numbers>
 
 #include "fast/devices/allan.h"
-#include "fast/devices/test_support.h"
 #include "fast/integrate/integrator.h"
+#include "free_body.h"
 
 namespace fast::devices {
 namespace {

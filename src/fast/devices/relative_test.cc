@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "fast/devices/test_support.h"
 #include "fast/integrate/integrator.h"
+#include "free_body.h"
 
 namespace fast::devices {
 namespace {

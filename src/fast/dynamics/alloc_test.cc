@@ -2,8 +2,8 @@
 // bodies, counted with a global operator new.
 #include <gtest/gtest.h>
 
-#include "fast/core/testing/alloc_counter.h"
-#include "fast/dynamics/test_models.h"
+#include "alloc_counter.h"
+#include "test_models.h"
 
 namespace fast::dynamics {
 namespace {

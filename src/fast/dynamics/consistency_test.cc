@@ -4,7 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "fast/dynamics/test_models.h"
+#include "test_models.h"
 
 namespace fast::dynamics {
 namespace {

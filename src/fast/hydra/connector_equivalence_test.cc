@@ -4,7 +4,7 @@
 
 #include "fast/hydra/connector.h"
 #include "fast/hydra/packet.h"
-#include "fast/hydra/test_support.h"
+#include "network_namespace.h"
 
 namespace fast::hydra {
 namespace {

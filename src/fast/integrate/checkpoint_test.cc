@@ -10,8 +10,8 @@
 #include <random>
 #include <vector>
 
-#include "fast/dynamics/test_models.h"
 #include "fast/integrate/multibody_system.h"
+#include "test_models.h"
 
 namespace fast::integrate {
 namespace {

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "fast/dynamics/test_models.h"
 #include "fast/integrate/multibody_system.h"
+#include "test_models.h"
 
 namespace fast::integrate {
 namespace {

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "fast/dynamics/test_models.h"
 #include "fast/integrate/multibody_system.h"
 #include "fast/math/rotation.h"
+#include "test_models.h"
 
 namespace fast::integrate {
 namespace {

@@ -38,7 +38,6 @@ endif()
 # spacecraft's bridge (src/fast/spacecraft/rmem_bridge.h).
 fast_test(fsw_closed_loop_test SOURCES closed_loop_test.cc DEPS FAST::spacecraft_rmem fsw_app_rate_damping LABELS rmem concurrent)
 if(TARGET fsw_closed_loop_test)
-  target_include_directories(fsw_closed_loop_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(fsw_closed_loop_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                           FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>")
   add_dependencies(fsw_closed_loop_test rate_damping)
@@ -54,7 +53,6 @@ if(TARGET ppc_test)
   else()
     set(_ppc_built 0)
   endif()
-  target_include_directories(ppc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(ppc_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>"
                                               FSW_BYTE_ORDER="$<TARGET_FILE:fsw_byte_order>"
@@ -72,7 +70,6 @@ endif()
 fast_test(cds_test SOURCES cds_test.cc DEPS FAST::rmem fsw_hal fsw_iface_test_rig fsw_cds_probe fsw_app_rate_damping
                                          fsw_app_fct_formation fsw_app_tpf_formation LABELS rmem)
 if(TARGET cds_test)
-  target_include_directories(cds_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(cds_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               FSW_CDS_PROBE="$<TARGET_FILE:cds_probe>"
                                               FSW_RATE_DAMPING="$<TARGET_FILE:rate_damping>"
@@ -88,7 +85,6 @@ if(TARGET cds_ppc_test)
   else()
     set(_ppc_built 0)
   endif()
-  target_include_directories(cds_ppc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(cds_ppc_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                   FAST_FSW_PPC_DIR="${FAST_FSW_PPC_DIR}"
                                                   FAST_FSW_PPC_BUILT=${_ppc_built} FAST_QEMU_PPC="${FAST_QEMU_PPC_PATH}")

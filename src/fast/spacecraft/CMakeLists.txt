@@ -10,7 +10,8 @@ fast_layer(spacecraft_hydra NO_INSTALL SOURCES hydra_peers.cc DEPS FAST::spacecr
 if(FAST_BUILD_TESTS)
   # Its own main: the binary is also the spacecraft process the tests start (--xproc-child).
   add_executable(spacecraft_xproc_test xproc_test.cc)
-  target_link_libraries(spacecraft_xproc_test PRIVATE FAST::spacecraft_hydra FAST::hydra GTest::gtest fast_warnings)
+  target_link_libraries(spacecraft_xproc_test PRIVATE FAST::spacecraft_hydra FAST::hydra GTest::gtest fast_test_support
+                                                      fast_warnings)
   _fast_test_timeout(_timeout 120)
   gtest_discover_tests(spacecraft_xproc_test DISCOVERY_TIMEOUT 60 TEST_LIST spacecraft_xproc_test_TESTS
                        PROPERTIES TIMEOUT ${_timeout})

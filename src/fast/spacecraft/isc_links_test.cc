@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "fast/devices/test_support.h"
 #include "fast/scenario/scenario.h"
+#include "free_body.h"
 
 namespace fast::spacecraft {
 namespace {

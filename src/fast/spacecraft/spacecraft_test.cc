@@ -8,9 +8,9 @@
 #include "fast/devices/inertial.h"
 #include "fast/devices/relative.h"
 #include "fast/devices/star_tracker.h"
-#include "fast/devices/test_support.h"
 #include "fast/spacecraft/formation.h"
 #include "fast/spacecraft/test_formation.h"
+#include "free_body.h"
 
 namespace fast::spacecraft {
 namespace {

@@ -15,8 +15,8 @@
 #include "fast/devices/inertial.h"
 #include "fast/devices/relative.h"
 #include "fast/devices/star_tracker.h"
-#include "fast/devices/test_support.h"
 #include "fast/spacecraft/formation.h"
+#include "free_body.h"
 
 namespace fast::spacecraft::testing {
 

@@ -14,7 +14,7 @@
 
 #include "fast/view/document.h"
 #include "fast/view/report.h"
-#include "fast/view/test_run.h"
+#include "test_run.h"
 
 namespace fast::view {
 namespace {

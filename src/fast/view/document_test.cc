@@ -12,7 +12,7 @@
 #include <fstream>
 
 #include "fast/run/run.h"
-#include "fast/view/test_run.h"
+#include "test_run.h"
 
 namespace fast::view {
 namespace {

@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "fast/run/run.h"
-#include "fast/view/test_run.h"
+#include "test_run.h"
 
 namespace fast::view {
 namespace {

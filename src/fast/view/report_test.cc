@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "fast/view/document.h"
-#include "fast/view/test_run.h"
+#include "test_run.h"
 
 namespace fast::view {
 namespace {

@@ -1,5 +1,5 @@
-// Test helpers: isolate a test process in a network namespace of its own (Cyclone DDS binds all
-// addresses, DESIGN.md section 9) and spawn helper processes.
+// Test support (tests/support, never installed): isolates a test or benchmark process in a network
+// namespace of its own (Cyclone DDS binds all addresses, DESIGN.md section 9).
 #pragma once
 
 #include <sched.h>

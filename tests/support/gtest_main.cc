@@ -6,9 +6,9 @@
 //     "[  SKIPPED ]" line in the output (gtest_discover_tests' SKIP_REGULAR_EXPRESSION) as a skip
 //     whatever the exit status: a broken fixture passed as skipped;
 //   - exit 1 on any failure, 77 (SKIP_RETURN_CODE) when every selected test skipped, else 0.
-#include <cstdio>
-
 #include <gtest/gtest.h>
+
+#include <cstdio>
 
 namespace {
 
@@ -17,9 +17,11 @@ class FixtureFailuresFailTests : public testing::EmptyTestEventListener {
     const testing::UnitTest& u = *testing::UnitTest::GetInstance();
     const testing::TestSuite* suite = u.current_test_suite();
     if (u.ad_hoc_test_result().Failed()) {
-      ADD_FAILURE() << "a global test environment's SetUp failed (see above): " << test.name() << " cannot pass";
+      ADD_FAILURE() << "a global test environment's SetUp failed (see above): " << test.name()
+                    << " cannot pass";
     } else if (suite != nullptr && suite->ad_hoc_test_result().Failed()) {
-      ADD_FAILURE() << suite->name() << "'s SetUpTestSuite failed (see above): " << test.name() << " cannot pass";
+      ADD_FAILURE() << suite->name() << "'s SetUpTestSuite failed (see above): " << test.name()
+                    << " cannot pass";
     }
   }
 };

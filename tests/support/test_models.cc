@@ -1,4 +1,4 @@
-#include "fast/dynamics/test_models.h"
+#include "test_models.h"
 
 #include "fast/math/rotation.h"
 

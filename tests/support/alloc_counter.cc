@@ -1,4 +1,4 @@
-#include "fast/core/testing/alloc_counter.h"
+#include "alloc_counter.h"
 
 #include <atomic>
 #include <cstdlib>

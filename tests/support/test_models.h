@@ -1,4 +1,5 @@
-// Models for tests and benchmarks: random trees of every joint type, chains and simple bodies.
+// Test support (tests/support, never installed; target FAST::dynamics_testing): models for the tests
+// and benchmarks, random trees of every joint type, chains and simple bodies.
 #pragma once
 
 #include <cstdint>

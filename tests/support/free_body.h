@@ -1,4 +1,4 @@
-// Small models for the device tests.
+// Test support (tests/support, never installed): small models for the device and spacecraft tests.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,5 +1,6 @@
-// Tests' run directories: a short real FCT run (scenarios/fct.yaml, 20 s, the formation sampled
-// every 0.5 s, statistics from 5 s), run once per test binary.
+// Test support (tests/support, never installed) for the view tests' run directories: a short real
+// FCT run (scenarios/fct.yaml, 20 s, the formation sampled every 0.5 s, statistics from 5 s), run
+// once per test binary.
 #pragma once
 
 #include <unistd.h>
