@@ -41,26 +41,6 @@ SimTime LinkParams::JitterBound() const {
       static_cast<std::int64_t>(std::floor(static_cast<double>(jitter.ns) * jitter_truncation_sigma))};
 }
 
-const char* FateName(Fate f) {
-  switch (f) {
-    case Fate::kDelivered:
-      return "delivered";
-    case Fate::kWindow:
-      return "window";
-    case Fate::kRandom:
-      return "random";
-    case Fate::kBurst:
-      return "burst";
-    case Fate::kSize:
-      return "size";
-    case Fate::kRate:
-      return "rate";
-    case Fate::kNoLink:
-      return "no_link";
-  }
-  return "?";
-}
-
 double LinkStats::latency_mean_s() const {
   return delivered > 0 ? latency_sum_ns / static_cast<double>(delivered) * 1e-9 : 0.0;
 }

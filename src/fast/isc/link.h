@@ -99,7 +99,6 @@ struct LinkParams {
 // What happened to a message.
 // kNoLink: the pair has no link (Network only).
 enum class Fate : std::uint8_t { kDelivered, kWindow, kRandom, kBurst, kSize, kRate, kNoLink };
-const char* FateName(Fate f);  // delivered, window, random, burst, size, rate, no_link
 
 struct LinkStats {
   std::int64_t sent = 0;                // messages presented to the link

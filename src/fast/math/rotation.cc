@@ -42,13 +42,6 @@ Vec4 RotToQuat(const Mat3& R) {
   return out / out.norm();
 }
 
-Vec4 QuatMul(const Vec4& a, const Vec4& b) {
-  return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-          a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-          a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-          a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
-}
-
 Vec4 QuatDerivativeBody(const Vec4& q, const Vec3& w) {
   return 0.5 * Vec4(-q[1] * w[0] - q[2] * w[1] - q[3] * w[2],  //
                     q[0] * w[0] + q[2] * w[2] - q[3] * w[1],   //

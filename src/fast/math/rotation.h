@@ -17,8 +17,6 @@ Mat3 RotZ(double a);
 Mat3 QuatToRot(const Vec4& q);
 // Rotation matrix to a unit quaternion with w >= 0.
 Vec4 RotToQuat(const Mat3& R);
-// Hamilton product a*b.
-Vec4 QuatMul(const Vec4& a, const Vec4& b);
 // Time derivative of q (R_AB) for angular velocity w_AB expressed in B: qdot = 1/2 q * [0, w].
 Vec4 QuatDerivativeBody(const Vec4& q, const Vec3& w_B);
 // Rotation by angle |v| about v (the SO(3) exponential of skew(v)).

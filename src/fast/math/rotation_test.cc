@@ -7,12 +7,10 @@
 namespace fast::math {
 namespace {
 
-TEST(Rotation, QuaternionRoundTripAndProduct) {
+TEST(Rotation, QuaternionRoundTrip) {
   const Mat3 R = RotX(0.3) * RotY(-1.1) * RotZ(2.0);
   const Vec4 q = RotToQuat(R);
   EXPECT_LT((QuatToRot(q) - R).norm(), 1e-14);
-  const Vec4 qa = RotToQuat(RotX(0.4)), qb = RotToQuat(RotY(0.7));
-  EXPECT_LT((QuatToRot(QuatMul(qa, qb)) - RotX(0.4) * RotY(0.7)).norm(), 1e-14);
 }
 
 TEST(Rotation, QuaternionDerivativeMatchesBodyAngularVelocity) {

@@ -54,14 +54,6 @@ struct Transform {
     out.head<3>().noalias() = R * f_C.head<3>() + p.cross(f);
     return out;
   }
-  // Force vector given in P, expressed in C about C's origin.
-  Vec6 ForceToChild(const Vec6& f_P) const {
-    Vec6 out;
-    const Vec3 f = f_P.tail<3>();
-    out.tail<3>().noalias() = R.transpose() * f;
-    out.head<3>().noalias() = R.transpose() * (f_P.head<3>() - p.cross(f));
-    return out;
-  }
   // A symmetric 6x6 inertia (rigid or articulated) given in C, expressed in P: X_CP^T * I * X_CP.
   // With I = [A B; B^T C] (A, C symmetric) rotated to A', B', C' in P's axes and px = [p]x:
   // top right B' + px C', top left A' + px B'^T - (B' + px C') px.
@@ -106,13 +98,6 @@ struct Transform {
       out.bottomRightCorner<3, 3>() = C;
       out.topLeftCorner<3, 3>() = A + pxBt - TRpx;
     }
-  }
-  // Columns of a motion subspace given in C, expressed in P.
-  template <int N>
-  Eigen::Matrix<double, 6, N> MotionsToParent(const Eigen::Matrix<double, 6, N>& S_C) const {
-    Eigen::Matrix<double, 6, N> out(6, S_C.cols());
-    for (Eigen::Index j = 0; j < S_C.cols(); ++j) out.col(j) = MotionToParent(S_C.col(j));
-    return out;
   }
 };
 

@@ -31,7 +31,6 @@ TEST(Spatial, TransformsMatchExplicitMatrices) {
   EXPECT_LT((T.MotionToChild(v) - X * v).norm(), 1e-14);
   EXPECT_LT((T.MotionToParent(T.MotionToChild(v)) - v).norm(), 1e-14);
   EXPECT_LT((T.ForceToParent(f) - X.transpose() * f).norm(), 1e-14);
-  EXPECT_LT((T.ForceToChild(T.ForceToParent(f)) - f).norm(), 1e-14);
   // Power is frame independent.
   EXPECT_NEAR(T.ForceToParent(f).dot(v), f.dot(T.MotionToChild(v)), 1e-14);
   const Mat6 I = SpatialInertia(2.5, Vec3(0.1, -0.2, 0.3), Vec3(1.0, 2.0, 2.5).asDiagonal());

@@ -435,14 +435,16 @@ std::vector<std::uint8_t> ReflectiveMemory::SaveImage() const {
 
 core::Status ReflectiveMemory::LoadImage(std::span<const std::uint8_t> image) {
   if (image.size() != layout_.size)
-    return core::Error{fmt::format("{}: image of {} bytes (expected {})", Who(name_), image.size(), layout_.size)};
+    return core::Error{
+        fmt::format("{}: image of {} bytes (expected {})", Who(name_), image.size(), layout_.size)};
   const std::uint64_t hash = LoadBe64(image.data() + off::kLayoutHash);
   if (hash != layout_.Hash())
-    return core::Error{fmt::format("{}: image layout hash {:#018x} (expected {:#018x}): taken from another interface",
-                                   Who(name_), hash, layout_.Hash())};
-  if (const std::uint32_t pid = fsw_pid(); pid != 0)
     return core::Error{
-        fmt::format("{}: flight software (pid {}) has opened the block: load the image first", Who(name_), pid)};
+        fmt::format("{}: image layout hash {:#018x} (expected {:#018x}): taken from another interface",
+                    Who(name_), hash, layout_.Hash())};
+  if (const std::uint32_t pid = fsw_pid(); pid != 0)
+    return core::Error{fmt::format("{}: flight software (pid {}) has opened the block: load the image first",
+                                   Who(name_), pid)};
   const std::uint8_t* in = image.data();
   auto copy = [&](std::uint32_t offset, std::uint32_t size) {
     for (std::uint32_t i = 0; i + 4 <= size; i += 4) {
@@ -459,7 +461,8 @@ core::Status ReflectiveMemory::LoadImage(std::span<const std::uint8_t> image) {
   if (layout_.cds.present()) {
     const std::uint32_t flags = LoadWord(base_, layout_.cds.offset + cds::kFlags, std::memory_order_relaxed);
     // Pending only when there is a state to take; a cold start otherwise.
-    const std::uint32_t next = (flags & cds::kValid) != 0 ? flags | cds::kRestorePending : flags & ~cds::kRestorePending;
+    const std::uint32_t next =
+        (flags & cds::kValid) != 0 ? flags | cds::kRestorePending : flags & ~cds::kRestorePending;
     StoreWord(base_, layout_.cds.offset + cds::kFlags, next, std::memory_order_relaxed);
   }
   std::atomic_thread_fence(std::memory_order_seq_cst);
@@ -503,14 +506,6 @@ void ReflectiveMemory::WriteU32(std::uint32_t offset, std::uint32_t v) {
 std::uint32_t ReflectiveMemory::ReadU32(std::uint32_t offset) const {
   FAST_CHECK(offset % 4 == 0 && offset + 4 <= bytes_, "register offset out of range");
   return LoadWord(base_, offset, kAcquire);
-}
-void ReflectiveMemory::WriteU64(std::uint32_t offset, std::uint64_t v) {
-  FAST_CHECK(offset % 8 == 0 && offset + 8 <= bytes_, "register offset out of range");
-  StoreBe64(base_ + offset, v);
-}
-std::uint64_t ReflectiveMemory::ReadU64(std::uint32_t offset) const {
-  FAST_CHECK(offset % 8 == 0 && offset + 8 <= bytes_, "register offset out of range");
-  return LoadBe64(base_ + offset);
 }
 
 void EncodeField(std::uint8_t* img, const Field& f, double v) {

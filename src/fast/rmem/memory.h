@@ -50,9 +50,9 @@ struct MailboxMessage {
 
 // The counters of the system region (they live in the block, so an image carries them).
 struct BlockCounters {
-  std::uint32_t interrupts = 0;    // RTIs raised (the irq word)
-  std::uint32_t acknowledged = 0;  // the last RTI the FSW acknowledged
-  std::uint32_t fsw_overruns = 0;  // RTIs the FSW skipped (its HAL counts them)
+  std::uint32_t interrupts = 0;             // RTIs raised (the irq word)
+  std::uint32_t acknowledged = 0;           // the last RTI the FSW acknowledged
+  std::uint32_t fsw_overruns = 0;           // RTIs the FSW skipped (its HAL counts them)
   std::int64_t sclk_ns = 0, sclk_tick = 0;  // the SCLK register
 };
 
@@ -145,8 +145,6 @@ class ReflectiveMemory {
   // ---- raw big-endian registers at absolute offsets (tools and the byte-order test)
   void WriteU32(std::uint32_t offset, std::uint32_t v);
   std::uint32_t ReadU32(std::uint32_t offset) const;
-  void WriteU64(std::uint32_t offset, std::uint64_t v);
-  std::uint64_t ReadU64(std::uint32_t offset) const;
 
  private:
   ReflectiveMemory(Layout layout, std::string name, std::uint8_t* base, std::size_t bytes, bool creator);

@@ -54,8 +54,6 @@ class LiveView {
   std::string url() const { return server_->url(); }
   Server& server() { return *server_; }
   hydra::RunState run_state() const;
-  // The HYDRA server's address (host:port) whose run control drives the run.
-  std::string hydra_address() const { return hydra_server_->address(); }
 
   // From the run thread between chunks: `sim_s` simulated so far, every spacecraft's telemetry
   // (not written to while Observe runs; null: not in this process) and the ISC records so far.
