@@ -35,8 +35,8 @@ static int follow_supervisor(void) {
 int main(int argc, char** argv) {
   fsw_entry entry;
   if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
-    fprintf(argc < 2 ? stderr : stdout, "usage: %s PROGRAM [ARGS...]   (or --list)\nprograms of this build:\n",
-            argv[0]);
+    fprintf(argc < 2 ? stderr : stdout,
+            "usage: %s PROGRAM [ARGS...]   (or --list)\nprograms of this build:\n", argv[0]);
     list(argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
   }

@@ -64,8 +64,8 @@ double Pct(std::vector<std::int64_t>& v, double q) {
 }
 
 bool PpcAvailable() {
-  return FAST_FSW_PPC_BUILT && ::access(FAST_FSW_PPC_PROGRAM, X_OK) == 0 && std::string(FAST_QEMU_PPC).size() &&
-         ::access(FAST_QEMU_PPC, X_OK) == 0;
+  return FAST_FSW_PPC_BUILT && ::access(FAST_FSW_PPC_PROGRAM, X_OK) == 0 &&
+         std::string(FAST_QEMU_PPC).size() && ::access(FAST_QEMU_PPC, X_OK) == 0;
 }
 
 Row Measure(const rm::Layout& layout, const std::string& label, rm::FswMode mode, bool spin, int roundtrips,
@@ -156,7 +156,8 @@ int main(int argc, char** argv) {
     rows.push_back(Measure(*layout, "blocking-ppc", rm::FswMode::kProcess, false, roundtrips, true));
     rows.push_back(Measure(*layout, "busy-ppc", rm::FswMode::kProcess, true, roundtrips, true));
   } else {
-    std::printf("blocking-ppc, busy-ppc: skipped (no PowerPC flight software in this build, or no qemu-ppc)\n");
+    std::printf(
+        "blocking-ppc, busy-ppc: skipped (no PowerPC flight software in this build, or no qemu-ppc)\n");
   }
   std::string out = "[\n";
   int status = 0;
@@ -172,8 +173,11 @@ int main(int argc, char** argv) {
     out += fmt::format(
         "  {{\"wait\": \"{}\", \"fsw\": \"{}\", \"p50_us\": {:.3f}, \"p99_us\": {:.3f}, \"p999_us\": {:.3f}, "
         "\"max_us\": {:.3f}, \"roundtrips\": {}, \"timeouts\": {}}}{}\n",
-        r.wait, r.wait.ends_with("-thread") ? "thread" : r.wait.ends_with("-ppc") ? "ppc-process" : "process", r.p50_us, r.p99_us, r.p999_us, r.max_us,
-        r.roundtrips, r.timeouts, i + 1 < rows.size() ? "," : "");
+        r.wait,
+        r.wait.ends_with("-thread") ? "thread"
+        : r.wait.ends_with("-ppc")  ? "ppc-process"
+                                    : "process",
+        r.p50_us, r.p99_us, r.p999_us, r.max_us, r.roundtrips, r.timeouts, i + 1 < rows.size() ? "," : "");
   }
   out += "]\n";
   if (!json.empty()) {

@@ -377,7 +377,6 @@ void fsw_write_u32(fsw_hal* h, uint32_t offset, uint32_t value) {
   store_rel(h, offset, value);
 }
 
-
 /* ---- Critical data store ---- */
 
 static uint32_t type_width(uint32_t type) {
@@ -420,8 +419,8 @@ static uint32_t stored_end(const fsw_cds_field* f, uint32_t n, uint32_t pos, uin
 }
 
 /* Checks a description of a struct of `size` bytes; 0 or -1 with a message. */
-static int check_fields(const fsw_cds_field* f, uint32_t n, uint32_t size, int depth, const char* within, char* err,
-                        size_t err_len) {
+static int check_fields(const fsw_cds_field* f, uint32_t n, uint32_t size, int depth, const char* within,
+                        char* err, size_t err_len) {
   uint32_t i, end = 0, max_align = 1;
   if (depth > kCdsMaxDepth) {
     fail(err, err_len, -1, "fsw_cds_register: '%s': nested more than %d deep", within, kCdsMaxDepth);
@@ -458,27 +457,36 @@ static int check_fields(const fsw_cds_field* f, uint32_t n, uint32_t size, int d
       align = w;
     }
     if ((uint64_t)w * f[i].count > size || f[i].offset > size - w * f[i].count) {
-      fail(err, err_len, -1, "fsw_cds_register: '%s.%s': bytes [%" PRIu32 ", %" PRIu64 ") run past the %" PRIu32
-           "-byte struct", within, name, f[i].offset, (uint64_t)f[i].offset + (uint64_t)w * f[i].count, size);
+      fail(err, err_len, -1,
+           "fsw_cds_register: '%s.%s': bytes [%" PRIu32 ", %" PRIu64 ") run past the %" PRIu32 "-byte struct",
+           within, name, f[i].offset, (uint64_t)f[i].offset + (uint64_t)w * f[i].count, size);
       return -1;
     }
     if (f[i].offset < end) {
-      fail(err, err_len, -1, "fsw_cds_register: '%s.%s': at byte %" PRIu32 ", before the end of the member "
-           "listed before it (%" PRIu32 "): list members in order, without overlaps", within, name,
-           f[i].offset, end);
+      fail(err, err_len, -1,
+           "fsw_cds_register: '%s.%s': at byte %" PRIu32
+           ", before the end of the member "
+           "listed before it (%" PRIu32 "): list members in order, without overlaps",
+           within, name, f[i].offset, end);
       return -1;
     }
     if (f[i].offset - end >= align) {
-      fail(err, err_len, -1, "fsw_cds_register: '%s': bytes [%" PRIu32 ", %" PRIu32 ") before '%s' are not "
-           "described (a member missing from the description?)", within, end, f[i].offset, name);
+      fail(err, err_len, -1,
+           "fsw_cds_register: '%s': bytes [%" PRIu32 ", %" PRIu32
+           ") before '%s' are not "
+           "described (a member missing from the description?)",
+           within, end, f[i].offset, name);
       return -1;
     }
     end = f[i].offset + w * f[i].count;
     if (align > max_align) max_align = align;
   }
   if (size - end >= max_align) {
-    fail(err, err_len, -1, "fsw_cds_register: '%s': bytes [%" PRIu32 ", %" PRIu32 ") at the end are not "
-         "described (a member missing from the description?)", within, end, size);
+    fail(err, err_len, -1,
+         "fsw_cds_register: '%s': bytes [%" PRIu32 ", %" PRIu32
+         ") at the end are not "
+         "described (a member missing from the description?)",
+         within, end, size);
     return -1;
   }
   return 0;
@@ -524,8 +532,8 @@ uint32_t fsw_cds_stored_bytes(const fsw_cds_field* fields, uint32_t nfields) {
   return stored_end(fields, nfields, 0, &align);
 }
 
-int fsw_cds_register(fsw_hal* h, void* state, uint32_t state_size, const fsw_cds_field* fields, uint32_t nfields,
-                     char* err, size_t err_len) {
+int fsw_cds_register(fsw_hal* h, void* state, uint32_t state_size, const fsw_cds_field* fields,
+                     uint32_t nfields, char* err, size_t err_len) {
   uint32_t bytes;
   if (h->cds_size == 0)
     return fail(err, err_len, -1, "fsw_cds_register: the interface has no CDS region (cds: in its file)");
@@ -534,7 +542,8 @@ int fsw_cds_register(fsw_hal* h, void* state, uint32_t state_size, const fsw_cds
   bytes = fsw_cds_stored_bytes(fields, nfields);
   if (bytes > h->cds_size - kCdsHeader)
     return fail(err, err_len, -1,
-                "fsw_cds_register: the state's stored form is %" PRIu32 " bytes, the CDS region holds %" PRIu32,
+                "fsw_cds_register: the state's stored form is %" PRIu32
+                " bytes, the CDS region holds %" PRIu32,
                 bytes, h->cds_size - kCdsHeader);
   h->cds_state = state;
   h->cds_fields = fields;
@@ -705,7 +714,8 @@ int fsw_cds_restore(fsw_hal* h, char* err, size_t err_len) {
   uint32_t seq, flags, bytes;
   uint64_t hash;
   cds_reader rd;
-  if (h->cds_state == NULL) return fail(err, err_len, -1, "fsw_cds_restore: no state registered (fsw_cds_register)");
+  if (h->cds_state == NULL)
+    return fail(err, err_len, -1, "fsw_cds_restore: no state registered (fsw_cds_register)");
   seq = load_acq(h, r + kCdsSeq);
   flags = load_rlx(h, r + kCdsFlags);
   if ((flags & kCdsRestorePending) == 0) {
@@ -715,8 +725,10 @@ int fsw_cds_restore(fsw_hal* h, char* err, size_t err_len) {
   bytes = load_rlx(h, r + kCdsBytes);
   hash = (uint64_t)load_rlx(h, r + kCdsHash) << 32 | load_rlx(h, r + kCdsHash + 4);
   if ((seq & 1u) != 0 || (flags & kCdsValid) == 0)
-    return fail(err, err_len, -1, "fsw_cds_restore: the CDS holds no complete state (sequence %" PRIu32
-                ", flags 0x%" PRIx32 "): the image was taken while it was written", seq, flags);
+    return fail(err, err_len, -1,
+                "fsw_cds_restore: the CDS holds no complete state (sequence %" PRIu32 ", flags 0x%" PRIx32
+                "): the image was taken while it was written",
+                seq, flags);
   if (hash != h->cds_hash)
     return fail(err, err_len, -1,
                 "fsw_cds_restore: description hash 0x%016" PRIx64 " (expected 0x%016" PRIx64

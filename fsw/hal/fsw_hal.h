@@ -72,8 +72,8 @@ enum fsw_cds_type {
 typedef struct fsw_cds_field {
   const char* name; /* in the description hash: a renamed, retyped or reordered member mismatches */
   uint32_t offset;
-  uint32_t type;  /* enum fsw_cds_type */
-  uint32_t count; /* elements (array members) */
+  uint32_t type;                   /* enum fsw_cds_type */
+  uint32_t count;                  /* elements (array members) */
   const struct fsw_cds_field* sub; /* FSW_CDS_STRUCT: the element's description */
   uint32_t nsub;
   uint32_t stride; /* FSW_CDS_STRUCT: sizeof the element */
@@ -81,6 +81,7 @@ typedef struct fsw_cds_field {
 
 /* A scalar or array member `m` of struct S as `type` (an int member as FSW_CDS_I32 where int is
  * 32 bits); the member's size must be a multiple of the type's width (else it does not compile). */
+/* clang-format off */ /* (clang-format 14 moves the stringified #m to column 0) */
 #define FSW_CDS_FIELD(S, m, type)                                                                      \
   {                                                                                                    \
     #m, (uint32_t)offsetof(S, m), (uint32_t)(type),                                                    \
@@ -94,6 +95,7 @@ typedef struct fsw_cds_field {
     #m, (uint32_t)offsetof(S, m), (uint32_t)FSW_CDS_STRUCT, (uint32_t)(sizeof(((S*)0)->m) / sizeof(E)), \
         desc, (uint32_t)(sizeof(desc) / sizeof((desc)[0])), (uint32_t)sizeof(E)                        \
   }
+/* clang-format on */
 
 /* One open block. Plain data so flight software may place it statically; its fields are the
  * HAL's own. */
@@ -158,8 +160,8 @@ void fsw_ack(fsw_hal* h);
  * the block's use) so every fsw_ack saves it. Checks the description (types, order, coverage,
  * bounds; nesting at most 4 deep) and that the stored form fits the region. Does not touch the
  * region. FSW_OK or FSW_ERROR with a message. */
-int fsw_cds_register(fsw_hal* h, void* state, uint32_t state_size, const fsw_cds_field* fields, uint32_t nfields,
-                     char* err, size_t err_len);
+int fsw_cds_register(fsw_hal* h, void* state, uint32_t state_size, const fsw_cds_field* fields,
+                     uint32_t nfields, char* err, size_t err_len);
 /* When the simulator has loaded a block image and marked its CDS restore-pending: copies the
  * stored state into the registered struct (converting the byte order), clears the mark and
  * returns FSW_OK. FSW_EMPTY when nothing is pending (a cold start: the struct is untouched).

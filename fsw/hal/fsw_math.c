@@ -61,39 +61,43 @@ static double ksin(double r, double lo) {
   const double p =
       0x1.1111111111111p-7 +
       z * (-0x1.a01a01a01a01ap-13 +
-           z * (0x1.71de3a556c734p-19 +
-                z * (-0x1.ae64567f544e4p-26 +
-                     z * (0x1.6124613a86d09p-33 + z * (-0x1.ae7f3e733b81fp-41 + z * 0x1.952c77030ad4ap-49)))));
+           z * (0x1.71de3a556c734p-19 + z * (-0x1.ae64567f544e4p-26 +
+                                             z * (0x1.6124613a86d09p-33 + z * (-0x1.ae7f3e733b81fp-41 +
+                                                                               z * 0x1.952c77030ad4ap-49)))));
   return r + (lo * (1.0 - 0.5 * z) + v * (-0x1.5555555555555p-3 + z * p));
 }
 
 /* cos(r + lo), |r| <= pi/4 (+ a rounding), 1/4! .. 1/18!. */
 static double kcos(double r, double lo) {
   const double z = r * r, hz = 0.5 * z, w = 1.0 - hz;
-  const double p =
-      z * z *
-      (0x1.5555555555555p-5 +
-       z * (-0x1.6c16c16c16c17p-10 +
-            z * (0x1.a01a01a01a01ap-16 +
-                 z * (-0x1.27e4fb7789f5cp-22 +
-                      z * (0x1.1eed8eff8d898p-29 +
-                           z * (-0x1.93974a8c07c9dp-37 + z * (0x1.ae7f3e733b81fp-45 + z * -0x1.6827863b97d97p-53)))))));
+  const double p = z * z *
+                   (0x1.5555555555555p-5 +
+                    z * (-0x1.6c16c16c16c17p-10 +
+                         z * (0x1.a01a01a01a01ap-16 +
+                              z * (-0x1.27e4fb7789f5cp-22 +
+                                   z * (0x1.1eed8eff8d898p-29 +
+                                        z * (-0x1.93974a8c07c9dp-37 +
+                                             z * (0x1.ae7f3e733b81fp-45 + z * -0x1.6827863b97d97p-53)))))));
   return w + (((1.0 - w) - hz) + (p - r * lo));
 }
 
 static double quadrant(int n, double r, double lo, int cosine) {
   switch ((n + cosine) & 3) {
-    case 0: return ksin(r, lo);
-    case 1: return kcos(r, lo);
-    case 2: return -ksin(r, lo);
-    default: return -kcos(r, lo);
+    case 0:
+      return ksin(r, lo);
+    case 1:
+      return kcos(r, lo);
+    case 2:
+      return -ksin(r, lo);
+    default:
+      return -kcos(r, lo);
   }
 }
 
 /* ax = n pi/2 + *r + *lo for pi/4 < ax < 2^50, |*r| <= pi/4 (+ a rounding); returns n mod 4. */
 static int reduce(double ax, double* r, double* lo) {
-  const double fn = (double)(int64_t)(ax * kInvPio2 + 0.5); /* nearest n (ax * 2/pi < 2^50: + 0.5 exact) */
-  const double fh = (double)(int64_t)(fn * 0x1p-26) * 0x1p26;   /* fn = fh + fl, each <= 26 significant bits */
+  const double fn = (double)(int64_t)(ax * kInvPio2 + 0.5);   /* nearest n (ax * 2/pi < 2^50: + 0.5 exact) */
+  const double fh = (double)(int64_t)(fn * 0x1p-26) * 0x1p26; /* fn = fh + fl, each <= 26 significant bits */
   const double fl = fn - fh;
   double s = ax, acc = 0, e;
   int i;
@@ -148,7 +152,8 @@ static void katan01(double u, double* hi, double* lo) {
                      z * (0x1.c71c71c71c71cp-4 +
                           z * (-0x1.745d1745d1746p-4 +
                                z * (0x1.3b13b13b13b14p-4 +
-                                    z * (-0x1.1111111111111p-4 + z * (0x1.e1e1e1e1e1e1ep-5 + z * -0x1.af286bca1af28p-5))))))));
+                                    z * (-0x1.1111111111111p-4 +
+                                         z * (0x1.e1e1e1e1e1e1ep-5 + z * -0x1.af286bca1af28p-5))))))));
   *hi = kAtanHi[k];
   *lo = kAtanLo[k] + (v + v * p);
 }
@@ -190,7 +195,7 @@ double fsw_exp(double x) {
   int k;
   if (x != x) return x + x;
   if (x > 0x1.62e42fefa39efp+9) return INFINITY; /* above ln(DBL_MAX) */
-  if (x < -746.0) return 0.0;                     /* below ln(2^-1075) */
+  if (x < -746.0) return 0.0;                    /* below ln(2^-1075) */
   if (absd(x) < 0x1p-54) return 1.0 + x;
   y = x * kInvLn2;
   k = (int)(y < 0 ? y - 0.5 : y + 0.5);
@@ -209,7 +214,8 @@ double fsw_exp(double x) {
                                      r * (0x1.71de3a556c734p-19 +
                                           r * (0x1.27e4fb7789f5cp-22 +
                                                r * (0x1.ae64567f544e4p-26 +
-                                                    r * (0x1.1eed8eff8d898p-29 + r * 0x1.6124613a86d09p-33)))))))))));
+                                                    r * (0x1.1eed8eff8d898p-29 +
+                                                         r * 0x1.6124613a86d09p-33)))))))))));
   e = 1.0 + (r + (c + (c * r + p)));
   if (k < -1021) return e * pow2(k + 1000) * 0x1p-1000; /* one rounding, in the subnormal range */
   if (k > 1023) return e * 2.0 * pow2(k - 1);

@@ -41,10 +41,9 @@ typedef struct {
   double mix;
 } probe_state;
 
-static const fsw_cds_field kInner[] = {FSW_CDS_FIELD(probe_inner, tag, FSW_CDS_U8),
-                                       FSW_CDS_FIELD(probe_inner, s16, FSW_CDS_I16),
-                                       FSW_CDS_FIELD(probe_inner, u16, FSW_CDS_U16),
-                                       FSW_CDS_FIELD(probe_inner, i8, FSW_CDS_I8)};
+static const fsw_cds_field kInner[] = {
+    FSW_CDS_FIELD(probe_inner, tag, FSW_CDS_U8), FSW_CDS_FIELD(probe_inner, s16, FSW_CDS_I16),
+    FSW_CDS_FIELD(probe_inner, u16, FSW_CDS_U16), FSW_CDS_FIELD(probe_inner, i8, FSW_CDS_I8)};
 
 static const fsw_cds_field kState[] = {FSW_CDS_FIELD(probe_state, integ, FSW_CDS_F64),
                                        FSW_CDS_FIELD(probe_state, cycles, FSW_CDS_U64),
@@ -57,15 +56,16 @@ static const fsw_cds_field kState[] = {FSW_CDS_FIELD(probe_state, integ, FSW_CDS
                                        FSW_CDS_FIELD(probe_state, mix, FSW_CDS_F64)};
 
 /* The same struct described with one member under another name: another program's state. */
-static const fsw_cds_field kStateRenamed[] = {FSW_CDS_FIELD(probe_state, integ, FSW_CDS_F64),
-                                              FSW_CDS_FIELD(probe_state, cycles, FSW_CDS_U64),
-                                              FSW_CDS_FIELD(probe_state, last_sclk, FSW_CDS_I64),
-                                              FSW_CDS_FIELD(probe_state, f32, FSW_CDS_F32),
-                                              FSW_CDS_FIELD(probe_state, i32, FSW_CDS_I32),
-                                              {"sequence", (uint32_t)offsetof(probe_state, msg_seq), FSW_CDS_U32, 1, 0, 0, 0},
-                                              FSW_CDS_FIELD(probe_state, bytes, FSW_CDS_U8),
-                                              FSW_CDS_STRUCT_FIELD(probe_state, inner, probe_inner, kInner),
-                                              FSW_CDS_FIELD(probe_state, mix, FSW_CDS_F64)};
+static const fsw_cds_field kStateRenamed[] = {
+    FSW_CDS_FIELD(probe_state, integ, FSW_CDS_F64),
+    FSW_CDS_FIELD(probe_state, cycles, FSW_CDS_U64),
+    FSW_CDS_FIELD(probe_state, last_sclk, FSW_CDS_I64),
+    FSW_CDS_FIELD(probe_state, f32, FSW_CDS_F32),
+    FSW_CDS_FIELD(probe_state, i32, FSW_CDS_I32),
+    {"sequence", (uint32_t)offsetof(probe_state, msg_seq), FSW_CDS_U32, 1, 0, 0, 0},
+    FSW_CDS_FIELD(probe_state, bytes, FSW_CDS_U8),
+    FSW_CDS_STRUCT_FIELD(probe_state, inner, probe_inner, kInner),
+    FSW_CDS_FIELD(probe_state, mix, FSW_CDS_F64)};
 
 static void step(probe_state* s, const double w[3], int64_t sclk) {
   int k;
@@ -152,7 +152,8 @@ int cds_probe_main(int argc, char** argv) {
     memcpy(msg + 32, st.bytes, 5);
     for (k = 0; k < 2; ++k) {
       memcpy(msg + 40 + 8 * k, st.inner[k].tag, 3);
-      fsw_be_put_u32(msg, 43u + 8u * (uint32_t)k, (uint32_t)(uint16_t)st.inner[k].s16 << 16 | st.inner[k].u16);
+      fsw_be_put_u32(msg, 43u + 8u * (uint32_t)k,
+                     (uint32_t)(uint16_t)st.inner[k].s16 << 16 | st.inner[k].u16);
       msg[47 + 8 * k] = (uint8_t)st.inner[k].i8;
     }
     fsw_be_put_f64(msg, 56, st.mix);

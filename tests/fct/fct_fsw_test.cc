@@ -5,8 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <string>
@@ -20,8 +20,8 @@ constexpr std::int64_t kSec = 1'000'000'000;
 
 // Two clocks against true time t (ns): the leader reads t, the peer off + (1 + drift) t (+ steps).
 struct Link {
-  double drift = 0;              // peer's rate against the leader's
-  std::int64_t off = 0;          // peer - leader at t = 0
+  double drift = 0;                     // peer's rate against the leader's
+  std::int64_t off = 0;                 // peer - leader at t = 0
   std::int64_t step_at = -1, step = 0;  // the peer's clock jumps by `step` from true time step_at
   double delay_ms = 1, jitter_ms = 0.1, drop = 0;
   // one-way delay bursts: [from, to) of send time, ms added
@@ -138,8 +138,9 @@ TEST(FctClock, DriftDropoutsAndDelayBurstsWithinHalfAMillisecond) {
     rejected += r.clk.rejected;
   }
   EXPECT_GT(rejected, 0u) << "the bursts' round trips are gated out";
-  std::printf("[measured] 160 ppm, 20%% loss, 100 ms delay bursts: worst %.1f us over 20 seeds, %u rejected\n",
-              worst * 1e-3, rejected);
+  std::printf(
+      "[measured] 160 ppm, 20%% loss, 100 ms delay bursts: worst %.1f us over 20 seeds, %u rejected\n",
+      worst * 1e-3, rejected);
 }
 
 TEST(FctClock, ADelayBurstAtTheStartIsForgottenOnceBetterRoundTripsCome) {
@@ -164,8 +165,9 @@ TEST(FctClock, AClockStepIsFollowedWithinTwoBursts) {
   L.step_at = 305 * kSec;  // between the bursts at 300 s and 320 s
   const SyncRun r = Simulate(L, 400, 3);
   EXPECT_EQ(r.clk.steps, 1u);
-  EXPECT_LT(std::abs(static_cast<double>(fct_clock_offset(&r.clk, 400 * kSec) - (L.Peer(400 * kSec) - 400 * kSec))),
-            200'000);
+  EXPECT_LT(
+      std::abs(static_cast<double>(fct_clock_offset(&r.clk, 400 * kSec) - (L.Peer(400 * kSec) - 400 * kSec))),
+      200'000);
 }
 
 // ---- The formation reference ----
@@ -179,10 +181,16 @@ fct_config Config(std::vector<std::string> args) {
   return c;
 }
 
-const std::vector<std::string> kBase = {"--block",  "/b",         "--interface", "fct_robot", "--id",
-                                        "1",        "--count",    "3",           "--rti-hz",  "20",
-                                        "--leader", "0",          "--centre",    "0.5,-0.25,0", "--slot",
-                                        "0:1.5,0,0", "--slot",    "1:-0.75,1.299,0", "--slot", "2:-0.75,-1.299,0"};
+const std::vector<std::string> kBase = {"--block",     "/b",
+                                        "--interface", "fct_robot",
+                                        "--id",        "1",
+                                        "--count",     "3",
+                                        "--rti-hz",    "20",
+                                        "--leader",    "0",
+                                        "--centre",    "0.5,-0.25,0",
+                                        "--slot",      "0:1.5,0,0",
+                                        "--slot",      "1:-0.75,1.299,0",
+                                        "--slot",      "2:-0.75,-1.299,0"};
 
 TEST(FctReference, RotationThenReconfigurationFollowTheDefinition) {
   auto args = kBase;

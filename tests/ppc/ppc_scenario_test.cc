@@ -47,10 +47,9 @@ std::string Unavailable() {
   return "missing";
 }
 
-#define SKIP_WITHOUT_PPC()                                   \
-  do {                                                       \
-    if (const std::string why = Unavailable(); !why.empty()) \
-      GTEST_SKIP() << why;                                   \
+#define SKIP_WITHOUT_PPC()                                                        \
+  do {                                                                            \
+    if (const std::string why = Unavailable(); !why.empty()) GTEST_SKIP() << why; \
   } while (0)
 
 std::string Slurp(const fs::path& p) {
@@ -160,9 +159,10 @@ TEST(PpcScenario, FormationHoldsWithTheLeaderOnPowerPcAndTwoNativeFollowers) {
   const fs::path pd = Dir("fct1"), nd = Dir("fct1_native");
   const RunSummary s = RunIt(spec, pd);
   Print("fct_one_ppc.yaml (robot1 on PowerPC)", s);
-  std::printf("[measured]   formation rms %.4f max %.4f m, clock estimates within %.1f us, starts within %.1f us\n",
-              s.formation_rms_error_m, s.formation_max_error_m, s.max_offset_estimate_error_s * 1e6,
-              s.event_skew_s * 1e6);
+  std::printf(
+      "[measured]   formation rms %.4f max %.4f m, clock estimates within %.1f us, starts within %.1f us\n",
+      s.formation_rms_error_m, s.formation_max_error_m, s.max_offset_estimate_error_s * 1e6,
+      s.event_skew_s * 1e6);
   ASSERT_TRUE(s.formation);
   EXPECT_LT(s.formation_rms_error_m, 0.05);  // the target of tests/fct
   EXPECT_LT(s.formation_max_error_m, 0.01);
@@ -209,7 +209,8 @@ TEST(PpcScenario, AKilledPowerPcFlightSoftwareProcessIsReportedAndTheRunGoesOn) 
   const std::string events = Slurp(d / "events.jsonl");
   const auto at = events.find("fsw_lost");
   ASSERT_NE(at, std::string::npos) << events;
-  const std::string line = events.substr(events.rfind('\n', at) + 1, events.find('\n', at) - events.rfind('\n', at) - 1);
+  const std::string line =
+      events.substr(events.rfind('\n', at) + 1, events.find('\n', at) - events.rfind('\n', at) - 1);
   EXPECT_NE(line.find("flight software 'rate_damping' lost"), std::string::npos) << line;
   EXPECT_NE(line.find("the program ended: killed by signal 9"), std::string::npos) << line;
   EXPECT_NE(line.find("robot1"), std::string::npos) << line;
@@ -249,7 +250,8 @@ TEST(PpcScenario, FctWithEveryRobotOnPowerPcGivesTheNativeTelemetrySha256) {
   if (p.telemetry_sha256 != n.telemetry_sha256) {
     // Where they part: the first differing line of each robot's telemetry.
     for (const char* r : {"robot1", "robot2", "robot3"}) {
-      std::ifstream a(nd / "telemetry" / (std::string(r) + ".csv")), b(pd / "telemetry" / (std::string(r) + ".csv"));
+      std::ifstream a(nd / "telemetry" / (std::string(r) + ".csv")),
+          b(pd / "telemetry" / (std::string(r) + ".csv"));
       std::string la, lb;
       for (int row = 0; std::getline(a, la) && std::getline(b, lb); ++row)
         if (la != lb) {

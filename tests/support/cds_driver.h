@@ -2,8 +2,8 @@
 // the simulator's half of a lockstep cycle without a spacecraft. Each cycle i writes the SCLK
 // register and a sample in every sensor block that depend on i only, raises the interrupt, waits
 // for the acknowledgement and collects what the flight program wrote: its command and telemetry
-// blocks and the ISC messages it sent. A run can stop after any cycle, SaveImage() the block, and a fresh block that
-// LoadImage()s it goes on with a fresh program instance from the next cycle. Test-only: it lives
+// blocks and the ISC messages it sent. A run can stop after any cycle, SaveImage() the block, and a fresh
+// block that LoadImage()s it goes on with a fresh program instance from the next cycle. Test-only: it lives
 // with the tests and is never installed. Needs FAST_SOURCE_DIR defined.
 #pragma once
 
@@ -114,8 +114,9 @@ class Driver {
           } else if (f.map.ends_with(".w")) {
             EncodeField(img.data(), f, 0.999 + 0.0005 * std::sin(0.03 * i));
           } else {
-            EncodeField(img.data(), f, 0.02 * std::sin(0.1 * i + 0.7 * static_cast<double>(fi) +
-                                                       1.3 * static_cast<double>(bi)));
+            EncodeField(
+                img.data(), f,
+                0.02 * std::sin(0.1 * i + 0.7 * static_cast<double>(fi) + 1.3 * static_cast<double>(bi)));
           }
         }
         mem_->Write(b, img.data());
@@ -154,7 +155,7 @@ class Driver {
 
 // One uninterrupted run of n cycles of `launch`.
 inline std::vector<CycleOutput> Uninterrupted(const FswLaunch& launch, int n, const std::string& tag,
-                                             const Layout& layout = Rig(), int tick_ms = 10) {
+                                              const Layout& layout = Rig(), int tick_ms = 10) {
   Driver d(tag, layout);
   std::vector<CycleOutput> out;
   d.StartFsw(launch);

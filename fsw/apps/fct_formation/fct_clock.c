@@ -9,12 +9,12 @@
  * same way is a clock step (the line restarts from the two, keeping the rate). The estimate is
  * valid once the points span min_span_s and the line's standard error, extrapolated horizon_s past
  * the newest point, is below valid_sigma_ns. */
-#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <string.h>
 
 #include "fct_formation.h"
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 
-#define MIN_GATE_NS 1000000   /* round trips up to the best + max(1 ms, best / 2) are used */
+#define MIN_GATE_NS 1000000    /* round trips up to the best + max(1 ms, best / 2) are used */
 #define SIGMA_FLOOR_NS 10000.0 /* the residual scatter is never taken below 10 us */
 
 void fct_clock_init(fct_clock* c, double forget_s, double min_span_s, int64_t step_ns, double horizon_s,

@@ -9,14 +9,15 @@
  *   4. the status telemetry block.
  * Followers start a manoeuvre at the SCLK time the leader commands (the leader's start converted
  * with its estimate of their clock offset: one true start on every robot). */
-#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
+#include "fct_formation.h"
+
 #include <stdio.h>
 #include <string.h>
 
-#include "fct_formation.h"
 #include "fct_robot_rmem.h"
 #include "fsw_app.h"
 #include "fsw_hal.h"
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 
 enum { MODE_INIT = 0, MODE_HOLD = 1, MODE_MANOEUVRE = 2, MODE_SAFE = 3 };
 enum { MSG_PING = 1, MSG_PONG = 2, MSG_MANOEUVRE = 3, MSG_ACK = 4 };
@@ -29,23 +30,23 @@ typedef struct {
   uint32_t mode, seq, pulse;
 } thruster_def;
 
-#define THR(n, x, y)                                                                  \
-  {                                                                                   \
+#define THR(n, x, y)                                                                     \
+  {                                                                                      \
     x, y, FCT_ROBOT_THRUSTERS_T##n##_MODE_OFFSET, FCT_ROBOT_THRUSTERS_T##n##_SEQ_OFFSET, \
-        FCT_ROBOT_THRUSTERS_T##n##_PULSE_US_OFFSET                                    \
+        FCT_ROBOT_THRUSTERS_T##n##_PULSE_US_OFFSET                                       \
   }
-static const thruster_def kThr[NTHR] = {
-    THR(01, 0, 1),  THR(02, 0, -1), THR(03, 0, 0), THR(04, 0, 0), THR(05, -1, 0), THR(06, 1, 0),
-    THR(07, 0, 0),  THR(08, 0, 0),  THR(09, 0, -1), THR(10, 0, 1), THR(11, 0, 0), THR(12, 0, 0),
-    THR(13, 1, 0),  THR(14, -1, 0), THR(15, 0, 0), THR(16, 0, 0)};
+static const thruster_def kThr[NTHR] = {THR(01, 0, 1),  THR(02, 0, -1), THR(03, 0, 0), THR(04, 0, 0),
+                                        THR(05, -1, 0), THR(06, 1, 0),  THR(07, 0, 0), THR(08, 0, 0),
+                                        THR(09, 0, -1), THR(10, 0, 1),  THR(11, 0, 0), THR(12, 0, 0),
+                                        THR(13, 1, 0),  THR(14, -1, 0), THR(15, 0, 0), THR(16, 0, 0)};
 #undef THR
 /* Force pairs (opposite arms, same direction: moments cancel), by body axis and sense. */
-static const int kPair[2][2][2] = {{{5, 12}, {4, 13}},  /* +x: t06 t13, -x: t05 t14 */
-                                   {{0, 9}, {1, 8}}};   /* +y: t01 t10, -y: t02 t09 */
+static const int kPair[2][2][2] = {{{5, 12}, {4, 13}}, /* +x: t06 t13, -x: t05 t14 */
+                                   {{0, 9}, {1, 8}}};  /* +y: t01 t10, -y: t02 t09 */
 /* Torque couples (no net force), by body axis and sense. */
-static const int kCouple[3][2][2] = {{{6, 15}, {7, 14}},  /* +x: t07 t16, -x: t08 t15 */
-                                     {{3, 10}, {2, 11}},  /* +y: t04 t11, -y: t03 t12 */
-                                     {{0, 8}, {1, 9}}};   /* +z: t01 t09, -z: t02 t10 */
+static const int kCouple[3][2][2] = {{{6, 15}, {7, 14}}, /* +x: t07 t16, -x: t08 t15 */
+                                     {{3, 10}, {2, 11}}, /* +y: t04 t11, -y: t03 t12 */
+                                     {{0, 8}, {1, 9}}};  /* +z: t01 t09, -z: t02 t10 */
 
 /* Everything that survives a cycle, in one struct registered with the critical data store
  * (fsw_cds_register): fsw_ack saves it, and a program started on a restored block continues from
@@ -101,77 +102,91 @@ typedef struct {
 /* The stored form of fct_kept (int is 32 bits on every target: host and PowerPC). */
 _Static_assert(sizeof(int) == 4, "int members are stored as i32");
 #define F(S, m, t) FSW_CDS_FIELD(S, m, t)
-static const fsw_cds_field kClockFields[] = {
-    F(fct_clock, forget_s, FSW_CDS_F64),      F(fct_clock, min_span_s, FSW_CDS_F64),
-    F(fct_clock, horizon_s, FSW_CDS_F64),     F(fct_clock, valid_sigma_ns, FSW_CDS_F64),
-    F(fct_clock, step_ns, FSW_CDS_I64),       F(fct_clock, s0, FSW_CDS_F64),
-    F(fct_clock, sx, FSW_CDS_F64),            F(fct_clock, sy, FSW_CDS_F64),
-    F(fct_clock, sxx, FSW_CDS_F64),           F(fct_clock, sxy, FSW_CDS_F64),
-    F(fct_clock, syy, FSW_CDS_F64),           F(fct_clock, points, FSW_CDS_I32),
-    F(fct_clock, first_t_ns, FSW_CDS_I64),    F(fct_clock, ref_t_ns, FSW_CDS_I64),
-    F(fct_clock, ref_off_ns, FSW_CDS_I64),    F(fct_clock, a_ns, FSW_CDS_F64),
-    F(fct_clock, rate, FSW_CDS_F64),          F(fct_clock, sigma_ns, FSW_CDS_F64),
-    F(fct_clock, have_rate, FSW_CDS_I32),     F(fct_clock, valid, FSW_CDS_I32),
-    F(fct_clock, was_valid, FSW_CDS_I32),     F(fct_clock, rtt, FSW_CDS_I64),
-    F(fct_clock, n_rtt, FSW_CDS_I32),         F(fct_clock, last_rtt_ns, FSW_CDS_I64),
-    F(fct_clock, best_rtt_ns, FSW_CDS_I64),   F(fct_clock, fit_max_rtt_ns, FSW_CDS_I64),
-    F(fct_clock, suspect, FSW_CDS_I32),       F(fct_clock, suspect_t_ns, FSW_CDS_I64),
-    F(fct_clock, suspect_off_ns, FSW_CDS_I64), F(fct_clock, suspect_res_ns, FSW_CDS_I64),
-    F(fct_clock, used, FSW_CDS_U32),          F(fct_clock, rejected, FSW_CDS_U32),
-    F(fct_clock, steps, FSW_CDS_U32)};
-static const fsw_cds_field kRefFields[] = {
-    F(fct_ref, pos, FSW_CDS_F64),     F(fct_ref, vel, FSW_CDS_F64),    F(fct_ref, acc, FSW_CDS_F64),
-    F(fct_ref, theta, FSW_CDS_F64),   F(fct_ref, started, FSW_CDS_I32), F(fct_ref, active, FSW_CDS_I32),
-    F(fct_ref, last, FSW_CDS_I32)};
-static const fsw_cds_field kKeptFields[] = {
-    F(fct_kept, now, FSW_CDS_I64),
-    F(fct_kept, prev_now, FSW_CDS_I64),
-    F(fct_kept, t_start, FSW_CDS_I64),
-    F(fct_kept, first, FSW_CDS_I32),
-    FSW_CDS_STRUCT_FIELD(fct_kept, clk, fct_clock, kClockFields),
-    F(fct_kept, ping_seq, FSW_CDS_U32),
-    F(fct_kept, burst, FSW_CDS_I32),
-    F(fct_kept, ping_in_burst, FSW_CDS_I32),
-    F(fct_kept, next_ping, FSW_CDS_I64),
-    F(fct_kept, last_rtt, FSW_CDS_I64),
-    F(fct_kept, li_valid, FSW_CDS_I32),
-    F(fct_kept, li_t, FSW_CDS_I64),
-    F(fct_kept, li_off, FSW_CDS_I64),
-    F(fct_kept, li_rtt, FSW_CDS_I64),
-    F(fct_kept, li_rate, FSW_CDS_F64),
-    F(fct_kept, start_ns, FSW_CDS_I64),
-    F(fct_kept, known, FSW_CDS_U8),
-    F(fct_kept, acked_x, FSW_CDS_I64),
-    F(fct_kept, sent_at, FSW_CDS_I64),
-    F(fct_kept, acked, FSW_CDS_U8),
-    F(fct_kept, sent, FSW_CDS_U8),
-    F(fct_kept, cel_count, FSW_CDS_U32),
-    F(fct_kept, room_count, FSW_CDS_U32),
-    F(fct_kept, room_sclk, FSW_CDS_I64),
-    F(fct_kept, cel_sclk, FSW_CDS_I64),
-    F(fct_kept, q, FSW_CDS_F64),
-    F(fct_kept, w, FSW_CDS_F64),
-    F(fct_kept, wheel_speed, FSW_CDS_F64),
-    F(fct_kept, have_att, FSW_CDS_I32),
-    F(fct_kept, have_pos, FSW_CDS_I32),
-    F(fct_kept, e_est, FSW_CDS_F64),
-    F(fct_kept, b_est, FSW_CDS_F64),
-    F(fct_kept, desat, FSW_CDS_I32),
-    F(fct_kept, desat_acc, FSW_CDS_F64),
-    F(fct_kept, p, FSW_CDS_F64),
-    F(fct_kept, v, FSW_CDS_F64),
-    F(fct_kept, integ, FSW_CDS_F64),
-    F(fct_kept, acc_j, FSW_CDS_F64),
-    F(fct_kept, hold, FSW_CDS_F64),
-    F(fct_kept, mode, FSW_CDS_I32),
-    F(fct_kept, safe, FSW_CDS_I32),
-    FSW_CDS_STRUCT_FIELD(fct_kept, ref, fct_ref, kRefFields),
-    F(fct_kept, seq, FSW_CDS_U32),
-    F(fct_kept, fired, FSW_CDS_U32),
-    F(fct_kept, isc_rx, FSW_CDS_U32),
-    F(fct_kept, isc_tx, FSW_CDS_U32),
-    F(fct_kept, impulse_total, FSW_CDS_F64),
-    F(fct_kept, thr_img, FSW_CDS_U8)};
+static const fsw_cds_field kClockFields[] = {F(fct_clock, forget_s, FSW_CDS_F64),
+                                             F(fct_clock, min_span_s, FSW_CDS_F64),
+                                             F(fct_clock, horizon_s, FSW_CDS_F64),
+                                             F(fct_clock, valid_sigma_ns, FSW_CDS_F64),
+                                             F(fct_clock, step_ns, FSW_CDS_I64),
+                                             F(fct_clock, s0, FSW_CDS_F64),
+                                             F(fct_clock, sx, FSW_CDS_F64),
+                                             F(fct_clock, sy, FSW_CDS_F64),
+                                             F(fct_clock, sxx, FSW_CDS_F64),
+                                             F(fct_clock, sxy, FSW_CDS_F64),
+                                             F(fct_clock, syy, FSW_CDS_F64),
+                                             F(fct_clock, points, FSW_CDS_I32),
+                                             F(fct_clock, first_t_ns, FSW_CDS_I64),
+                                             F(fct_clock, ref_t_ns, FSW_CDS_I64),
+                                             F(fct_clock, ref_off_ns, FSW_CDS_I64),
+                                             F(fct_clock, a_ns, FSW_CDS_F64),
+                                             F(fct_clock, rate, FSW_CDS_F64),
+                                             F(fct_clock, sigma_ns, FSW_CDS_F64),
+                                             F(fct_clock, have_rate, FSW_CDS_I32),
+                                             F(fct_clock, valid, FSW_CDS_I32),
+                                             F(fct_clock, was_valid, FSW_CDS_I32),
+                                             F(fct_clock, rtt, FSW_CDS_I64),
+                                             F(fct_clock, n_rtt, FSW_CDS_I32),
+                                             F(fct_clock, last_rtt_ns, FSW_CDS_I64),
+                                             F(fct_clock, best_rtt_ns, FSW_CDS_I64),
+                                             F(fct_clock, fit_max_rtt_ns, FSW_CDS_I64),
+                                             F(fct_clock, suspect, FSW_CDS_I32),
+                                             F(fct_clock, suspect_t_ns, FSW_CDS_I64),
+                                             F(fct_clock, suspect_off_ns, FSW_CDS_I64),
+                                             F(fct_clock, suspect_res_ns, FSW_CDS_I64),
+                                             F(fct_clock, used, FSW_CDS_U32),
+                                             F(fct_clock, rejected, FSW_CDS_U32),
+                                             F(fct_clock, steps, FSW_CDS_U32)};
+static const fsw_cds_field kRefFields[] = {F(fct_ref, pos, FSW_CDS_F64),     F(fct_ref, vel, FSW_CDS_F64),
+                                           F(fct_ref, acc, FSW_CDS_F64),     F(fct_ref, theta, FSW_CDS_F64),
+                                           F(fct_ref, started, FSW_CDS_I32), F(fct_ref, active, FSW_CDS_I32),
+                                           F(fct_ref, last, FSW_CDS_I32)};
+static const fsw_cds_field kKeptFields[] = {F(fct_kept, now, FSW_CDS_I64),
+                                            F(fct_kept, prev_now, FSW_CDS_I64),
+                                            F(fct_kept, t_start, FSW_CDS_I64),
+                                            F(fct_kept, first, FSW_CDS_I32),
+                                            FSW_CDS_STRUCT_FIELD(fct_kept, clk, fct_clock, kClockFields),
+                                            F(fct_kept, ping_seq, FSW_CDS_U32),
+                                            F(fct_kept, burst, FSW_CDS_I32),
+                                            F(fct_kept, ping_in_burst, FSW_CDS_I32),
+                                            F(fct_kept, next_ping, FSW_CDS_I64),
+                                            F(fct_kept, last_rtt, FSW_CDS_I64),
+                                            F(fct_kept, li_valid, FSW_CDS_I32),
+                                            F(fct_kept, li_t, FSW_CDS_I64),
+                                            F(fct_kept, li_off, FSW_CDS_I64),
+                                            F(fct_kept, li_rtt, FSW_CDS_I64),
+                                            F(fct_kept, li_rate, FSW_CDS_F64),
+                                            F(fct_kept, start_ns, FSW_CDS_I64),
+                                            F(fct_kept, known, FSW_CDS_U8),
+                                            F(fct_kept, acked_x, FSW_CDS_I64),
+                                            F(fct_kept, sent_at, FSW_CDS_I64),
+                                            F(fct_kept, acked, FSW_CDS_U8),
+                                            F(fct_kept, sent, FSW_CDS_U8),
+                                            F(fct_kept, cel_count, FSW_CDS_U32),
+                                            F(fct_kept, room_count, FSW_CDS_U32),
+                                            F(fct_kept, room_sclk, FSW_CDS_I64),
+                                            F(fct_kept, cel_sclk, FSW_CDS_I64),
+                                            F(fct_kept, q, FSW_CDS_F64),
+                                            F(fct_kept, w, FSW_CDS_F64),
+                                            F(fct_kept, wheel_speed, FSW_CDS_F64),
+                                            F(fct_kept, have_att, FSW_CDS_I32),
+                                            F(fct_kept, have_pos, FSW_CDS_I32),
+                                            F(fct_kept, e_est, FSW_CDS_F64),
+                                            F(fct_kept, b_est, FSW_CDS_F64),
+                                            F(fct_kept, desat, FSW_CDS_I32),
+                                            F(fct_kept, desat_acc, FSW_CDS_F64),
+                                            F(fct_kept, p, FSW_CDS_F64),
+                                            F(fct_kept, v, FSW_CDS_F64),
+                                            F(fct_kept, integ, FSW_CDS_F64),
+                                            F(fct_kept, acc_j, FSW_CDS_F64),
+                                            F(fct_kept, hold, FSW_CDS_F64),
+                                            F(fct_kept, mode, FSW_CDS_I32),
+                                            F(fct_kept, safe, FSW_CDS_I32),
+                                            FSW_CDS_STRUCT_FIELD(fct_kept, ref, fct_ref, kRefFields),
+                                            F(fct_kept, seq, FSW_CDS_U32),
+                                            F(fct_kept, fired, FSW_CDS_U32),
+                                            F(fct_kept, isc_rx, FSW_CDS_U32),
+                                            F(fct_kept, isc_tx, FSW_CDS_U32),
+                                            F(fct_kept, impulse_total, FSW_CDS_F64),
+                                            F(fct_kept, thr_img, FSW_CDS_U8)};
 #undef F
 
 static double clampd(double x, double lo, double hi) {
@@ -185,7 +200,8 @@ static int send(fct_state* s, int to, const uint8_t* msg, uint32_t size) {
 }
 
 /* ---- ISC ---- */
-static void on_message(fct_state* s, uint32_t from, int64_t tag, int64_t rx, const uint8_t* m, uint32_t size) {
+static void on_message(fct_state* s, uint32_t from, int64_t tag, int64_t rx, const uint8_t* m,
+                       uint32_t size) {
   const fct_config* c = &s->c;
   uint32_t type;
   if (size < 4 || from >= (uint32_t)c->count || (int)from == c->id) return;
@@ -199,8 +215,8 @@ static void on_message(fct_state* s, uint32_t from, int64_t tag, int64_t rx, con
     s->kept.li_rtt = fsw_be_get_i64(m, 32);
     fsw_be_put_u32(r, 0, MSG_PONG);
     fsw_be_put_u32(r, 4, fsw_be_get_u32(m, 4));
-    fsw_be_put_i64(r, 8, tag); /* t1: the ping's time tag */
-    fsw_be_put_i64(r, 16, rx); /* t2: its arrival on our clock */
+    fsw_be_put_i64(r, 8, tag);       /* t1: the ping's time tag */
+    fsw_be_put_i64(r, 16, rx);       /* t2: its arrival on our clock */
     send(s, c->leader, r, sizeof r); /* t3: this reply's own time tag */
   } else if (type == MSG_PONG && size >= 24 && c->id == c->leader) {
     fct_clock_add(&s->kept.clk[from], fsw_be_get_i64(m, 8), fsw_be_get_i64(m, 16), tag, rx);
@@ -399,9 +415,10 @@ static void attitude(fct_state* s) {
     if (s->kept.have_att) tau = -kp * s->kept.e_est[i] - kd * (s->kept.w[i] - s->kept.b_est[i]);
     if (s->kept.desat[i]) tau -= (sp > 0 ? -1 : 1) * c->desat_torque_n_m;
     /* the body feels minus the motor torque */
-    fsw_be_put_f64(s->wheel_img, i == 0   ? FCT_ROBOT_WHEELS_RW_X_TORQUE_OFFSET
-                                 : i == 1 ? FCT_ROBOT_WHEELS_RW_Y_TORQUE_OFFSET
-                                          : FCT_ROBOT_WHEELS_RW_Z_TORQUE_OFFSET,
+    fsw_be_put_f64(s->wheel_img,
+                   i == 0   ? FCT_ROBOT_WHEELS_RW_X_TORQUE_OFFSET
+                   : i == 1 ? FCT_ROBOT_WHEELS_RW_Y_TORQUE_OFFSET
+                            : FCT_ROBOT_WHEELS_RW_Z_TORQUE_OFFSET,
                    clampd(-tau, -c->wheel_max_torque_n_m, c->wheel_max_torque_n_m));
   }
   fsw_write_block(&s->h, FCT_ROBOT_WHEELS_OFFSET, FCT_ROBOT_WHEELS_SIZE, s->wheel_img);
@@ -455,7 +472,8 @@ static void translation(fct_state* s) {
           const double lim = 0.05 * c->max_accel / ki;
           s->kept.integ[a] = clampd(s->kept.integ[a] + e[a] * s->T, -lim, lim);
         }
-        acc[a] = (s->kept.safe ? 0 : s->kept.ref.acc[a]) + kd * (ev[a] + vlim * kp / kd * e[a]) + ki * s->kept.integ[a];
+        acc[a] = (s->kept.safe ? 0 : s->kept.ref.acc[a]) + kd * (ev[a] + vlim * kp / kd * e[a]) +
+                 ki * s->kept.integ[a];
       }
     }
     an = sqrt(acc[0] * acc[0] + acc[1] * acc[1]);
@@ -510,7 +528,8 @@ static void translation(fct_state* s) {
     ++s->kept.fired;
     any = 1;
   }
-  if (any || s->kept.first) fsw_write_block(&s->h, FCT_ROBOT_THRUSTERS_OFFSET, FCT_ROBOT_THRUSTERS_SIZE, s->kept.thr_img);
+  if (any || s->kept.first)
+    fsw_write_block(&s->h, FCT_ROBOT_THRUSTERS_OFFSET, FCT_ROBOT_THRUSTERS_SIZE, s->kept.thr_img);
   /* what was fired leaves the accumulator and moves the velocity estimate */
   jr[0] = cy * fb[0] - sy * fb[1];
   jr[1] = sy * fb[0] + cy * fb[1];
@@ -584,7 +603,10 @@ static void step(fct_state* s) {
     s->kept.hold[1] = s->kept.p[1];
     for (i = 0; i < 2; ++i) s->kept.integ[i] = 0;
   }
-  s->kept.mode = s->kept.safe ? MODE_SAFE : !s->kept.have_pos ? MODE_INIT : s->kept.ref.active ? MODE_MANOEUVRE : MODE_HOLD;
+  s->kept.mode = s->kept.safe         ? MODE_SAFE
+                 : !s->kept.have_pos  ? MODE_INIT
+                 : s->kept.ref.active ? MODE_MANOEUVRE
+                                      : MODE_HOLD;
   attitude(s);
   translation(s);
   if (c->id == c->leader) leader_isc(s);
@@ -623,13 +645,14 @@ int fct_formation_main(int argc, char** argv) {
     }
   }
   fct_reference(&s->c, s->c.id, s->kept.start_ns, s->kept.known, 0, &s->kept.ref);
-  if (fsw_open(&s->h, s->c.block, FCT_ROBOT_RMEM_LAYOUT_HASH, FCT_ROBOT_RMEM_SIZE, err, sizeof err) != FSW_OK) {
+  if (fsw_open(&s->h, s->c.block, FCT_ROBOT_RMEM_LAYOUT_HASH, FCT_ROBOT_RMEM_SIZE, err, sizeof err) !=
+      FSW_OK) {
     fprintf(stderr, "fct_formation: %s\n", err);
     return 1;
   }
   /* the state as on a cold start, or as it was after the cycle a restored block was saved at */
-  if (fsw_cds_register(&s->h, &s->kept, sizeof s->kept, kKeptFields, sizeof kKeptFields / sizeof kKeptFields[0], err,
-                       sizeof err) != FSW_OK ||
+  if (fsw_cds_register(&s->h, &s->kept, sizeof s->kept, kKeptFields,
+                       sizeof kKeptFields / sizeof kKeptFields[0], err, sizeof err) != FSW_OK ||
       fsw_cds_restore(&s->h, err, sizeof err) == FSW_ERROR) {
     fprintf(stderr, "fct_formation: %s\n", err);
     fsw_close(&s->h);

@@ -22,8 +22,8 @@
 extern "C" {
 #endif
 
-#define FCT_MAX_SC 8           /* robots in a formation */
-#define FCT_MAX_MANOEUVRES 16  /* manoeuvres in a plan */
+#define FCT_MAX_SC 8          /* robots in a formation */
+#define FCT_MAX_MANOEUVRES 16 /* manoeuvres in a plan */
 
 int fct_formation_main(int argc, char** argv);
 
@@ -32,9 +32,9 @@ enum fct_manoeuvre_kind { FCT_ROTATE = 1, FCT_RECONFIGURE = 2 };
 
 typedef struct {
   int kind;
-  int64_t at_ns;        /* start on the leader's SCLK */
-  int64_t duration_ns;  /* > 0 */
-  double angle_rad;     /* rotate: added to the formation angle (about +z) */
+  int64_t at_ns;               /* start on the leader's SCLK */
+  int64_t duration_ns;         /* > 0 */
+  double angle_rad;            /* rotate: added to the formation angle (about +z) */
   double slots[FCT_MAX_SC][3]; /* reconfigure: the new slots, by robot id */
 } fct_manoeuvre;
 
@@ -49,12 +49,12 @@ typedef struct {
   int n_manoeuvres;
   fct_manoeuvre man[FCT_MAX_MANOEUVRES];
   /* clock synchronisation */
-  double sync_period_s;   /* round-trip bursts every this (plus two early ones) */
-  int sync_pings;         /* round trips per burst */
-  double sync_spacing_s;  /* between the round trips of a burst */
-  double clock_window_s;  /* round trips are weighted down with this time constant */
-  double clock_sigma_us;  /* the estimate is valid once its standard error is below this */
-  double manoeuvre_lead_s;/* the leader commands a manoeuvre this long before it starts */
+  double sync_period_s;    /* round-trip bursts every this (plus two early ones) */
+  int sync_pings;          /* round trips per burst */
+  double sync_spacing_s;   /* between the round trips of a burst */
+  double clock_window_s;   /* round trips are weighted down with this time constant */
+  double clock_sigma_us;   /* the estimate is valid once its standard error is below this */
+  double manoeuvre_lead_s; /* the leader commands a manoeuvre this long before it starts */
   /* vehicle */
   double mass_kg, thrust_n, min_impulse_n_s, valve_open_s, valve_close_s, arm_m;
   double beacon_m[3], sensor_arm_m; /* room beacon; room-sensor node above the bearing centre */

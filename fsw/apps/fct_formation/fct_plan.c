@@ -1,11 +1,11 @@
 /* The FCT formation program's command line and formation reference (fct_formation.h). */
 #include <errno.h>
-#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fct_formation.h"
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 
 #define FCT_PI 3.14159265358979323846
 

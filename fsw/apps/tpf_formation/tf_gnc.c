@@ -1,8 +1,9 @@
 /* Guidance, navigation and control of tpf_formation: see tf_gnc.h. */
 #include "tf_gnc.h"
 
-#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <string.h>
+
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 
 /* ---- vectors, matrices, quaternions ---- */
 

@@ -71,7 +71,7 @@ typedef struct {
   double q[4]; /* estimate of R_WB */
   double w[3]; /* body rate (last gyro sample), rad/s */
   int initialised;
-  int64_t updates; /* a fixed width: the state is stored the same from every build */
+  int64_t updates;                 /* a fixed width: the state is stored the same from every build */
   double gain;                     /* correction per star-tracker update (0..1) */
   double mount[2][4];              /* q_BS of tracker A and B */
   double cross_sigma, about_sigma; /* relative weights (any unit) */

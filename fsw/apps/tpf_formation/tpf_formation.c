@@ -41,7 +41,6 @@
  * thrust alone). */
 #include "tpf_formation.h"
 
-#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -49,6 +48,7 @@
 
 #include "fsw_app.h"
 #include "fsw_hal.h"
+#include "fsw_math.h" /* <math.h>, with sin, cos, atan2 and exp that give the same bits on PowerPC */
 #include "tf_gnc.h"
 #include "tpf_rmem.h"
 
@@ -434,50 +434,49 @@ static const fsw_cds_field kAttitudeFields[] = {
 static const fsw_cds_field kKfFields[] = {F(tf_kf, x, FSW_CDS_F64), F(tf_kf, P, FSW_CDS_F64),
                                           F(tf_kf, initialised, FSW_CDS_I32), F(tf_kf, q_psd, FSW_CDS_F64)};
 static const fsw_cds_field kClockFields[] = {
-    F(tf_clock, offset_ns, FSW_CDS_F64), F(tf_clock, rate, FSW_CDS_F64),  F(tf_clock, t_ns, FSW_CDS_I64),
+    F(tf_clock, offset_ns, FSW_CDS_F64), F(tf_clock, rate, FSW_CDS_F64),    F(tf_clock, t_ns, FSW_CDS_I64),
     F(tf_clock, rtt_ns, FSW_CDS_I64),    F(tf_clock, samples, FSW_CDS_I32), F(tf_clock, ts, FSW_CDS_I64),
     F(tf_clock, theta, FSW_CDS_F64)};
 static const fsw_cds_field kRcsFields[] = {
-    F(tf_rcs, arm, FSW_CDS_F64),      F(tf_rcs, z, FSW_CDS_F64),        F(tf_rcs, com, FSW_CDS_F64),
-    F(tf_rcs, thrust, FSW_CDS_F64),   F(tf_rcs, extra_s, FSW_CDS_F64),  F(tf_rcs, min_on_s, FSW_CDS_F64),
-    F(tf_rcs, period_s, FSW_CDS_F64), F(tf_rcs, acc, FSW_CDS_F64),      F(tf_rcs, impulse_total, FSW_CDS_F64)};
+    F(tf_rcs, arm, FSW_CDS_F64),      F(tf_rcs, z, FSW_CDS_F64),       F(tf_rcs, com, FSW_CDS_F64),
+    F(tf_rcs, thrust, FSW_CDS_F64),   F(tf_rcs, extra_s, FSW_CDS_F64), F(tf_rcs, min_on_s, FSW_CDS_F64),
+    F(tf_rcs, period_s, FSW_CDS_F64), F(tf_rcs, acc, FSW_CDS_F64),     F(tf_rcs, impulse_total, FSW_CDS_F64)};
 static const fsw_cds_field kCounterFields[] = {F(counter, count, FSW_CDS_U32)};
 #define C(m) FSW_CDS_STRUCT_FIELD(tpf_kept, m, counter, kCounterFields)
-static const fsw_cds_field kKeptFields[] = {
-    FSW_CDS_STRUCT_FIELD(tpf_kept, att, tf_attitude, kAttitudeFields),
-    FSW_CDS_STRUCT_FIELD(tpf_kept, kf, tf_kf, kKfFields),
-    FSW_CDS_STRUCT_FIELD(tpf_kept, clk, tf_clock, kClockFields),
-    FSW_CDS_STRUCT_FIELD(tpf_kept, rcs, tf_rcs, kRcsFields),
-    F(tpf_kept, epoch_own, FSW_CDS_I64),
-    F(tpf_kept, epoch_leader, FSW_CDS_I64),
-    F(tpf_kept, last_ping, FSW_CDS_I64),
-    F(tpf_kept, prev_sclk, FSW_CDS_I64),
-    F(tpf_kept, last_fine_sclk, FSW_CDS_I64),
-    F(tpf_kept, last_meas_sclk, FSW_CDS_I64),
-    F(tpf_kept, manoeuvre_sclk, FSW_CDS_I64),
-    F(tpf_kept, seq, FSW_CDS_U32),
-    F(tpf_kept, ping_seq, FSW_CDS_U32),
-    F(tpf_kept, isc_rx, FSW_CDS_U32),
-    F(tpf_kept, isc_tx, FSW_CDS_U32),
-    F(tpf_kept, fine_used, FSW_CDS_U32),
-    C(k_iru),
-    C(k_sta),
-    C(k_stb),
-    C(k_acq),
-    C(k_met),
-    C(k_trk),
-    F(tpf_kept, started_loop, FSW_CDS_I32),
-    F(tpf_kept, have_leader_epoch, FSW_CDS_I32),
-    F(tpf_kept, mode, FSW_CDS_I32),
-    F(tpf_kept, last_started, FSW_CDS_I32),
-    F(tpf_kept, integ, FSW_CDS_F64),
-    F(tpf_kept, leader_err, FSW_CDS_F64),
-    F(tpf_kept, accel_prev, FSW_CDS_F64),
-    F(tpf_kept, speed, FSW_CDS_F64),
-    F(tpf_kept, met_path, FSW_CDS_F64),
-    F(tpf_kept, trk_bearing, FSW_CDS_F64),
-    F(tpf_kept, wheels, FSW_CDS_U8),
-    F(tpf_kept, thr, FSW_CDS_U8)};
+static const fsw_cds_field kKeptFields[] = {FSW_CDS_STRUCT_FIELD(tpf_kept, att, tf_attitude, kAttitudeFields),
+                                            FSW_CDS_STRUCT_FIELD(tpf_kept, kf, tf_kf, kKfFields),
+                                            FSW_CDS_STRUCT_FIELD(tpf_kept, clk, tf_clock, kClockFields),
+                                            FSW_CDS_STRUCT_FIELD(tpf_kept, rcs, tf_rcs, kRcsFields),
+                                            F(tpf_kept, epoch_own, FSW_CDS_I64),
+                                            F(tpf_kept, epoch_leader, FSW_CDS_I64),
+                                            F(tpf_kept, last_ping, FSW_CDS_I64),
+                                            F(tpf_kept, prev_sclk, FSW_CDS_I64),
+                                            F(tpf_kept, last_fine_sclk, FSW_CDS_I64),
+                                            F(tpf_kept, last_meas_sclk, FSW_CDS_I64),
+                                            F(tpf_kept, manoeuvre_sclk, FSW_CDS_I64),
+                                            F(tpf_kept, seq, FSW_CDS_U32),
+                                            F(tpf_kept, ping_seq, FSW_CDS_U32),
+                                            F(tpf_kept, isc_rx, FSW_CDS_U32),
+                                            F(tpf_kept, isc_tx, FSW_CDS_U32),
+                                            F(tpf_kept, fine_used, FSW_CDS_U32),
+                                            C(k_iru),
+                                            C(k_sta),
+                                            C(k_stb),
+                                            C(k_acq),
+                                            C(k_met),
+                                            C(k_trk),
+                                            F(tpf_kept, started_loop, FSW_CDS_I32),
+                                            F(tpf_kept, have_leader_epoch, FSW_CDS_I32),
+                                            F(tpf_kept, mode, FSW_CDS_I32),
+                                            F(tpf_kept, last_started, FSW_CDS_I32),
+                                            F(tpf_kept, integ, FSW_CDS_F64),
+                                            F(tpf_kept, leader_err, FSW_CDS_F64),
+                                            F(tpf_kept, accel_prev, FSW_CDS_F64),
+                                            F(tpf_kept, speed, FSW_CDS_F64),
+                                            F(tpf_kept, met_path, FSW_CDS_F64),
+                                            F(tpf_kept, trk_bearing, FSW_CDS_F64),
+                                            F(tpf_kept, wheels, FSW_CDS_U8),
+                                            F(tpf_kept, thr, FSW_CDS_U8)};
 #undef C
 #undef F
 
@@ -672,9 +671,9 @@ int tpf_formation_main(int argc, char** argv) {
           tf_v_scale(vN, st.trk_bearing, rho);
           tf_v_set(vB, vN[2], vN[1], -vN[0]);
           tf_v_add(nB, vB, c.metrology_node);
-          tf_q_rot(d, st.att.q, nB);   /* collector origin -> port, inertial */
-          tf_q_rot(pW, qL, c.port); /* leader origin -> port */
-          tf_v_sub(z_fine, pW, d);  /* p_self - p_leader */
+          tf_q_rot(d, st.att.q, nB); /* collector origin -> port, inertial */
+          tf_q_rot(pW, qL, c.port);  /* leader origin -> port */
+          tf_v_sub(z_fine, pW, d);   /* p_self - p_leader */
           got_fine = 1;
         }
       }

@@ -17,7 +17,6 @@
 
 #include "cds_driver.h"
 #include "fast/rmem/memory.h"
-
 #include "fct_formation.h"
 #include "tpf_formation.h"
 
@@ -40,10 +39,9 @@ std::string Unavailable() {
   return "";
 }
 
-#define SKIP_WITHOUT_PPC()                                  \
-  do {                                                      \
-    if (const std::string why = Unavailable(); !why.empty()) \
-      GTEST_SKIP() << why;                                  \
+#define SKIP_WITHOUT_PPC()                                                        \
+  do {                                                                            \
+    if (const std::string why = Unavailable(); !why.empty()) GTEST_SKIP() << why; \
   } while (0)
 
 FswLaunch Native() {
@@ -88,8 +86,8 @@ TEST(CdsPowerPc, TheSameStateGivesTheSameCdsBytesFromBothBuilds) {
   ASSERT_GT(cds[0].size(), cds::kHeaderBytes);
   EXPECT_EQ(cds[0], cds[1]) << "host and PowerPC store the same bytes";
   EXPECT_EQ(outputs[0], outputs[1]) << "and compute the same outputs";
-  std::printf("[measured] cds_probe state after %d cycles: %zu bytes stored, identical from both builds\n", kN,
-              cds[0].size() - cds::kHeaderBytes);
+  std::printf("[measured] cds_probe state after %d cycles: %zu bytes stored, identical from both builds\n",
+              kN, cds[0].size() - cds::kHeaderBytes);
 }
 
 TEST(CdsPowerPc, AHostImageResumesOnPowerPcAndBack) {
@@ -123,11 +121,12 @@ FswLaunch Formation(const std::string& program, bool ppc, const std::vector<std:
 void FormationAcrossProcessors(const std::string& program, const std::string& iface,
                                const std::vector<std::string>& args, int n, int m, int tick_ms) {
   const Layout& l = cds_driver::Interface(iface);
-  const auto whole = cds_driver::Uninterrupted(Formation(program, false, args), n + m, program + "w", l, tick_ms);
-  const auto to_ppc = cds_driver::Resumed(Formation(program, false, args), Formation(program, true, args), n, m,
-                                          program + "p", nullptr, l, tick_ms);
-  const auto to_host = cds_driver::Resumed(Formation(program, true, args), Formation(program, false, args), n, m,
-                                           program + "h", nullptr, l, tick_ms);
+  const auto whole =
+      cds_driver::Uninterrupted(Formation(program, false, args), n + m, program + "w", l, tick_ms);
+  const auto to_ppc = cds_driver::Resumed(Formation(program, false, args), Formation(program, true, args), n,
+                                          m, program + "p", nullptr, l, tick_ms);
+  const auto to_host = cds_driver::Resumed(Formation(program, true, args), Formation(program, false, args), n,
+                                           m, program + "h", nullptr, l, tick_ms);
   ASSERT_EQ(whole.size(), to_ppc.size());
   ASSERT_EQ(whole.size(), to_host.size());
   for (std::size_t i = 0; i < whole.size(); ++i) {
@@ -138,20 +137,26 @@ void FormationAcrossProcessors(const std::string& program, const std::string& if
 
 TEST(CdsPowerPc, FctFormationResumesAcrossProcessors) {
   SKIP_WITHOUT_PPC();
-  FormationAcrossProcessors("fct_formation", "fct_robot",
-                            {"--interface", "fct_robot", "--id", "0", "--count", "3", "--rti-hz", "20", "--leader",
-                             "0", "--centre", "0,0,0", "--slot", "0:0.4,0,0", "--slot", "1:-0.2,0.35,0", "--slot",
-                             "2:-0.2,-0.35,0", "--manoeuvre", "rotate:3:4:30"},
+  FormationAcrossProcessors("fct_formation", "fct_robot", {"--interface", "fct_robot",
+                                                           "--id",        "0",
+                                                           "--count",     "3",
+                                                           "--rti-hz",    "20",
+                                                           "--leader",    "0",
+                                                           "--centre",    "0,0,0",
+                                                           "--slot",      "0:0.4,0,0",
+                                                           "--slot",      "1:-0.2,0.35,0",
+                                                           "--slot",      "2:-0.2,-0.35,0",
+                                                           "--manoeuvre", "rotate:3:4:30"},
                             100, 100, 50);
 }
 
 TEST(CdsPowerPc, TpfFormationResumesAcrossProcessors) {
   SKIP_WITHOUT_PPC();
-  FormationAcrossProcessors("tpf_formation", "tpf",
-                            {"--interface", "tpf", "--id", "1", "--count", "2", "--rti-hz", "10", "--leader", "0",
-                             "--centre", "0,0,0", "--slot", "0:0,0,0", "--slot", "1:20,0,0", "--manoeuvre",
-                             "rotate:5:10:20"},
-                            80, 80, 100);
+  FormationAcrossProcessors(
+      "tpf_formation", "tpf",
+      {"--interface", "tpf", "--id", "1", "--count", "2", "--rti-hz", "10", "--leader", "0", "--centre",
+       "0,0,0", "--slot", "0:0,0,0", "--slot", "1:20,0,0", "--manoeuvre", "rotate:5:10:20"},
+      80, 80, 100);
 }
 
 }  // namespace

@@ -88,7 +88,8 @@ TEST(CdsInterface, EveryVehicleInterfaceHasOne) {
 }
 
 TEST(CdsInterface, BadRegionsAreRefusedWithTheKey) {
-  EXPECT_EQ(Parse("cds: {offset: 0xC10, size: 0x400}\n"), "t.yaml:6:15: key 'cds.offset': 0xc10 is not 64-byte aligned");
+  EXPECT_EQ(Parse("cds: {offset: 0xC10, size: 0x400}\n"),
+            "t.yaml:6:15: key 'cds.offset': 0xc10 is not 64-byte aligned");
   EXPECT_EQ(Parse("cds: {offset: 0xC00, size: 100}\n"),
             "t.yaml:6:28: key 'cds.size': 100 must be a multiple of 64, at least 64");
   EXPECT_EQ(Parse("cds: {offset: 0xC00, size: 0}\n"),
@@ -115,7 +116,8 @@ TEST(CdsInterface, ValidateChecksTheRegionToo) {
   l.cds = {0xC20, 64};
   EXPECT_EQ(l.Validate().message(), "interface 'test_rig': cds offset 0xc20 is not 64-byte aligned");
   l.cds = {0xC00, 32};
-  EXPECT_EQ(l.Validate().message(), "interface 'test_rig': cds size 32 must be a multiple of 64, at least 64");
+  EXPECT_EQ(l.Validate().message(),
+            "interface 'test_rig': cds size 32 must be a multiple of 64, at least 64");
 }
 
 // ---- the HAL's side, driven from this process
@@ -197,7 +199,8 @@ TEST(CdsHal, RestoreIsEmptyWithoutAnImageAndRefusesAStateOfAnotherDescriptionOrS
     image = d.mem().SaveImage();
     fsw_close(&h);
   }
-  auto restore = [&](const std::vector<std::uint8_t>& img, const fsw_cds_field* f, std::uint32_t n, Sample* into) {
+  auto restore = [&](const std::vector<std::uint8_t>& img, const fsw_cds_field* f, std::uint32_t n,
+                     Sample* into) {
     Driver d("load");
     const core::Status s = d.mem().LoadImage(img);
     EXPECT_TRUE(s.ok()) << s.message();
@@ -231,11 +234,12 @@ TEST(CdsHal, RestoreIsEmptyWithoutAnImageAndRefusesAStateOfAnotherDescriptionOrS
   renamed[1].name = "v";
   Sample untouched{};
   untouched.u = 99;
-  EXPECT_EQ(restore(image, renamed, kSampleFields, &untouched),
-            fmt::format("fsw_cds_restore: description hash {:#018x} (expected {:#018x}): the state was saved by "
-                        "another program or another version of it",
-                        fsw_cds_description_hash(kSample, kSampleFields),
-                        fsw_cds_description_hash(renamed, kSampleFields)));
+  EXPECT_EQ(
+      restore(image, renamed, kSampleFields, &untouched),
+      fmt::format("fsw_cds_restore: description hash {:#018x} (expected {:#018x}): the state was saved by "
+                  "another program or another version of it",
+                  fsw_cds_description_hash(kSample, kSampleFields),
+                  fsw_cds_description_hash(renamed, kSampleFields)));
   EXPECT_EQ(untouched.u, 99u) << "the struct is left as it was";
   // The same description, another byte count in the header.
   std::vector<std::uint8_t> bad = image;
@@ -245,9 +249,10 @@ TEST(CdsHal, RestoreIsEmptyWithoutAnImageAndRefusesAStateOfAnotherDescriptionOrS
   // Taken while the HAL was writing it (odd sequence word).
   bad = image;
   StoreBe32(bad.data() + TEST_RIG_RMEM_CDS_OFFSET + cds::kSeq, 3);
-  EXPECT_EQ(restore(bad, kSample, kSampleFields, &untouched),
-            "fsw_cds_restore: the CDS holds no complete state (sequence 3, flags 0x3): the image was taken while "
-            "it was written");
+  EXPECT_EQ(
+      restore(bad, kSample, kSampleFields, &untouched),
+      "fsw_cds_restore: the CDS holds no complete state (sequence 3, flags 0x3): the image was taken while "
+      "it was written");
   // An image whose program never acknowledged has nothing to restore.
   bad = image;
   StoreBe32(bad.data() + TEST_RIG_RMEM_CDS_OFFSET + cds::kFlags, 0);
@@ -261,16 +266,20 @@ TEST(CdsHal, RegisterChecksTheDescription) {
   Sample s{};
   // A member left out: more than padding between two described ones, or at the end.
   const fsw_cds_field gap[] = {kSample[0], kSample[2], kSample[3], kSample[4], kSample[5]};
-  EXPECT_EQ(Register(&h, &s, sizeof s, gap, 5),
-            "fsw_cds_register: 'state': bytes [8, 12) before 'b' are not described (a member missing from the "
-            "description?)");
-  EXPECT_EQ(Register(&h, &s, sizeof s, kSample, kSampleFields - 1),
-            "fsw_cds_register: 'state': bytes [32, 40) at the end are not described (a member missing from the "
-            "description?)");
-  const fsw_cds_field twice[] = {kSample[0], kSample[1], kSample[1], kSample[2], kSample[3], kSample[4], kSample[5]};
-  EXPECT_EQ(Register(&h, &s, sizeof s, twice, 7),
-            "fsw_cds_register: 'state.u': at byte 8, before the end of the member listed before it (12): list "
-            "members in order, without overlaps");
+  EXPECT_EQ(
+      Register(&h, &s, sizeof s, gap, 5),
+      "fsw_cds_register: 'state': bytes [8, 12) before 'b' are not described (a member missing from the "
+      "description?)");
+  EXPECT_EQ(
+      Register(&h, &s, sizeof s, kSample, kSampleFields - 1),
+      "fsw_cds_register: 'state': bytes [32, 40) at the end are not described (a member missing from the "
+      "description?)");
+  const fsw_cds_field twice[] = {kSample[0], kSample[1], kSample[1], kSample[2],
+                                 kSample[3], kSample[4], kSample[5]};
+  EXPECT_EQ(
+      Register(&h, &s, sizeof s, twice, 7),
+      "fsw_cds_register: 'state.u': at byte 8, before the end of the member listed before it (12): list "
+      "members in order, without overlaps");
   fsw_cds_field past[kSampleFields];
   std::copy(kSample, kSample + kSampleFields, past);
   past[5].count = 3;
@@ -278,7 +287,8 @@ TEST(CdsHal, RegisterChecksTheDescription) {
             "fsw_cds_register: 'state.f': bytes [32, 44) run past the 40-byte struct");
   past[5].count = 1;
   past[5].type = 0x77;
-  EXPECT_EQ(Register(&h, &s, sizeof s, past, kSampleFields), "fsw_cds_register: 'state.f': unknown type 0x77");
+  EXPECT_EQ(Register(&h, &s, sizeof s, past, kSampleFields),
+            "fsw_cds_register: 'state.f': unknown type 0x77");
   // Bigger than the region.
   std::vector<double> big(200);
   const fsw_cds_field all[] = {{"all", 0, FSW_CDS_F64, 200, nullptr, 0, 0}};
@@ -308,7 +318,8 @@ TEST(CdsImage, SaveImageLeavesOutTheOwnerAndLoadImageChecksSizeHashAndFreshness)
   d.mem().WriteU32(off::kAck, 2);
   const std::vector<std::uint8_t> img = d.mem().SaveImage();
   ASSERT_EQ(img.size(), Rig().size);
-  for (std::uint32_t o : {off::kMagic, off::kVersion, off::kOwnerPid, off::kOwnerStart, off::kRunState, off::kFswPid})
+  for (std::uint32_t o :
+       {off::kMagic, off::kVersion, off::kOwnerPid, off::kOwnerStart, off::kRunState, off::kFswPid})
     EXPECT_EQ(LoadBe32(img.data() + o), 0u) << o;
   EXPECT_EQ(LoadBe64(img.data() + off::kLayoutHash), Rig().Hash());
   EXPECT_EQ(LoadBe32(img.data() + off::kCdsOffset), Rig().cds.offset);
@@ -316,12 +327,14 @@ TEST(CdsImage, SaveImageLeavesOutTheOwnerAndLoadImageChecksSizeHashAndFreshness)
 
   Driver fresh("image2");
   const std::string who = fmt::format("reflective memory '{}'", fresh.name());
-  EXPECT_EQ(fresh.mem().LoadImage(std::span(img).first(100)).message(), who + ": image of 100 bytes (expected 4096)");
+  EXPECT_EQ(fresh.mem().LoadImage(std::span(img).first(100)).message(),
+            who + ": image of 100 bytes (expected 4096)");
   std::vector<std::uint8_t> other = img;
   StoreBe64(other.data() + off::kLayoutHash, 0x1234);
   EXPECT_EQ(fresh.mem().LoadImage(other).message(),
-            fmt::format("{}: image layout hash 0x0000000000001234 (expected {:#018x}): taken from another interface",
-                        who, Rig().Hash()));
+            fmt::format(
+                "{}: image layout hash 0x0000000000001234 (expected {:#018x}): taken from another interface",
+                who, Rig().Hash()));
   ASSERT_TRUE(fresh.mem().LoadImage(img).ok());
   const BlockCounters c = fresh.mem().counters();
   EXPECT_EQ(c.interrupts, 3u);
@@ -334,8 +347,9 @@ TEST(CdsImage, SaveImageLeavesOutTheOwnerAndLoadImageChecksSizeHashAndFreshness)
   // Once a program has opened the block it is too late.
   fsw_hal h;
   ASSERT_EQ(HalOpen(fresh.name(), &h), "ok");
-  EXPECT_EQ(fresh.mem().LoadImage(img).message(),
-            fmt::format("{}: flight software (pid {}) has opened the block: load the image first", who, getpid()));
+  EXPECT_EQ(
+      fresh.mem().LoadImage(img).message(),
+      fmt::format("{}: flight software (pid {}) has opened the block: load the image first", who, getpid()));
   fsw_close(&h);
 }
 
@@ -412,7 +426,8 @@ TEST(CdsRoundTrip, ARestartWithoutTheStateWouldNotContinue) {
 TEST(CdsRoundTrip, RateDampingKeepsItsCountOfHandledInterrupts) {
   // --hang-after 70: it stops acknowledging after 70 interrupts in all, restarted or not.
   const auto whole = cds_driver::Uninterrupted(RateDamping(FswMode::kThread), 70, "rw");
-  const auto resumed = cds_driver::Resumed(RateDamping(FswMode::kThread), RateDamping(FswMode::kProcess), 50, 20, "rr");
+  const auto resumed =
+      cds_driver::Resumed(RateDamping(FswMode::kThread), RateDamping(FswMode::kProcess), 50, 20, "rr");
   EXPECT_EQ(whole, resumed);
   std::vector<std::uint8_t> img;
   (void)cds_driver::Resumed(RateDamping(FswMode::kThread), RateDamping(FswMode::kThread), 50, 20, "rh", &img);
@@ -452,14 +467,20 @@ FswLaunch Formation(const char* program, FswMode mode, std::vector<std::string> 
   return l;
 }
 
-const std::vector<std::string> kFctLeader = {
-    "--interface", "fct_robot", "--id",   "0",         "--count",      "3",           "--rti-hz",
-    "20",          "--leader",  "0",      "--centre",  "0,0,0",        "--slot",      "0:0.4,0,0",
-    "--slot",      "1:-0.2,0.35,0",       "--slot",    "2:-0.2,-0.35,0", "--manoeuvre", "rotate:3:4:30"};
+const std::vector<std::string> kFctLeader = {"--interface", "fct_robot",
+                                             "--id",        "0",
+                                             "--count",     "3",
+                                             "--rti-hz",    "20",
+                                             "--leader",    "0",
+                                             "--centre",    "0,0,0",
+                                             "--slot",      "0:0.4,0,0",
+                                             "--slot",      "1:-0.2,0.35,0",
+                                             "--slot",      "2:-0.2,-0.35,0",
+                                             "--manoeuvre", "rotate:3:4:30"};
 const std::vector<std::string> kTpfCollector = {
-    "--interface", "tpf",  "--id",     "1",     "--count", "2",         "--rti-hz", "10",
-    "--leader",    "0",    "--centre", "0,0,0", "--slot",  "0:0,0,0",   "--slot",   "1:20,0,0",
-    "--manoeuvre", "rotate:5:10:20"};
+    "--interface", "tpf",     "--id",     "1",        "--count",     "2",
+    "--rti-hz",    "10",      "--leader", "0",        "--centre",    "0,0,0",
+    "--slot",      "0:0,0,0", "--slot",   "1:20,0,0", "--manoeuvre", "rotate:5:10:20"};
 
 // Cycles [n, n + m) of a program started afresh at cycle n (no image).
 std::vector<CycleOutput> ColdFrom(const FswLaunch& launch, const Layout& l, int n, int m, int tick_ms,
@@ -475,12 +496,12 @@ std::vector<CycleOutput> ColdFrom(const FswLaunch& launch, const Layout& l, int 
 TEST(CdsRoundTrip, FctFormationResumedContinuesBitForBit) {
   const Layout& l = cds_driver::Interface("fct_robot");
   constexpr int n = 150, m = 150;  // 50 ms apart: 7.5 s, then 7.5 s (pings, the manoeuvre)
-  const auto whole = cds_driver::Uninterrupted(Formation("fct_formation", FswMode::kThread, kFctLeader), n + m,
-                                               "fw", l, 50);
+  const auto whole =
+      cds_driver::Uninterrupted(Formation("fct_formation", FswMode::kThread, kFctLeader), n + m, "fw", l, 50);
   std::vector<std::uint8_t> img;
-  const auto resumed = cds_driver::Resumed(Formation("fct_formation", FswMode::kThread, kFctLeader),
-                                           Formation("fct_formation", FswMode::kProcess, kFctLeader), n, m, "fr",
-                                           &img, l, 50);
+  const auto resumed =
+      cds_driver::Resumed(Formation("fct_formation", FswMode::kThread, kFctLeader),
+                          Formation("fct_formation", FswMode::kProcess, kFctLeader), n, m, "fr", &img, l, 50);
   ASSERT_EQ(whole.size(), resumed.size());
   std::size_t messages = 0;
   for (std::size_t i = 0; i < whole.size(); ++i) {
@@ -497,12 +518,12 @@ TEST(CdsRoundTrip, FctFormationResumedContinuesBitForBit) {
 TEST(CdsRoundTrip, TpfFormationResumedContinuesBitForBit) {
   const Layout& l = cds_driver::Interface("tpf");
   constexpr int n = 120, m = 120;  // 100 ms apart
-  const auto whole = cds_driver::Uninterrupted(Formation("tpf_formation", FswMode::kThread, kTpfCollector), n + m,
-                                               "gw", l, 100);
+  const auto whole = cds_driver::Uninterrupted(Formation("tpf_formation", FswMode::kThread, kTpfCollector),
+                                               n + m, "gw", l, 100);
   std::vector<std::uint8_t> img;
   const auto resumed = cds_driver::Resumed(Formation("tpf_formation", FswMode::kProcess, kTpfCollector),
-                                           Formation("tpf_formation", FswMode::kThread, kTpfCollector), n, m, "gr",
-                                           &img, l, 100);
+                                           Formation("tpf_formation", FswMode::kThread, kTpfCollector), n, m,
+                                           "gr", &img, l, 100);
   ASSERT_EQ(whole.size(), resumed.size());
   std::size_t messages = 0;
   for (std::size_t i = 0; i < whole.size(); ++i) {

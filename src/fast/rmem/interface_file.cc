@@ -90,21 +90,24 @@ class Reader {
     const std::uint64_t b0 = l.cds.offset, b1 = b0 + l.cds.size;
     for (const Block& b : l.blocks)
       if (b0 < std::uint64_t{b.offset} + b.size && b.offset < b1)
-        Fail(d, "cds", fmt::format("[{:#x}, {:#x}) overlaps block '{}' [{:#x}, {:#x})", b0, b1, b.name, b.offset,
-                                   std::uint64_t{b.offset} + b.size));
+        Fail(d, "cds",
+             fmt::format("[{:#x}, {:#x}) overlaps block '{}' [{:#x}, {:#x})", b0, b1, b.name, b.offset,
+                         std::uint64_t{b.offset} + b.size));
     if (l.mailboxes.slots != 0) {
       for (auto [o, what] : {std::pair{l.mailboxes.to_fsw_offset, "to_fsw"},
                              std::pair{l.mailboxes.from_fsw_offset, "from_fsw"}}) {
         const std::uint64_t e = std::uint64_t{o} + l.mailboxes.ring_bytes();
         if (b0 < e && o < b1)
-          Fail(d, "cds", fmt::format("[{:#x}, {:#x}) overlaps mailbox {} [{:#x}, {:#x})", b0, b1, what, o, e));
+          Fail(d, "cds",
+               fmt::format("[{:#x}, {:#x}) overlaps mailbox {} [{:#x}, {:#x})", b0, b1, what, o, e));
       }
     }
   }
 
   Layout Read(const YAML::Node& root) const {
     Layout l;
-    Keys(root, "", {"interface", "description", "version", "byte_order", "size", "mailboxes", "cds", "blocks"});
+    Keys(root, "",
+         {"interface", "description", "version", "byte_order", "size", "mailboxes", "cds", "blocks"});
     l.name = Text(Require(root, "", "interface"), "interface");
     l.version = static_cast<std::uint32_t>(Unsigned(Require(root, "", "version"), "version", 1u << 31));
     if (l.version != kVersion)
@@ -141,8 +144,9 @@ class Reader {
         Fail(o, "cds.offset",
              fmt::format("{:#x} is inside the system region [0, {:#x})", l.cds.offset, off::kVehicle));
       if (std::uint64_t{l.cds.offset} + l.cds.size > l.size)
-        Fail(d, "cds", fmt::format("[{:#x}, {:#x}) runs past the block's {} bytes", l.cds.offset,
-                                   std::uint64_t{l.cds.offset} + l.cds.size, l.size));
+        Fail(d, "cds",
+             fmt::format("[{:#x}, {:#x}) runs past the block's {} bytes", l.cds.offset,
+                         std::uint64_t{l.cds.offset} + l.cds.size, l.size));
     }
     const YAML::Node blocks = Require(root, "", "blocks");
     if (!blocks.IsSequence()) Fail(blocks, "blocks", "expected a list");

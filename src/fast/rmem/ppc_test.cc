@@ -38,10 +38,9 @@ std::string Unavailable() {
   return "";
 }
 
-#define SKIP_WITHOUT_PPC()                                  \
-  do {                                                      \
-    if (const std::string why = Unavailable(); !why.empty()) \
-      GTEST_SKIP() << why;                                  \
+#define SKIP_WITHOUT_PPC()                                                        \
+  do {                                                                            \
+    if (const std::string why = Unavailable(); !why.empty()) GTEST_SKIP() << why; \
   } while (0)
 
 // Runs a command; its standard output and exit status.
@@ -90,19 +89,21 @@ TEST(PowerPc, RegistersAreBigEndianFromTheSimulatorAndFromTheHostAndPowerPcBuild
     const char* what;
     std::string command, order;
   };
-  const Side sides[] = {
-      {"host build", std::string(FSW_BYTE_ORDER) + " " + name, "little-endian"},
-      {"PowerPC build under qemu-ppc", kQemu + " -cpu 750 " + kPpcDir + "/fsw_byte_order " + name, "big-endian"}};
+  const Side sides[] = {{"host build", std::string(FSW_BYTE_ORDER) + " " + name, "little-endian"},
+                        {"PowerPC build under qemu-ppc",
+                         kQemu + " -cpu 750 " + kPpcDir + "/fsw_byte_order " + name, "big-endian"}};
   for (const Side& s : sides) {
     std::memset(fsw_word, 0, 4);
     int status = -1;
     const std::string out = Capture(s.command, &status);
     EXPECT_EQ(status, 0) << s.what << ": " << out;
-    EXPECT_EQ(out, fmt::format("fsw_byte_order: {} build, regs.word 0x01020304, gyro.rate_x 1, wrote regs_fsw.word\n",
-                               s.order))
+    EXPECT_EQ(out, fmt::format(
+                       "fsw_byte_order: {} build, regs.word 0x01020304, gyro.rate_x 1, wrote regs_fsw.word\n",
+                       s.order))
         << s.what;
     EXPECT_EQ(std::memcmp(fsw_word, want, 4), 0)
-        << s.what << ": " << fmt::format("{:02x} {:02x} {:02x} {:02x}", fsw_word[0], fsw_word[1], fsw_word[2], fsw_word[3]);
+        << s.what << ": "
+        << fmt::format("{:02x} {:02x} {:02x} {:02x}", fsw_word[0], fsw_word[1], fsw_word[2], fsw_word[3]);
     EXPECT_EQ((*m)->ReadU32(TEST_RIG_REGS_FSW_OFFSET + TEST_RIG_REGS_FSW_WORD_OFFSET), 0x01020304u) << s.what;
     std::printf("[measured] %s: %s", s.what, out.c_str());
   }
@@ -129,12 +130,14 @@ TEST(PowerPc, RateDampingOnPowerPcDampsTheRateAsTheSampledLoopPredicts) {
   EXPECT_EQ(t.telemetry.columns, p.telemetry.columns);
   EXPECT_EQ(t.telemetry.times, p.telemetry.times);
   ASSERT_EQ(t.telemetry.values.size(), p.telemetry.values.size());
-  EXPECT_EQ(std::memcmp(t.telemetry.values.data(), p.telemetry.values.data(), p.telemetry.values.size() * 8), 0);
+  EXPECT_EQ(std::memcmp(t.telemetry.values.data(), p.telemetry.values.data(), p.telemetry.values.size() * 8),
+            0);
 }
 
 TEST(PowerPc, AKilledPowerPcProcessIsDetectedAndReportedLikeANativeOne) {
   SKIP_WITHOUT_PPC();
-  const LoopRun p = RunLoop(FswMode::kProcess, Fault::kKill, FswLossPolicy::kSafeActuators, "ppckill", OnPowerPc);
+  const LoopRun p =
+      RunLoop(FswMode::kProcess, Fault::kKill, FswLossPolicy::kSafeActuators, "ppckill", OnPowerPc);
   ASSERT_EQ(p.telemetry.rows(), 101u);
   EXPECT_EQ(p.losses, 1);
   EXPECT_EQ(p.missed, 70);  // killed after tick 300: the RTIs at ticks 310..1000 find it gone
