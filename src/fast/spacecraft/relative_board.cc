@@ -1,0 +1,169 @@
+#include "fast/spacecraft/relative_board.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstdlib>
+
+namespace fast::spacecraft {
+
+void RelativeBoard::Add(std::uint32_t id, const integrate::MultibodySystem* sys) {
+  auto s = std::make_unique<Slot>();
+  s->id = id;
+  s->sys = sys;
+  s->model = &sys->model();
+  slots_.push_back(std::move(s));
+}
+
+void RelativeBoard::AddRemote(std::uint32_t id, const dynamics::Model* model) {
+  auto s = std::make_unique<Slot>();
+  s->id = id;
+  s->sys = nullptr;
+  s->model = model;
+  slots_.push_back(std::move(s));
+}
+
+RelativeBoard::Slot* RelativeBoard::Find(std::uint32_t id) const {
+  for (const auto& s : slots_)
+    if (s->id == id) return s.get();
+  return nullptr;
+}
+
+core::Result<int> RelativeBoard::ResolveNode(std::uint32_t spacecraft, const std::string& node) const {
+  Slot* s = Find(spacecraft);
+  if (!s) return core::Error{fmt::format("spacecraft {} is not in the formation", spacecraft)};
+  const int k = s->model->FindNode(node);
+  if (k < 0) return core::Error{fmt::format("'{}' is not a node of spacecraft {}", node, spacecraft)};
+  std::lock_guard lock(s->mu);
+  if (std::find(s->nodes.begin(), s->nodes.end(), k) == s->nodes.end()) s->nodes.push_back(k);
+  return k;
+}
+
+void RelativeBoard::Publish(std::uint32_t id) {
+  Slot* s = Find(id);
+  if (!s || !s->sys) return;
+  std::lock_guard lock(s->mu);
+  if (s->nodes.empty()) return;
+  const auto& sys = *s->sys;
+  if (s->states.size() < static_cast<std::size_t>(sys.model().nodes().size()))
+    s->states.resize(static_cast<std::size_t>(sys.model().nodes().size()));
+  for (int k : s->nodes) {
+    auto& st = s->states[static_cast<std::size_t>(k)];
+    st.T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), k);
+    st.v_W = dynamics::NodeVelocity(sys.model(), sys.workspace(), sys.state(), k, dynamics::Frame::kInertial);
+  }
+  s->time = sys.time();
+  ++published_;
+}
+
+void RelativeBoard::Save(core::StateWriter& w) const {
+  w.Tag("BORD", "");
+  w.Put<std::uint64_t>(slots_.size());
+  for (const auto& s : slots_) {
+    std::lock_guard lock(s->mu);
+    w.Put(s->id);
+    w.Put<std::uint8_t>(s->gone ? 1 : 0);
+    w.Put(s->time);
+    w.PutVector(s->nodes);
+    w.Put<std::uint64_t>(s->states.size());
+    for (const auto& st : s->states) {
+      w.PutDoubles(st.T_WN.R.data(), 9);
+      w.PutDoubles(st.T_WN.p.data(), 3);
+      w.PutDoubles(st.v_W.data(), 3);
+    }
+  }
+}
+
+void RelativeBoard::Load(core::StateReader& r) {
+  if (!r.Expect("BORD", "")) return;
+  if (r.Get<std::uint64_t>() != slots_.size()) {
+    r.Fail(
+        fmt::format("relative board: another number of spacecraft than the formation's {}", slots_.size()));
+    return;
+  }
+  for (const auto& s : slots_) {
+    std::lock_guard lock(s->mu);
+    if (r.Get<std::uint32_t>() != s->id) {
+      r.Fail(fmt::format("relative board: spacecraft {} out of order", s->id));
+      return;
+    }
+    s->gone = r.Get<std::uint8_t>() != 0;
+    r.Get(s->time);
+    std::vector<int> nodes;
+    r.GetVector(nodes);
+    // Split formations add nodes that peers asked for at Start; the order is resolution order.
+    if (r.ok() && nodes != s->nodes) {
+      r.Fail(fmt::format("relative board: spacecraft {} resolves other nodes than when saved", s->id));
+      return;
+    }
+    const auto n = r.Get<std::uint64_t>();
+    if (!r.ok() || n > s->model->nodes().size()) {
+      r.Fail(fmt::format("relative board: spacecraft {}: {} node states for {} nodes", s->id, n,
+                         s->model->nodes().size()));
+      return;
+    }
+    s->states.resize(static_cast<std::size_t>(n));
+    for (auto& st : s->states) {
+      r.GetDoubles(st.T_WN.R.data(), 9);
+      r.GetDoubles(st.T_WN.p.data(), 3);
+      r.GetDoubles(st.v_W.data(), 3);
+    }
+  }
+}
+
+bool RelativeBoard::Query(std::uint32_t spacecraft, int node, core::SimTime t,
+                          devices::RemoteNodeState* out) {
+  ++queries_;
+  Slot* s = Find(spacecraft);
+  if (!s) return false;
+  std::lock_guard lock(s->mu);
+  if (s->gone || s->time.ns < 0 || static_cast<std::size_t>(node) >= s->states.size()) return false;
+  const SimTime gap = t - s->time;
+  if (std::abs(gap.ns) > max_extrapolation_.ns) return false;
+  *out = s->states[static_cast<std::size_t>(node)];
+  out->T_WN.p += out->v_W * gap.seconds();
+  return true;
+}
+
+std::vector<int> RelativeBoard::Resolved(std::uint32_t id) const {
+  Slot* s = Find(id);
+  if (!s) return {};
+  std::lock_guard lock(s->mu);
+  return s->nodes;
+}
+
+void RelativeBoard::Request(std::uint32_t id, int k) {
+  Slot* s = Find(id);
+  if (!s || k < 0 || k >= static_cast<int>(s->model->nodes().size())) return;
+  std::lock_guard lock(s->mu);
+  if (std::find(s->nodes.begin(), s->nodes.end(), k) == s->nodes.end()) s->nodes.push_back(k);
+}
+
+bool RelativeBoard::Read(std::uint32_t id, int k, devices::RemoteNodeState* out, SimTime* time) const {
+  Slot* s = Find(id);
+  if (!s) return false;
+  std::lock_guard lock(s->mu);
+  if (s->time.ns < 0 || k < 0 || static_cast<std::size_t>(k) >= s->states.size()) return false;
+  *out = s->states[static_cast<std::size_t>(k)];
+  *time = s->time;
+  return true;
+}
+
+bool RelativeBoard::Apply(std::uint32_t id, int k, SimTime time, const devices::RemoteNodeState& state) {
+  Slot* s = Find(id);
+  if (!s || k < 0 || k >= static_cast<int>(s->model->nodes().size())) return false;
+  std::lock_guard lock(s->mu);
+  if (s->states.size() < s->model->nodes().size()) s->states.resize(s->model->nodes().size());
+  s->states[static_cast<std::size_t>(k)] = state;
+  s->time = time;
+  return true;
+}
+
+void RelativeBoard::SetGone(std::uint32_t id) {
+  Slot* s = Find(id);
+  if (!s) return;
+  std::lock_guard lock(s->mu);
+  s->gone = true;
+}
+
+}  // namespace fast::spacecraft

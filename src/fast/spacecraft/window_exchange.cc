@@ -1,0 +1,321 @@
+#include "fast/spacecraft/window_exchange.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "fast/spacecraft/realtime.h"
+
+namespace fast::spacecraft {
+
+void WindowPacket::Clear() {
+  window = 0;
+  end = SimTime{};
+  formation_size = 0;
+  lookahead = SimTime{};
+  local.clear();
+  local_names.clear();
+  requests.clear();
+  messages.clear();
+  nodes.clear();
+}
+
+void WindowExchange::Begin(std::vector<std::string> names, std::vector<int> local_nodes) {
+  names_ = std::move(names);
+  local_nodes_ = std::move(local_nodes);
+  gone_.assign(names_.size(), 0);
+}
+
+std::string WindowExchange::Who(int p) const {
+  const Peer& peer = peers_[static_cast<std::size_t>(p)];
+  std::string sc;
+  for (std::uint32_t id : peer.spacecraft)
+    sc += fmt::format("{}{} '{}'", sc.empty() ? "" : ", ", id, names_[id]);
+  return sc.empty() ? fmt::format("process '{}'", peer.name)
+                    : fmt::format("process '{}' (spacecraft {})", peer.name, sc);
+}
+
+core::Status WindowExchange::SendTo(int p) {
+  Peer& peer = peers_[static_cast<std::size_t>(p)];
+  auto s = link_->Send(p, peer.out);
+  if (!s.ok())
+    return core::Error{
+        fmt::format("lockstep window {}: sending to {}: {}", peer.out.window, Who(p), s.message())};
+  ++stats_.packets_sent;
+  if (peer.out.window == WindowPacket::kDone) peer.sent_done = true;
+  return {};
+}
+
+void WindowExchange::Lose(int p, std::int64_t window, const std::string& reason) {
+  Peer& peer = peers_[static_cast<std::size_t>(p)];
+  if (peer.lost) return;
+  peer.lost = true;
+  PeerReport r;
+  r.peer = p;
+  r.process = peer.name;
+  r.spacecraft = peer.spacecraft;
+  r.window = window;
+  r.reason = reason;
+  std::string sc;
+  for (std::uint32_t id : peer.spacecraft) {
+    gone_[id] = 1;
+    board_.SetGone(id);
+    sc += fmt::format("{}{} '{}'", sc.empty() ? "" : ", ", id, names_[id]);
+  }
+  r.message = fmt::format(
+      "lockstep: process '{}' lost at window {} ({}); its spacecraft {} are gone, the "
+      "formation runs on without them",
+      peer.name, window, reason, sc.empty() ? "(none)" : sc);
+  // Tell it we have stopped listening (a hung peer that wakes up then leaves instead of waiting).
+  if (!peer.sent_done) {
+    peer.out.Clear();
+    peer.out.window = WindowPacket::kDone;
+    (void)SendTo(p);
+  }
+  reports_.push_back(r);
+  if (on_lost_)
+    on_lost_(reports_.back());
+  else
+    std::fprintf(stderr, "%s\n", r.message.c_str());
+}
+
+bool WindowExchange::Await(int p, std::int64_t window, SimTime end, std::int64_t deadline_ns,
+                           core::Status* error) {
+  const std::string what = window == WindowPacket::kHello  ? std::string("the hello")
+                           : window == WindowPacket::kDone ? std::string("done")
+                                                           : fmt::format("window {}", window);
+  for (;;) {
+    // Look at least once, however late: its packet may be waiting while another peer was awaited.
+    const auto got = link_->Receive(p, in_, std::max<std::int64_t>(0, deadline_ns - MonotonicNs()));
+    if (got.outcome == WindowPeerLink::Outcome::kTimeout && MonotonicNs() >= deadline_ns) {
+      if (window == WindowPacket::kHello) {
+        *error = core::Error{fmt::format("lockstep start: no hello from {} in {:.1f} s", Who(p),
+                                         static_cast<double>(timeout_ns_) * 1e-9)};
+      } else {
+        Lose(p, window,
+             fmt::format("sent nothing for {} in {:.1f} s", what, static_cast<double>(timeout_ns_) * 1e-9));
+      }
+      return false;
+    }
+    switch (got.outcome) {
+      case WindowPeerLink::Outcome::kTimeout:
+        continue;
+      case WindowPeerLink::Outcome::kLost:
+        if (window == WindowPacket::kHello)
+          *error = core::Error{fmt::format("lockstep start: {} was lost ({})", Who(p), got.why)};
+        else if (window == WindowPacket::kDone)
+          peers_[static_cast<std::size_t>(p)].lost = true;  // it had our done and left: not news
+        else
+          Lose(p, window, got.why);
+        return false;
+      case WindowPeerLink::Outcome::kRejected:
+        *error = core::Error{
+            fmt::format("lockstep {}: the packet from {} was rejected ({})", what, Who(p), got.why)};
+        return false;
+      case WindowPeerLink::Outcome::kPacket:
+        break;
+    }
+    ++stats_.packets_received;
+    if (in_.window == window) {
+      if (window >= 0 && in_.end != end) {
+        *error =
+            core::Error{fmt::format("lockstep window {}: {} ended it at {} ns, this process at {} ns: the "
+                                    "processes run different scenarios or durations",
+                                    window, Who(p), in_.end.ns, end.ns)};
+        return false;
+      }
+      return true;
+    }
+    if (in_.window == WindowPacket::kDone) {
+      Peer& peer = peers_[static_cast<std::size_t>(p)];
+      peer.done = true;
+      if (window == WindowPacket::kHello) {
+        *error = core::Error{fmt::format("lockstep start: {} left before the start", Who(p))};
+        return false;
+      }
+      Lose(p, window, "it finished or stopped its run");
+      return false;
+    }
+    if (window == WindowPacket::kDone && in_.window >= 0) continue;  // its last window; we are leaving
+    *error = core::Error{fmt::format("lockstep {}: {} sent window {} instead", what, Who(p), in_.window)};
+    return false;
+  }
+}
+
+core::Status WindowExchange::Hello(SimTime* lookahead) {
+  const int n = link_->peers();
+  const std::size_t size = names_.size();
+  peers_.assign(static_cast<std::size_t>(n), Peer{});
+  for (int p = 0; p < n; ++p) peers_[static_cast<std::size_t>(p)].name = link_->PeerName(p);
+  owner_.assign(size, -1);
+  // Hello: who we are, what we run, what we need of the others.
+  WindowPacket hello;
+  hello.window = WindowPacket::kHello;
+  hello.formation_size = static_cast<std::uint32_t>(size);
+  hello.lookahead = *lookahead;
+  for (std::size_t i = 0; i < size; ++i)
+    if (local(i)) {
+      hello.local.push_back(static_cast<std::uint32_t>(i));
+      hello.local_names.push_back(names_[i]);
+    }
+  for (std::size_t i = 0; i < size; ++i)
+    if (!local(i))
+      for (int k : board_.Resolved(static_cast<std::uint32_t>(i)))
+        hello.requests.push_back(NodeRequest{static_cast<std::uint32_t>(i), k});
+  for (int p = 0; p < n; ++p) {
+    peers_[static_cast<std::size_t>(p)].out = hello;
+    auto s = SendTo(p);
+    if (!s.ok()) return s;
+  }
+  const std::int64_t deadline = MonotonicNs() + timeout_ns_;
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    core::Status error;
+    if (!Await(p, WindowPacket::kHello, SimTime{}, deadline, &error)) return error;
+    if (in_.formation_size != size)
+      return core::Error{
+          fmt::format("lockstep start: process '{}' has {} spacecraft in its formation, this "
+                      "process {}",
+                      peer.name, in_.formation_size, size)};
+    if (in_.local.size() != in_.local_names.size())
+      return core::Error{fmt::format("lockstep start: process '{}' sent a malformed hello", peer.name)};
+    for (std::size_t k = 0; k < in_.local.size(); ++k) {
+      const std::uint32_t id = in_.local[k];
+      if (id >= size)
+        return core::Error{
+            fmt::format("lockstep start: process '{}' runs spacecraft {}, which this formation "
+                        "does not have",
+                        peer.name, id)};
+      if (local(id))
+        return core::Error{
+            fmt::format("lockstep start: spacecraft {} '{}' is run both here and by process '{}'", id,
+                        names_[id], peer.name)};
+      if (owner_[id] >= 0)
+        return core::Error{
+            fmt::format("lockstep start: spacecraft {} '{}' is run by both process '{}' and "
+                        "process '{}'",
+                        id, names_[id], peers_[static_cast<std::size_t>(owner_[id])].name, peer.name)};
+      if (in_.local_names[k] != names_[id])
+        return core::Error{fmt::format("lockstep start: spacecraft {} is '{}' here but '{}' in process '{}'",
+                                       id, names_[id], in_.local_names[k], peer.name)};
+      owner_[id] = p;
+      peer.spacecraft.push_back(id);
+    }
+    for (const NodeRequest& r : in_.requests) {
+      if (r.spacecraft >= size || !local(r.spacecraft)) continue;  // not ours
+      const int nodes = local_nodes_[r.spacecraft];
+      if (r.node < 0 || r.node >= nodes)
+        return core::Error{
+            fmt::format("lockstep start: process '{}' asks for node {} of spacecraft {} '{}', "
+                        "which has {} nodes",
+                        peer.name, r.node, r.spacecraft, names_[r.spacecraft], nodes)};
+      board_.Request(r.spacecraft, r.node);
+      peer.wants.push_back(r);
+    }
+    *lookahead = std::min(*lookahead, in_.lookahead);
+  }
+  for (std::size_t i = 0; i < size; ++i)
+    if (!local(i) && owner_[i] < 0)
+      return core::Error{
+          fmt::format("lockstep start: no process runs spacecraft {} '{}' (remote here)", i, names_[i])};
+  *lookahead = core::kTick * std::max<std::int64_t>(1, lookahead->ns / core::kTick.ns);
+  return {};
+}
+
+bool WindowExchange::Post(const Message& m) {
+  const int p = owner_[m.to];
+  if (p < 0 || peers_[static_cast<std::size_t>(p)].lost) return false;
+  peers_[static_cast<std::size_t>(p)].out.messages.push_back(m);
+  return true;
+}
+
+core::Status WindowExchange::Window(std::int64_t window, SimTime end) {
+  const int n = static_cast<int>(peers_.size());
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost) continue;
+    peer.out.window = window;
+    peer.out.end = end;
+    peer.out.nodes.clear();
+    for (const NodeRequest& r : peer.wants) {
+      NodeSnapshot ns;
+      ns.spacecraft = r.spacecraft;
+      ns.node = r.node;
+      if (board_.Read(r.spacecraft, r.node, &ns.state, &ns.time)) peer.out.nodes.push_back(ns);
+    }
+    auto s = SendTo(p);
+    peer.out.messages.clear();
+    if (!s.ok()) return s;
+  }
+  const std::int64_t deadline = MonotonicNs() + timeout_ns_;
+  incoming_.clear();
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost) continue;
+    core::Status error;
+    if (!Await(p, window, end, deadline, &error)) {
+      if (!error.ok()) return error;
+      continue;  // lost: reported
+    }
+    for (const NodeSnapshot& ns : in_.nodes)
+      if (ns.spacecraft < owner_.size() && owner_[ns.spacecraft] == p)
+        board_.Apply(ns.spacecraft, ns.node, ns.time, ns.state);
+    for (const Message& m : in_.messages)
+      if (m.to < names_.size() && local(m.to) && m.from < owner_.size() && owner_[m.from] == p)
+        incoming_.push_back(m);
+  }
+  // A fixed order (delivery order is already fixed by the inbox's (time, sender, sequence) key).
+  std::sort(incoming_.begin(), incoming_.end(), [](const Message& a, const Message& b) {
+    return a.from != b.from ? a.from < b.from : a.seq < b.seq;
+  });
+  return {};
+}
+
+core::Status WindowExchange::Finish() {
+  const int n = static_cast<int>(peers_.size());
+  core::Status first;
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.sent_done) continue;
+    peer.out.Clear();
+    peer.out.window = WindowPacket::kDone;
+    if (auto s = SendTo(p); !s.ok() && first.ok()) first = s;
+  }
+  const std::int64_t deadline = MonotonicNs() + timeout_ns_;
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost || peer.done) continue;
+    core::Status error;
+    if (Await(p, WindowPacket::kDone, SimTime{}, deadline, &error)) {
+      peer.done = true;
+      peer.lost = true;  // nothing more from it
+    } else if (!error.ok() && first.ok()) {
+      first = error;
+    }
+  }
+  return first;
+}
+
+void WindowExchange::Save(core::StateWriter& w) const {
+  w.PutVector(gone_);
+  std::vector<std::uint8_t> lost;
+  for (const auto& p : peers_) lost.push_back(p.lost ? 1 : 0);
+  w.PutVector(lost);
+}
+
+bool WindowExchange::Load(core::StateReader& r) {
+  std::vector<char> gone;
+  r.GetVector(gone);
+  std::vector<std::uint8_t> lost;
+  r.GetVector(lost);
+  if (gone.size() != gone_.size() || lost.size() != peers_.size()) {
+    if (r.ok()) r.Fail("formation: saved with other spacecraft or peer processes");
+    return false;
+  }
+  gone_ = gone;
+  for (std::size_t p = 0; p < peers_.size(); ++p) peers_[p].lost = lost[p] != 0;
+  return true;
+}
+
+}  // namespace fast::spacecraft
