@@ -4,7 +4,7 @@
 #
 # Known and reported, to be moved to tests/support (fast_test puts that folder on every test's include
 # path; the installed package already leaves them out by name: test_*, testing/).
-set(_fast_layering_known spacecraft/test_formation.h)
+set(_fast_layering_known)
 list(JOIN _fast_layering_known "," _fast_layering_known)  # one argument; the script splits it
 add_test(NAME layering_libraries_include_only_what_they_link
          COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/src/fast "-DKNOWN=${_fast_layering_known}"

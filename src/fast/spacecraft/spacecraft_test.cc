@@ -9,8 +9,8 @@
 #include "fast/devices/relative.h"
 #include "fast/devices/star_tracker.h"
 #include "fast/spacecraft/formation.h"
-#include "fast/spacecraft/test_formation.h"
 #include "free_body.h"
+#include "test_formation.h"
 
 namespace fast::spacecraft {
 namespace {

@@ -25,7 +25,7 @@
 #include "fast/hydra/net.h"
 #include "fast/hydra/server.h"
 #include "fast/spacecraft/hydra_peers.h"
-#include "fast/spacecraft/test_formation.h"
+#include "test_formation.h"
 
 extern char** environ;
 
