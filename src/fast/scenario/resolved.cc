@@ -92,6 +92,7 @@ class Writer {
     out << YAML::BeginMap;
     Bool("enabled", t.pps);
     Number("period_s", t.pps_period_s);
+    Number("max_rate_error", t.pps_max_rate_error);
     out << YAML::EndMap;
     out << YAML::EndMap;
   }
@@ -136,6 +137,7 @@ class Writer {
     Number("offset_ms", s.clock.offset_ms);
     Number("drift_ppm", s.clock.drift_ppm);
     Number("jitter_us", s.clock.jitter_us);
+    Number("max_drift_ppm", s.clock.max_drift_ppm);
     Key("steps");
     out << YAML::BeginSeq;
     for (const auto& st : s.clock.steps) {

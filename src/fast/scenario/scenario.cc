@@ -32,6 +32,7 @@ sclk::SclkParams ClockSpec::ToSclkParams() const {
   sclk::SclkParams p;
   p.offset = core::SimTime{std::llround(offset_ms * 1e6)};
   p.drift_ppm = drift_ppm;
+  p.max_drift_ppm = max_drift_ppm;
   p.jitter_rms = core::SimTime{std::llround(jitter_us * 1e3)};
   for (const auto& s : steps) {
     p.steps.push_back({core::SimTime::FromSeconds(s.at_s), core::SimTime{std::llround(s.delta_ms * 1e6)}});
@@ -120,6 +121,7 @@ std::string ClockKey(const std::string& sclk_key) {
   const std::string& k = steps[0].key;
   if (k == "offset") return "offset_ms";
   if (k == "drift_ppm") return "drift_ppm";
+  if (k == "max_drift_ppm") return "max_drift_ppm";
   if (k == "jitter_rms") return "jitter_us";
   if (k == "steps") {
     if (steps.size() < 2 || steps[1].index < 0) return "steps";
@@ -284,6 +286,10 @@ struct Loader {
         pps.ErrorAt("period_s",
                     fmt::format("expected a positive period, got {}", pps.Get("period_s").text()));
       }
+      if (pps.Read("max_rate_error", ts.pps_max_rate_error) && !(ts.pps_max_rate_error > 0)) {
+        pps.ErrorAt("max_rate_error",
+                    fmt::format("expected a fraction > 0, got {}", pps.Get("max_rate_error").text()));
+      }
     }
   }
 
@@ -291,6 +297,7 @@ struct Loader {
     if (!c.present() || !c.CheckMap()) return;
     c.Read("offset_ms", clock.offset_ms);
     c.Read("drift_ppm", clock.drift_ppm);
+    c.Read("max_drift_ppm", clock.max_drift_ppm);
     ReadNonNegative(c, "jitter_us", clock.jitter_us);
     for (const View& s : c.Get("steps").Items()) {
       if (!s.CheckMap()) continue;

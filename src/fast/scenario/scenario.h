@@ -45,6 +45,9 @@ struct TimingSpec {
   int rti_divider = 1;              // flight-software interrupt every rti_divider ticks (`rti_rate_hz`)
   bool pps = true;                  // `pps.enabled`: PPS discipline of integrator time
   double pps_period_s = 1.0;        // `pps.period_s`: true time between pulses (whole ms)
+  // `pps.max_rate_error`: a pulse interval whose SCLK advance is off the period by more than this
+  // fraction is a clock step, not drift (the paper's +100 % clock needs more than 1).
+  double pps_max_rate_error = 1e-3;
   bool operator==(const TimingSpec&) const = default;
 };
 
@@ -65,9 +68,10 @@ struct ClockStepSpec {
   bool operator==(const ClockStepSpec&) const = default;
 };
 struct ClockSpec {
-  double offset_ms = 0;  // register at tick 0
-  double drift_ppm = 0;  // oscillator rate error
-  double jitter_us = 0;  // rms timing error of each tick
+  double offset_ms = 0;        // register at tick 0
+  double drift_ppm = 0;        // oscillator rate error
+  double jitter_us = 0;        // rms timing error of each tick
+  double max_drift_ppm = 1e4;  // the largest |drift_ppm| accepted (sclk::SclkParams::max_drift_ppm)
   std::vector<ClockStepSpec> steps;
   sclk::SclkParams ToSclkParams() const;
   bool operator==(const ClockSpec&) const = default;

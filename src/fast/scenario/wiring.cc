@@ -17,6 +17,7 @@ spacecraft::SpacecraftOptions SpacecraftOptionsFor(const FormationSpec& spec, co
   o.clock = s.clock.ToSclkParams();
   o.pps = spec.timing.pps;
   o.pps_period = core::SimTime::FromSeconds(spec.timing.pps_period_s);
+  o.pps_max_rate_error = spec.timing.pps_max_rate_error;
   o.rti_divider = spec.timing.rti_divider;
   o.telemetry_divider = spec.telemetry.rate_divider;
   const IntegratorSpec& in = spec.integrator;

@@ -31,8 +31,17 @@ Sclk::Sclk() = default;
 
 core::Result<Sclk> Sclk::Create(const SclkParams& p, devices::StreamKey key) {
   if (p.tick.ns <= 0) return Bad("tick", fmt::format("must be > 0 ns (got {})", p.tick.ns), "tick");
-  if (!std::isfinite(p.drift_ppm) || std::abs(p.drift_ppm) > 1e4)
-    return Bad("drift_ppm", fmt::format("must be within +-10000 (got {})", p.drift_ppm), "drift_ppm");
+  if (!(p.max_drift_ppm > 0 && p.max_drift_ppm <= 1e7))
+    return Bad("max_drift_ppm", fmt::format("must be in (0, 1e7] (got {})", p.max_drift_ppm),
+               "max_drift_ppm");
+  if (!std::isfinite(p.drift_ppm) || std::abs(p.drift_ppm) > p.max_drift_ppm)
+    return Bad("drift_ppm", fmt::format("must be within +-{} (got {})", p.max_drift_ppm, p.drift_ppm),
+               "drift_ppm");
+  if (p.drift_ppm <= -1e6)
+    return Bad(
+        "drift_ppm",
+        fmt::format("must be > -1e6: a clock that stands still or runs backwards (got {})", p.drift_ppm),
+        "drift_ppm");
   if (p.jitter_rms.ns < 0 || p.jitter_rms.ns * 64 > p.tick.ns)
     return Bad(
         "jitter",

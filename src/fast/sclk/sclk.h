@@ -37,8 +37,11 @@ struct ClockStep {
 };
 
 struct SclkParams {
-  SimTime offset;                // register value at tick 0
-  double drift_ppm = 0;          // oscillator rate error, |drift| <= 1e4 ppm
+  SimTime offset;        // register value at tick 0
+  double drift_ppm = 0;  // oscillator rate error, |drift| <= max_drift_ppm, > -1e6
+  // The largest |drift| accepted: a guard against a unit slip (ppm for ppb), 1e4 by default; up to
+  // 1e7 where a scenario means it (the paper's SCLK that advances 2.0 s per second: +1e6).
+  double max_drift_ppm = 1e4;
   SimTime jitter_rms;            // rms timing error of each tick, <= tick / 64
   std::vector<ClockStep> steps;  // any order; sorted on Create
   SimTime tick = core::kTick;    // the register's update period (SCLK time)

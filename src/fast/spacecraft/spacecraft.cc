@@ -32,6 +32,9 @@ core::Result<std::unique_ptr<Spacecraft>> Spacecraft::Create(const dynamics::Mod
   if (o.telemetry_divider < 1)
     return core::Error{fmt::format("{}: telemetry_divider must be >= 1 (got {})", who, o.telemetry_divider)};
   if (o.pps_period.ns <= 0) return core::Error{fmt::format("{}: pps_period must be > 0", who)};
+  if (!(o.pps_max_rate_error > 0))
+    return core::Error{fmt::format("{}: pps_max_rate_error must be > 0 (got {})", who, o.pps_max_rate_error),
+                       "pps_max_rate_error"};
   auto clock = sclk::Sclk::Create(o.clock, devices::StreamKey{o.seed, o.id, 0});
   if (!clock.ok()) return core::Error{fmt::format("{}: {}", who, clock.error().message)};
   auto integrator = integrate::MakeIntegrator(o.integrator);
@@ -39,7 +42,7 @@ core::Result<std::unique_ptr<Spacecraft>> Spacecraft::Create(const dynamics::Mod
   std::unique_ptr<Spacecraft> sc(new Spacecraft(model, std::move(o)));
   sc->clock_ = std::move(*clock);
   sc->integrator_ = std::move(*integrator);
-  sc->pps_ = sclk::PpsDiscipline(sc->o_.pps_period);
+  sc->pps_ = sclk::PpsDiscipline(sc->o_.pps_period, sc->o_.pps_max_rate_error);
   return sc;
 }
 
@@ -61,6 +64,9 @@ core::Status Spacecraft::Start() {
   sys_.set_time(IntegratorTarget(0));
   outbox_.reserve(256);
   inbox_.reserve(1024);
+  arrived_.reserve(64);
+  latching_.reserve(64);
+  pps_errors_.reserve(4096);
 
   Telemetry& t = telemetry_;
   t.time_columns = {"tick", "true_ns", "sclk_ns", "integ_ns", "wall_ns"};
@@ -97,7 +103,9 @@ core::Status Spacecraft::Tick(std::int64_t wall_ns) {
   const std::int64_t n = tick_;
   const SimTime now = next_true_;
   // 1. clock and PPS
-  if (o_.timing == Timing::kLocal && o_.pps) {
+  if (o_.timing == Timing::kLocal && o_.pps && o_.external_pps) {
+    if (has_arrived_.load(std::memory_order_acquire)) LatchArrived(now);
+  } else if (o_.timing == Timing::kLocal && o_.pps) {
     while (o_.pps_period * next_pulse_ <= now) {
       pps_.OnPulse(next_pulse_, clock_.Fine(o_.pps_period * next_pulse_));
       ++next_pulse_;
@@ -201,6 +209,40 @@ void Spacecraft::Load(core::StateReader& r) {
   pps_.Load(r);
   if (r.ok() && next_true_ != TrueTimeOf(tick_))
     r.Fail(fmt::format("spacecraft '{}': tick {} is not at true time {} ns", o_.name, tick_, next_true_.ns));
+}
+
+void Spacecraft::PulseArrived(std::int64_t m, SimTime arrival) {
+  std::lock_guard lock(pulse_mu_);
+  arrived_.push_back({m, arrival});
+  has_arrived_.store(true, std::memory_order_release);
+}
+
+void Spacecraft::LatchArrived(SimTime now) {
+  {
+    std::lock_guard lock(pulse_mu_);
+    latching_.swap(arrived_);
+    arrived_.clear();
+    has_arrived_.store(false, std::memory_order_relaxed);
+  }
+  std::size_t kept = 0;
+  for (const Arrival& a : latching_) {
+    if (a.at > now) {  // arrived after this tick's instant: the next tick latches it
+      latching_[kept++] = a;
+      continue;
+    }
+    if (a.m < next_pulse_) continue;
+    const SimTime latched = clock_.Fine(a.at);
+    pps_errors_.push_back((pps_.IntegratorTime(latched) - o_.pps_period * a.m).ns);
+    pps_.OnPulse(a.m, latched);
+    next_pulse_ = a.m + 1;
+  }
+  if (kept > 0) {
+    std::lock_guard lock(pulse_mu_);
+    arrived_.insert(arrived_.begin(), latching_.begin(),
+                    latching_.begin() + static_cast<std::ptrdiff_t>(kept));
+    has_arrived_.store(true, std::memory_order_release);
+  }
+  latching_.clear();
 }
 
 void Spacecraft::Receive(const Message& m) {

@@ -27,9 +27,11 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -69,8 +71,14 @@ struct SpacecraftOptions {
   sclk::SclkParams clock;
   bool pps = true;                           // local timing: discipline integrator time
   SimTime pps_period = SimTime::Seconds(1);  // true time between pulses
-  int rti_divider = 1;                       // interrupt every rti_divider ticks, >= 1
-  int telemetry_divider = 10;                // a telemetry row every telemetry_divider ticks, >= 1
+  // A pulse interval whose SCLK advance differs from the period by more than this fraction is a
+  // clock step (re-anchor, keep the rate), not drift (sclk::PpsDiscipline).
+  double pps_max_rate_error = 1e-3;
+  // Pulses from the head node over the network (PulseArrived) instead of the ideal pulse at every
+  // whole period of true time: distributed real time.
+  bool external_pps = false;
+  int rti_divider = 1;         // interrupt every rti_divider ticks, >= 1
+  int telemetry_divider = 10;  // a telemetry row every telemetry_divider ticks, >= 1
   integrate::IntegratorOptions integrator;
 };
 
@@ -147,6 +155,22 @@ class Spacecraft {
   std::int64_t delivered() const { return delivered_; }
   std::int64_t sent() const { return static_cast<std::int64_t>(seq_); }
 
+  // External PPS (options().external_pps): pulse m >= 1 of the head node reached this spacecraft at
+  // true time `arrival` (its host's clock less the run's origin). Any thread; the next tick latches
+  // the SCLK's fine count at `arrival` and the discipline moves its anchor (pulses arriving out of
+  // order or twice are ignored).
+  void PulseArrived(std::int64_t m, SimTime arrival);
+  // Turns external pulses on (before Start): for a spacecraft built from a scenario that a
+  // distributed real-time run then feeds.
+  void set_external_pps(bool on) {
+    FAST_CHECK(!started_, "Spacecraft::set_external_pps after Start");
+    o_.external_pps = on;
+  }
+  // Integrator-time error against the head node at each external pulse latched: the integrator time
+  // the discipline gave the SCLK at the pulse's arrival (before the pulse moved the anchor) minus the
+  // pulse's true time m * period, ns, in order.
+  const std::vector<std::int64_t>& pps_errors() const { return pps_errors_; }
+
   // The spacecraft's mutable state between ticks (after Start): the executive's counters and
   // queues, the multibody system, the integrator, every device, the PPS discipline. Telemetry rows
   // are outputs, kept by the run (not here). Load reads it into a spacecraft built and started from
@@ -160,6 +184,7 @@ class Spacecraft {
   SimTime TrueTimeOf(std::int64_t n) const;
   SimTime IntegratorTarget(std::int64_t n) const;
   void Record(const TickContext& ctx, std::int64_t wall_ns);
+  void LatchArrived(SimTime now);
 
   SpacecraftOptions o_;
   integrate::MultibodySystem sys_;
@@ -180,6 +205,15 @@ class Spacecraft {
   std::vector<double> row_;
   std::int64_t interrupts_ = 0;
   std::int64_t delivered_ = 0;
+  // External pulses: (m, arrival) handed over by another thread.
+  struct Arrival {
+    std::int64_t m;
+    SimTime at;
+  };
+  std::mutex pulse_mu_;
+  std::vector<Arrival> arrived_, latching_;
+  std::atomic<bool> has_arrived_{false};
+  std::vector<std::int64_t> pps_errors_;
 };
 
 }  // namespace fast::spacecraft

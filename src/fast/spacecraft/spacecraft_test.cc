@@ -83,6 +83,104 @@ TEST(Executive, PpsKeepsIntegratorTimesWithin1msOverThirtyMinutes) {
 
 // ---- event order ----
 
+// Integrator time at every tick of 5.5 s of a local-timing spacecraft at `ppm`, with ideal pulses
+// (external = false) or with pulses handed over by PulseArrived at m s + late_ns (m in `pulses`).
+std::vector<std::int64_t> IntegratorTimes(double ppm, bool external, std::int64_t late_ns,
+                                          const std::vector<std::int64_t>& pulses, Spacecraft** keep,
+                                          std::unique_ptr<Spacecraft>* owner) {
+  auto o = Options(0, Timing::kLocal, ppm);
+  o.external_pps = external;
+  o.telemetry_divider = 1000000;
+  o.integrator.method = "euler";
+  *owner = Make(o);
+  Spacecraft& sc = **owner;
+  *keep = &sc;
+  std::vector<std::int64_t> integ;
+  sc.On(Phase::kSensorsWritten, [&](TickContext& c) { integ.push_back(c.integ_time.ns); });
+  EXPECT_TRUE(sc.Start().ok());
+  std::size_t next = 0;
+  while (sc.next_true_time() < SimTime::Milliseconds(5500)) {
+    // A pulse is handed over as soon as the tick before its arrival has run (as a listener thread
+    // would, some time before the spacecraft's next tick).
+    while (next < pulses.size() && SimTime::Seconds(pulses[next]) + SimTime{late_ns} <= sc.next_true_time()) {
+      sc.PulseArrived(pulses[next], SimTime::Seconds(pulses[next]) + SimTime{late_ns});
+      ++next;
+    }
+    EXPECT_TRUE(sc.Tick().ok());
+  }
+  return integ;
+}
+
+TEST(Executive, ExternalPulsesAtTheirTrueTimesDisciplineExactlyAsIdealOnes) {
+  Spacecraft *a = nullptr, *b = nullptr;
+  std::unique_ptr<Spacecraft> oa, ob;
+  const auto ideal = IntegratorTimes(150, false, 0, {}, &a, &oa);
+  const auto external = IntegratorTimes(150, true, 0, {1, 2, 3, 4, 5}, &b, &ob);
+  EXPECT_EQ(ideal, external);
+  EXPECT_EQ(b->pps().pulses(), 5);
+  // Before pulse 1 the integrator integrated SCLK time one for one: +150 ppm over 1 s is 150 us.
+  ASSERT_EQ(b->pps_errors().size(), 5u);
+  EXPECT_EQ(b->pps_errors()[0], 150000);
+  for (std::size_t m = 1; m < 5; ++m) EXPECT_EQ(b->pps_errors()[m], 0) << "pulse " << m + 1;
+}
+
+TEST(Executive, ALatePulseIsAStepALostOneHoldsTheRate) {
+  Spacecraft* sc = nullptr;
+  std::unique_ptr<Spacecraft> owner;
+  // No drift; every pulse arrives 3 ms late; pulse 3 never arrives.
+  IntegratorTimes(0, true, 3'000'000, {1, 2, 4, 5}, &sc, &owner);
+  EXPECT_EQ(sc->pps().pulses(), 4);
+  // Pulse 1 is latched 3 ms late: 3 ms more SCLK than a period (a step over the 1e-3 rate limit),
+  // so it re-anchors at the rate 1; from then on each latch is a whole period after the last.
+  EXPECT_EQ(sc->pps().steps_detected(), 1);
+  EXPECT_DOUBLE_EQ(sc->pps().rate_estimate(), 1.0);
+  const std::vector<std::int64_t> want = {3'000'000, 0, 0, 0};
+  EXPECT_EQ(sc->pps_errors(), want);
+}
+
+// The paper's example (Section IV.B): an SCLK that advances 2.0 s between pulses integrates 0.5 s per
+// SCLK second, so its dynamics stay on the true time of a spacecraft whose clock advances 1.0 s.
+TEST(Executive, AClockAdvancingTwoSecondsPerPulseIntegratesHalfASecondPerSclkSecond) {
+  auto o = Options(0, Timing::kLocal, 1e6);  // +100 %: 2 SCLK seconds per true second
+  o.clock.max_drift_ppm = 1e6;
+  o.pps_max_rate_error = 1.5;  // the first interval is off the period by 100 %: drift, not a step
+  o.telemetry_divider = 1000000;
+  o.integrator.method = "euler";
+  auto sc = Make(o);
+  std::vector<std::pair<std::int64_t, std::int64_t>> at;  // (sclk, integ) at every tick
+  sc->On(Phase::kSensorsWritten, [&](TickContext& c) { at.emplace_back(c.sclk.ns, c.integ_time.ns); });
+  ASSERT_TRUE(sc->Start().ok());
+  while (sc->next_true_time() < SimTime::Seconds(6)) ASSERT_TRUE(sc->Tick().ok());
+  // 2000 ticks per true second.
+  EXPECT_EQ(sc->next_tick(), 12000);
+  EXPECT_EQ(sc->pps().steps_detected(), 0);
+  EXPECT_DOUBLE_EQ(sc->pps().rate_estimate(), 2.0);
+  // Before pulse 1 no rate is known and SCLK time is integrated one for one: at pulse 1 (true 1 s,
+  // SCLK 2 s) the integrator is at 2 s, and it holds there until true time catches up (2 s, tick 4000).
+  EXPECT_EQ(at[2000].second, 2'000'000'000);
+  EXPECT_EQ(at[3999].second, 2'000'000'000);
+  // From then on each SCLK second of ticks integrates 0.5 s, exactly, and integrator time is true time.
+  for (std::size_t k = 4000; k + 1000 < at.size(); k += 250) {
+    ASSERT_EQ(at[k + 1000].first - at[k].first, 1'000'000'000) << k;
+    EXPECT_EQ(at[k + 1000].second - at[k].second, 500'000'000) << "tick " << k;
+    EXPECT_EQ(at[k].second, at[k].first / 2) << "tick " << k;  // SCLK 2 t: integ t
+  }
+}
+
+TEST(Executive, TheDriftLimitIsASettingAndItsMessageSaysWhich) {
+  auto o = Options(0, Timing::kLocal, 2e4);
+  auto refused = Spacecraft::Create(Bus(), o);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().message, "spacecraft 'sc0': clock: drift_ppm must be within +-10000 (got 20000)");
+  o.clock.max_drift_ppm = 3e4;
+  EXPECT_TRUE(Spacecraft::Create(Bus(), o).ok());
+  o.clock.drift_ppm = -1e6;
+  o.clock.max_drift_ppm = 2e6;
+  auto stopped = Spacecraft::Create(Bus(), o);
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_NE(stopped.error().message.find("must be > -1e6"), std::string::npos) << stopped.error().message;
+}
+
 TEST(Executive, EventsAtEqualTimesFollowTheDocumentedOrder) {
   auto o = Options(0, Timing::kGlobal);
   o.rti_divider = 2;
