@@ -8,5 +8,5 @@ add_subdirectory(fct)        # the FCT formation flight software and its scenari
 add_subdirectory(formation5)  # the TPF-I five-spacecraft formation (scenarios/formation5.yaml) and its flight software
 add_subdirectory(ppc)        # flight software built for PowerPC, run under qemu-ppc (fsw: {arch: ppc})
 add_subdirectory(checkpoint)  # fast run --checkpoint-every / --resume: resumed runs end as uninterrupted ones
-#PENDING add_subdirectory(realtime)    # fast run --mode realtime --processes: distributed real time with the head node's PPS
+add_subdirectory(realtime)    # fast run --mode realtime --processes: distributed real time with the head node's PPS
 add_subdirectory(browser)    # the viewer in headless Chromium, labels browser and slow

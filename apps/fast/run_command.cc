@@ -128,6 +128,34 @@ void PrintSummary(const run::RunSummary& r, const std::filesystem::path& dir, co
                     s.propellant_used_kg, s.fsw ? std::to_string(s.fsw_missed_interrupts) : "-",
                     s.max_radius_m, s.reached_wall ? "REACHED" : "no");
   }
+  // Real time: each spacecraft's pacing and, distributed, the head node's pulses as it received them.
+  bool realtime = false, pps = false;
+  for (const auto& s : r.spacecraft) {
+    realtime = realtime || s.realtime.present;
+    pps = pps || s.realtime.pps;
+  }
+  if (realtime) {
+    out += fmt::format("{:<14} {:>9} {:>9} {:>28}", "real time", "wakes", "overruns",
+                       "wake lateness p50/p99/max us");
+    if (pps)
+      out += fmt::format(" {:>9} {:>5} {:>27} {:>22}", "PPS rx", "lost", "latency p50/p99/max us",
+                         "integ err p99/max us");
+    out += "\n";
+    for (const auto& s : r.spacecraft) {
+      const run::RealtimeFigures& f = s.realtime;
+      if (!f.present) continue;
+      out += fmt::format(
+          "{:<14} {:>9} {:>9} {:>28}", s.name, f.wakes, s.overruns,
+          fmt::format("{:.0f} / {:.0f} / {:.0f}", f.lateness_p50_us, f.lateness_p99_us, f.lateness_max_us));
+      if (f.pps)
+        out += fmt::format(
+            " {:>9} {:>5} {:>27} {:>22}", f.pps_received, f.pps_lost,
+            fmt::format("{:.0f} / {:.0f} / {:.0f}", f.pps_latency_p50_us, f.pps_latency_p99_us,
+                        f.pps_latency_max_us),
+            fmt::format("{:.0f} / {:.0f}", f.pps_integrator_error_p99_us, f.pps_integrator_error_max_us));
+      out += "\n";
+    }
+  }
   if (r.formation)
     out += fmt::format(
         "formation error after {} s: rms {:.2f} cm, max {:.2f} cm, final {:.2f} cm ({} samples)\n",
@@ -483,8 +511,9 @@ void AddRunCommand(CLI::App& app) {
   sc->add_option("--resume", s->resume, "Continue from this spacecraft's file of a split run's checkpoint")
       ->check(CLI::ExistingFile);
   sc->add_option("--server", s->server, "HYDRA server host:port")->capture_default_str();
-  sc->add_option("--mode", s->mode, "lockstep (real time across processes is not supported)")
-      ->check(CLI::IsMember({"lockstep"}));
+  sc->add_option("--mode", s->mode,
+                 "lockstep | realtime (real time: paced by this host's clock from the head node's PPS epoch)")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
   sc->add_option("--run", s->run,
                  "Run name shared by the processes of one run (HYDRA names; default: the scenario's name)");
   sc->add_option("--host-id", s->host_id,

@@ -14,6 +14,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,12 +22,15 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <system_error>
 #include <thread>
 #include <vector>
 
+#include "fast/hydra/net.h"
+#include "fast/hydra/pps.h"
 #include "fast/hydra/server.h"
 #include "fast/run/checkpointing.h"
 #include "fast/run/simulation.h"
@@ -44,7 +48,7 @@ using telemetry::JsonString;
 
 namespace {
 
-constexpr int kPartFormat = 1;
+constexpr int kPartFormat = 2;
 
 // [A-Za-z0-9_-] (and '.' if `dot`), other characters as '_', at most 64.
 std::string Sanitize(const std::string& s, bool dot) {
@@ -99,7 +103,8 @@ std::string PartJson(const scenario::FormationSpec& spec, const ProcessPart& pp,
       "  \"spacecraft\": {{\"index\": {}, \"name\": {}, \"propellant_used_kg\": {}, \"overruns\": {}, "
       "\"fsw\": {}, \"fsw_missed_interrupts\": {}, \"ticks\": {}, \"interrupts\": {}, \"messages_sent\": {}, "
       "\"messages_delivered\": {}, \"max_radius_m\": {}, \"reached_wall\": {}, "
-      "\"max_offset_estimate_error_s\": {}, \"offset_estimates\": {}, \"manoeuvre_starts\": [{}]}},\n"
+      "\"max_offset_estimate_error_s\": {}, \"offset_estimates\": {}, \"manoeuvre_starts\": [{}], "
+      "\"realtime\": {}}},\n"
       "  \"events\": [{}{}],\n  \"peers_lost\": [{}{}],\n"
       "  \"telemetry\": {},\n  \"telemetry_rows\": {},\n  \"telemetry_sha256\": {},\n  \"samples\": {}\n}}\n",
       kPartFormat, JsonString(spec.name), spec.seed, JsonNumber(spec.duration_s), JsonString(pp.mode),
@@ -107,8 +112,8 @@ std::string PartJson(const scenario::FormationSpec& spec, const ProcessPart& pp,
       pp.isc_dropped, p.index, JsonString(s.name), JsonNumber(s.propellant_used_kg), s.overruns,
       s.fsw ? "true" : "false", s.fsw_missed_interrupts, s.ticks, s.interrupts, s.messages_sent,
       s.messages_delivered, JsonNumber(s.max_radius_m), s.reached_wall ? "true" : "false",
-      JsonNumber(p.max_offset_estimate_error_s), p.offset_estimates, starts, sc_events,
-      sc_events.empty() ? "" : "\n  ", lost_events, lost_events.empty() ? "" : "\n  ",
+      JsonNumber(p.max_offset_estimate_error_s), p.offset_estimates, starts, RealtimeJson(s.realtime),
+      sc_events, sc_events.empty() ? "" : "\n  ", lost_events, lost_events.empty() ? "" : "\n  ",
       JsonString("telemetry/" + s.name + ".csv"), p.integrator_error_ns.size(), JsonString(digest),
       JsonString("parts/" + s.name + ".samples.csv"));
 }
@@ -228,6 +233,25 @@ core::Result<ProcessPart> ReadPart(const fs::path& dir, const scenario::Formatio
   s.reached_wall = r.Bool(sc, "reached_wall");
   p.max_offset_estimate_error_s = r.Num(sc, "max_offset_estimate_error_s");
   p.offset_estimates = r.Int(sc, "offset_estimates");
+  if (const YAML::Node rt = r.Get(sc, "realtime"); r.error().empty() && !rt.IsNull()) {
+    RealtimeFigures& f = s.realtime;
+    f.present = true;
+    f.wakes = r.Int(rt, "wakes");
+    f.lateness_p50_us = r.Num(rt, "lateness_p50_us");
+    f.lateness_p99_us = r.Num(rt, "lateness_p99_us");
+    f.lateness_max_us = r.Num(rt, "lateness_max_us");
+    if (const YAML::Node pps = r.Get(rt, "pps"); r.error().empty() && !pps.IsNull()) {
+      f.pps = true;
+      f.pps_received = r.Int(pps, "received");
+      f.pps_lost = r.Int(pps, "lost");
+      f.pps_latency_p50_us = r.Num(pps, "latency_p50_us");
+      f.pps_latency_p99_us = r.Num(pps, "latency_p99_us");
+      f.pps_latency_max_us = r.Num(pps, "latency_max_us");
+      f.pps_jitter_p99_us = r.Num(pps, "jitter_p99_us");
+      f.pps_integrator_error_p99_us = r.Num(pps, "integrator_error_p99_us");
+      f.pps_integrator_error_max_us = r.Num(pps, "integrator_error_max_us");
+    }
+  }
   const YAML::Node starts = r.Get(sc, "manoeuvre_starts");
   if (r.error().empty())
     for (const auto& item : starts) {
@@ -464,10 +488,9 @@ bool FollowSupervisor(int sig) {
 core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const RunOptions& o,
                                        const SpacecraftProcessOptions& p, const Checkpoint* from) {
   const scenario::FormationSpec spec = from ? in : Resolve(in, o);
-  if (spec.timing.mode != scenario::TimingSpec::Mode::kLockstep)
-    return core::Error{
-        "a spacecraft process runs lockstep only: real time across processes is not supported (the split "
-        "formation exchanges windows in virtual time); use --mode lockstep, or fast run without --processes"};
+  const bool realtime = spec.timing.mode == scenario::TimingSpec::Mode::kRealtime;
+  if (realtime && (from || o.checkpoint_every_s > 0))
+    return core::Error{"checkpoints are taken and resumed in lockstep only: use --mode lockstep"};
   int index = -1;
   std::string names;
   for (std::size_t i = 0; i < spec.spacecraft.size(); ++i) {
@@ -491,6 +514,12 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   // lease only has to outlast a loaded machine's scheduling gaps: at 200 ms the heartbeat of a
   // spacecraft process under a sanitizer on two busy cores was missed and a live peer dropped.
   ho.lease_ns = 2'000'000'000;
+  if (realtime) {
+    // Real time: a packet per message and per node-state publication, not one per window; the
+    // receive threads take them off at once, so a deep queue of small packets.
+    ho.max_payload = 16 * 1024;
+    ho.depth = 256;
+  }
   auto link = spacecraft::ConnectHydraPeers(ho);
   if (!link.ok()) return link.error();
   std::printf("spacecraft '%s': %s\n", p.name.c_str(), (*link)->Describe().c_str());
@@ -518,9 +547,63 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
       });
     };
   }
+  // Real time: the head node's pulses (hydra/pps.h) fix true time 0 (pulse 0's epoch, on this
+  // host's clock) and, with local timing, discipline the spacecraft's integrator time. The listener
+  // joins once this process is built and started, so the head node picks the epoch when every
+  // spacecraft process is ready to run.
+  std::unique_ptr<hydra::Client> pps_client;
+  std::unique_ptr<hydra::PpsListener> pps;
+  struct Origin {
+    std::mutex mu;
+    std::condition_variable cv;
+    std::int64_t mono_ns = 0;  // CLOCK_MONOTONIC of true time 0, once pulse 0 is in
+    spacecraft::Spacecraft* sc = nullptr;
+  };
+  auto origin = std::make_shared<Origin>();
+  if (realtime) {
+    so.external_pps = true;
+    const std::int64_t wait_ns = p.connect_timeout_ns;
+    so.realtime_origin = [origin, wait_ns]() -> std::int64_t {
+      std::unique_lock lock(origin->mu);
+      origin->cv.wait_for(lock, std::chrono::nanoseconds(wait_ns), [&] { return origin->mono_ns != 0; });
+      return origin->mono_ns;
+    };
+  }
   auto sim = Simulation::Build(spec, std::move(so));
   if (!sim.ok()) return sim.error();
   Simulation* s = sim->get();
+  if (realtime) {
+    {
+      std::lock_guard lock(origin->mu);
+      origin->sc = &s->formation().at(index);
+    }
+    hydra::ClientOptions co;
+    co.name = fmt::format("{}-{}.pps", run, index);
+    co.server = p.server;
+    co.host_id = p.host_id;
+    co.lease_ns = 2'000'000'000;
+    co.connect_timeout_ns = p.connect_timeout_ns;
+    auto c = hydra::Client::Connect(co);
+    if (!c.ok()) return core::Error{"PPS: " + c.error().message};
+    pps_client = std::move(*c);
+    hydra::PpsListenerOptions lo;
+    lo.service = run + ".pps";
+    lo.period_ns = core::SimTime::FromSeconds(spec.timing.pps_period_s).ns;
+    lo.fifo = o.realtime_fifo;
+    auto l = hydra::PpsListener::Start(*pps_client, lo, [origin](const hydra::PpsArrival& a) {
+      std::unique_lock lock(origin->mu);
+      if (origin->mono_ns == 0) {
+        // The first pulse names the epoch: true time 0 on this host's clock.
+        origin->mono_ns = a.pulse.epoch_realtime_ns - (hydra::WallNs() - hydra::MonotonicNs());
+        origin->cv.notify_all();
+      }
+      if (a.pulse.count >= 1 && origin->sc != nullptr)
+        origin->sc->PulseArrived(static_cast<std::int64_t>(a.pulse.count),
+                                 core::SimTime{a.arrival_mono_ns - origin->mono_ns});
+    });
+    if (!l.ok()) return core::Error{"PPS: " + l.error().message};
+    pps = std::move(*l);
+  }
   if (from) {
     auto r = Restore(*s, *from, p.name);
     if (!r.ok()) return r.error();
@@ -549,6 +632,12 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
   if (o.stop) stop = [flag = o.stop] { return flag->load(); };
   auto ran = s->Run(progress, o.progress_period_s, stop, {}, 0.05, checkpoint,
                     core::SimTime::FromSeconds(o.checkpoint_every_s));
+  if (pps) {
+    pps->Stop();
+    std::lock_guard lock(origin->mu);
+    origin->sc = nullptr;
+    s->SetPpsStats(pps->stats(), pps->setup_message());
+  }
   if (checkpointing) {
     auto f = checkpointing->Finish();
     if (ran.ok() && !f.ok()) return f.error();
@@ -653,10 +742,9 @@ core::Result<scenario::FormationSpec> OpenSplitCheckpoint(const fs::path& dir,
 core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const RunOptions& o,
                                       const ProcessesOptions& p) {
   const scenario::FormationSpec spec = p.resume.empty() ? Resolve(in, o) : in;
-  if (spec.timing.mode != scenario::TimingSpec::Mode::kLockstep)
-    return core::Error{
-        "--processes runs lockstep only: real time across processes is not supported (the split formation "
-        "exchanges windows in virtual time); use --mode lockstep, or run embedded"};
+  const bool realtime = spec.timing.mode == scenario::TimingSpec::Mode::kRealtime;
+  if (realtime && (!p.resume.empty() || o.checkpoint_every_s > 0))
+    return core::Error{"checkpoints are taken and resumed in lockstep only: use --mode lockstep"};
   const core::SimTime duration = core::SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
@@ -681,6 +769,28 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   auto server = hydra::Server::Start(so);
   if (!server.ok()) return core::Error{"HYDRA server: " + server.error().message};
   const std::string run = fmt::format("p{}", ::getpid());
+  // Real time: this process is the head node; its PPS thread starts the pulses once every spacecraft
+  // process listens (pulse 0 is true time 0 for all of them).
+  std::unique_ptr<hydra::Client> head;
+  std::unique_ptr<hydra::PpsSource> pps;
+  if (realtime) {
+    hydra::ClientOptions co;
+    co.name = run + ".head";
+    co.server = (*server)->address();
+    co.lease_ns = 2'000'000'000;
+    auto c = hydra::Client::Connect(co);
+    if (!c.ok()) return core::Error{"PPS source: " + c.error().message};
+    head = std::move(*c);
+    hydra::PpsSourceOptions po;
+    po.service = run + ".pps";
+    po.period_ns = core::SimTime::FromSeconds(spec.timing.pps_period_s).ns;
+    po.consumers = spec.spacecraft.size();
+    po.consumers_timeout_ns = 60'000'000'000;
+    po.fifo = o.realtime_fifo;
+    auto src = hydra::PpsSource::Start(*head, po);
+    if (!src.ok()) return core::Error{"PPS source: " + src.error().message};
+    pps = std::move(*src);
+  }
 
   std::vector<std::string> env;
   const std::string key = std::string(kSupervisorEnv) + "=";
@@ -810,6 +920,13 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
     if (all) break;
   }
   KillStrays();
+  if (pps) {
+    pps->Stop();
+    const std::string why = pps->setup_message();
+    if (!why.empty()) std::fprintf(stderr, "fast run: %s\n", why.c_str());
+  }
+  pps.reset();
+  head.reset();
   server->reset();
   RemoveShm(Sanitize(run, false), ::getpid());
   if (forwarded) return core::Error{"interrupted"};

@@ -162,6 +162,26 @@ std::string IscCsv(const std::vector<IscRecord>& records, int from) {
   return out;
 }
 
+std::string RealtimeJson(const RealtimeFigures& r) {
+  using telemetry::JsonNumber;
+  if (!r.present) return "null";
+  const std::string pps =
+      r.pps ? fmt::format(
+                  "{{\"received\": {}, \"lost\": {}, \"latency_p50_us\": {}, \"latency_p99_us\": {}, "
+                  "\"latency_max_us\": {}, \"jitter_p99_us\": {}, \"integrator_error_p99_us\": {}, "
+                  "\"integrator_error_max_us\": {}}}",
+                  r.pps_received, r.pps_lost, JsonNumber(r.pps_latency_p50_us),
+                  JsonNumber(r.pps_latency_p99_us), JsonNumber(r.pps_latency_max_us),
+                  JsonNumber(r.pps_jitter_p99_us), JsonNumber(r.pps_integrator_error_p99_us),
+                  JsonNumber(r.pps_integrator_error_max_us))
+            : std::string("null");
+  return fmt::format(
+      "{{\"wakes\": {}, \"lateness_p50_us\": {}, \"lateness_p99_us\": {}, \"lateness_max_us\": {}, \"pps\": "
+      "{}}}",
+      r.wakes, JsonNumber(r.lateness_p50_us), JsonNumber(r.lateness_p99_us), JsonNumber(r.lateness_max_us),
+      pps);
+}
+
 std::string SummaryJson(const RunSummary& s) {
   using telemetry::JsonNumber;
   using telemetry::JsonString;
@@ -172,11 +192,38 @@ std::string SummaryJson(const RunSummary& s) {
     sc += fmt::format(
         "    {{\"name\": {}, \"propellant_used_kg\": {}, \"overruns\": {}, \"fsw\": {}, "
         "\"fsw_missed_interrupts\": {}, \"ticks\": {}, \"interrupts\": {}, \"messages_sent\": {}, "
-        "\"messages_delivered\": {}, \"max_radius_m\": {}, \"reached_wall\": {}, \"lost\": {}}}{}\n",
+        "\"messages_delivered\": {}, \"max_radius_m\": {}, \"reached_wall\": {}, \"lost\": {}, "
+        "\"realtime\": {}}}{}\n",
         JsonString(x.name), JsonNumber(x.propellant_used_kg), x.overruns, x.fsw ? "true" : "false",
         x.fsw_missed_interrupts, x.ticks, x.interrupts, x.messages_sent, x.messages_delivered,
         JsonNumber(x.max_radius_m), x.reached_wall ? "true" : "false", x.lost ? "true" : "false",
-        i + 1 < s.spacecraft.size() ? "," : "");
+        RealtimeJson(x.realtime), i + 1 < s.spacecraft.size() ? "," : "");
+  }
+  // The head node's pulses over every spacecraft: the worst of each figure, the lost ones summed.
+  std::string pps = "null";
+  {
+    RealtimeFigures w;
+    for (const auto& x : s.spacecraft) {
+      const RealtimeFigures& r = x.realtime;
+      if (!r.pps) continue;
+      w.pps = true;
+      w.pps_received = w.pps_received == 0 ? r.pps_received : std::min(w.pps_received, r.pps_received);
+      w.pps_lost += r.pps_lost;
+      w.pps_latency_p50_us = std::max(w.pps_latency_p50_us, r.pps_latency_p50_us);
+      w.pps_latency_p99_us = std::max(w.pps_latency_p99_us, r.pps_latency_p99_us);
+      w.pps_latency_max_us = std::max(w.pps_latency_max_us, r.pps_latency_max_us);
+      w.pps_jitter_p99_us = std::max(w.pps_jitter_p99_us, r.pps_jitter_p99_us);
+      w.pps_integrator_error_p99_us = std::max(w.pps_integrator_error_p99_us, r.pps_integrator_error_p99_us);
+      w.pps_integrator_error_max_us = std::max(w.pps_integrator_error_max_us, r.pps_integrator_error_max_us);
+    }
+    if (w.pps)
+      pps = fmt::format(
+          "{{\"received_min\": {}, \"lost\": {}, \"latency_p50_us\": {}, \"latency_p99_us\": {}, "
+          "\"latency_max_us\": {}, \"jitter_p99_us\": {}, \"integrator_error_p99_us\": {}, "
+          "\"integrator_error_max_us\": {}}}",
+          w.pps_received, w.pps_lost, JsonNumber(w.pps_latency_p50_us), JsonNumber(w.pps_latency_p99_us),
+          JsonNumber(w.pps_latency_max_us), JsonNumber(w.pps_jitter_p99_us),
+          JsonNumber(w.pps_integrator_error_p99_us), JsonNumber(w.pps_integrator_error_max_us));
   }
   const std::string formation =
       s.formation ? fmt::format(
@@ -194,12 +241,12 @@ std::string SummaryJson(const RunSummary& s) {
       "{}, "
       "\"synchronised_events\": {}, \"max_integrator_time_error_s\": {}, \"integrator_time_spread_s\": "
       "{}}},\n"
-      "  \"windows\": {},\n  \"telemetry_sha256\": {}\n}}\n",
+      "  \"pps\": {},\n  \"windows\": {},\n  \"telemetry_sha256\": {}\n}}\n",
       JsonString(s.scenario), s.seed, JsonString(s.mode), JsonString(s.timing), JsonNumber(s.duration_s),
       JsonNumber(s.wall_s), JsonNumber(s.realtime_factor), s.overruns, JsonNumber(s.lateness_p99_us), sc,
       formation, s.isc_sent, s.isc_delivered, s.isc_dropped, opt(s.max_offset_estimate_error_s),
       s.offset_estimates, opt(s.event_skew_s), s.synchronised_events,
-      JsonNumber(s.max_integrator_time_error_s), JsonNumber(s.integrator_time_spread_s), s.windows,
+      JsonNumber(s.max_integrator_time_error_s), JsonNumber(s.integrator_time_spread_s), pps, s.windows,
       JsonString(s.telemetry_sha256));
 }
 

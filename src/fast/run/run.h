@@ -77,6 +77,22 @@ struct RunOptions {
   double checkpoint_every_s = 0;
 };
 
+// What real time measured of one spacecraft (present only in real time).
+struct RealtimeFigures {
+  bool present = false;
+  // Its worker's wakes for its ticks: how late each was (percentiles, microseconds).
+  std::int64_t wakes = 0;
+  double lateness_p50_us = 0, lateness_p99_us = 0, lateness_max_us = 0;
+  // Distributed real time: the head node's pulses as its process received them (hydra/pps.h):
+  // arrival minus due time, |interval - period|, pulses missing between those received, and the
+  // integrator-time error against the head node at each pulse latched (Spacecraft::pps_errors).
+  bool pps = false;
+  std::int64_t pps_received = 0, pps_lost = 0;
+  double pps_latency_p50_us = 0, pps_latency_p99_us = 0, pps_latency_max_us = 0;
+  double pps_jitter_p99_us = 0;
+  double pps_integrator_error_p99_us = 0, pps_integrator_error_max_us = 0;
+};
+
 struct SpacecraftSummary {
   std::string name;
   double propellant_used_kg = 0;
@@ -91,6 +107,7 @@ struct SpacecraftSummary {
   // Its process was lost during the run (a split run: killed, hung, stopped early); the figures
   // above are then what is known of it (zeros when it wrote nothing).
   bool lost = false;
+  RealtimeFigures realtime;
 };
 
 struct RunSummary {
@@ -142,6 +159,9 @@ core::Result<RunSummary> Resume(const std::filesystem::path& checkpoint, const R
                                 const scenario::FormationSpec* expect = nullptr);
 // A refused checkpoint's error begins with kRefusedCheckpoint (checkpointing.h): `fast run` exits 2.
 std::string SummaryJson(const RunSummary& s);
+// One spacecraft's real-time figures as a JSON object ("null" when not present), as summary.json
+// and the parts of a split run hold them.
+std::string RealtimeJson(const RealtimeFigures& r);
 // scenario.resolved.yaml, events.jsonl and summary.json of a run directory (created if missing).
 core::Status WriteRunFiles(const std::filesystem::path& dir, const scenario::FormationSpec& spec,
                            const RunSummary& sum, const telemetry::EventLog& events);

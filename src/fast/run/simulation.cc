@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <system_error>
 
@@ -124,6 +126,7 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
   fo.threads = std::max(1, o.threads);
   fo.fifo = o.realtime_fifo;
   fo.peer_timeout_ns = o.peer_timeout_ns;
+  fo.wall_origin = o.realtime_origin;
   sim->f_ = std::make_unique<spacecraft::Formation>(fo);
   spacecraft::Formation& f = *sim->f_;
   for (int i = 0; i < n; ++i) {
@@ -131,6 +134,7 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
     if (is_local[static_cast<std::size_t>(i)]) {
       auto sc = scenario::MakeSpacecraft(spec, s);
       if (!sc.ok()) return sc.error();
+      (*sc)->set_external_pps(o.external_pps);
       auto added = f.Add(std::move(*sc));
       if (!added.ok()) return added.error();
     } else {
@@ -204,7 +208,8 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
       const auto& local = self->f_->at(self->local_.front());
       for (std::uint32_t id : r.spacecraft)
         self->lost_events_.push_back(
-            {local.next_true_time().ns, self->f_->name_of(static_cast<int>(id)), "peer_lost",
+            {r.true_ns >= 0 ? r.true_ns : local.next_true_time().ns, self->f_->name_of(static_cast<int>(id)),
+             "peer_lost",
              fmt::format("{{\"process\": {}, \"window\": {}, \"reason\": {}, \"reported_by\": {}}}",
                          telemetry::JsonString(r.process), r.window, telemetry::JsonString(r.reason),
                          telemetry::JsonString(local.name()))});
@@ -298,16 +303,21 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
   } else {
     mode_ = "realtime";
     spacecraft::RealtimeReport rep;
-    status = f.RunRealtime(duration, &rep);
+    status = f.RunRealtime(duration, &rep, stop);
     if (status.ok()) {
       overruns_ = rep.overruns;
       spacecraft_overruns_ = rep.spacecraft_overruns;
+      spacecraft_lateness_ = rep.spacecraft_lateness;
+      realtime_wall_s_ = rep.wall_s;
       overrun_episodes_ = rep.overrun_episodes;
       lateness_p99_us_ = rep.lateness.p99_us;
       report(duration);
     }
   }
-  wall_s_ = static_cast<double>(spacecraft::MonotonicNs() - t0) * 1e-9;
+  // Real time: the wall time of the run itself, from its first tick's deadline (not the wait for
+  // the head node's epoch before it).
+  wall_s_ =
+      realtime_wall_s_ > 0 ? realtime_wall_s_ : static_cast<double>(spacecraft::MonotonicNs() - t0) * 1e-9;
   auto fin = Finish();
   if (!status.ok()) return status;
   return fin;
@@ -480,6 +490,12 @@ core::Status Simulation::LoadJournalChunk(std::span<const std::uint8_t> chunk) {
   return {};
 }
 
+void Simulation::SetPpsStats(const hydra::PpsStats& stats, const std::string& setup_message) {
+  has_pps_ = true;
+  pps_stats_ = stats;
+  if (!setup_message.empty()) std::fprintf(stderr, "%s\n", setup_message.c_str());
+}
+
 ProcessPart Simulation::Collect() const {
   const spacecraft::Formation& f = *f_;
   ProcessPart pp;
@@ -509,6 +525,31 @@ ProcessPart Simulation::Collect() const {
     ss.fsw_missed_interrupts = host_->missed_interrupts(i);
     const auto ui = static_cast<std::size_t>(i);
     if (ui < spacecraft_overruns_.size()) ss.overruns = spacecraft_overruns_[ui];
+    if (mode_ == "realtime") {
+      RealtimeFigures& rt = ss.realtime;
+      rt.present = true;
+      if (ui < spacecraft_lateness_.size()) {
+        const auto& l = spacecraft_lateness_[ui];
+        rt.wakes = l.count;
+        rt.lateness_p50_us = l.p50_us;
+        rt.lateness_p99_us = l.p99_us;
+        rt.lateness_max_us = l.max_us;
+      }
+      if (has_pps_) {
+        rt.pps = true;
+        rt.pps_received = pps_stats_.received;
+        rt.pps_lost = pps_stats_.lost;
+        rt.pps_latency_p50_us = pps_stats_.latency_p50_us;
+        rt.pps_latency_p99_us = pps_stats_.latency_p99_us;
+        rt.pps_latency_max_us = pps_stats_.latency_max_us;
+        rt.pps_jitter_p99_us = pps_stats_.jitter_p99_us;
+        std::vector<std::int64_t> err;
+        for (std::int64_t e : sc.pps_errors()) err.push_back(std::abs(e));
+        const auto l = spacecraft::Summarise(std::move(err));
+        rt.pps_integrator_error_p99_us = l.p99_us;
+        rt.pps_integrator_error_max_us = l.max_us;
+      }
+    }
     if (ui < overrun_episodes_.size())
       for (const auto& o : overrun_episodes_[ui])
         part.events.push_back({o.from.ns, sc.name(), "overrun",

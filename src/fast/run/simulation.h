@@ -21,6 +21,7 @@
 
 #include "fast/core/error.h"
 #include "fast/devices/device.h"
+#include "fast/hydra/pps.h"
 #include "fast/run/fsw_hosting.h"
 #include "fast/run/run.h"
 #include "fast/scenario/scenario.h"
@@ -72,6 +73,11 @@ struct SimulationOptions {
   FswHostOptions fsw;
   // Called once the spacecraft are built, before they start (test hooks: abort at a tick).
   std::function<void(spacecraft::Formation&)> on_built;
+  // Distributed real time: PPS pulses come from the head node (Spacecraft::PulseArrived), and
+  // realtime_origin, called when real time starts, returns CLOCK_MONOTONIC ns of true time 0 (it
+  // may block until the head node has said; 0: none came, the run fails).
+  bool external_pps = false;
+  std::function<std::int64_t()> realtime_origin;
 };
 
 // Where the outputs of a run have been journaled up to (Simulation::JournalChunk).
@@ -128,6 +134,8 @@ class Simulation {
   core::Status Finish();
   // The parts of the local spacecraft (after Run).
   ProcessPart Collect() const;
+  // Distributed real time: the head node's pulses as this process received them, for Collect.
+  void SetPpsStats(const hydra::PpsStats& stats, const std::string& setup_message);
   // Writes telemetry/<name>.csv of every local spacecraft, in index order, feeding `digest`.
   core::Status WriteTelemetry(const std::filesystem::path& dir, telemetry::Sha256* digest) const;
 
@@ -158,6 +166,10 @@ class Simulation {
   std::vector<std::int64_t> spacecraft_overruns_;                   // real time, per spacecraft
   std::vector<std::vector<spacecraft::Overrun>> overrun_episodes_;  // the worst episodes (events)
   double lateness_p99_us_ = 0;
+  std::vector<spacecraft::LatenessStats> spacecraft_lateness_;  // real time, per spacecraft
+  double realtime_wall_s_ = 0;
+  bool has_pps_ = false;
+  hydra::PpsStats pps_stats_;
 };
 
 // The summary from the processes' parts (a spacecraft no part holds, or held as lost, is lost) and

@@ -197,33 +197,60 @@ void Formation::Load(core::StateReader& r) {
 void Formation::Deliver(int i) {
   if (!has_pending_[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) return;
   std::lock_guard lock(post_mu_);
-  for (const Message& m : pending_[static_cast<std::size_t>(i)]) sc_[static_cast<std::size_t>(i)]->Receive(m);
+  Spacecraft& sc = *sc_[static_cast<std::size_t>(i)];
+  for (const Message& m : pending_[static_cast<std::size_t>(i)]) {
+    // Its modelled delivery time has passed already (the transport took longer): delivered now, late.
+    if (m.deliver_true < sc.next_true_time()) ++xs_.late;
+    sc.Receive(m);
+  }
   pending_[static_cast<std::size_t>(i)].clear();
   has_pending_[static_cast<std::size_t>(i)].store(false, std::memory_order_release);
 }
 
-core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
+core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report,
+                                    const std::function<bool()>& stop) {
   if (!started_) return core::Error{"formation: RunRealtime before Start"};
-  if (exchange_.split())
-    return core::Error{"formation: real time across processes is not supported (lockstep only)"};
   RealtimeReport rep;
   if (o_.lock_memory) rep.setup = LockMemory();
-  const int workers = std::max(1, std::min(o_.threads, size()));
-  const std::int64_t wall0 = MonotonicNs() + 20000000 - now_.ns;  // 20 ms to get going
+  const int workers = std::max(1, std::min(o_.threads, static_cast<int>(local_.size())));
+  std::int64_t origin = o_.wall_origin ? o_.wall_origin() : 0;
+  if (o_.wall_origin && origin == 0)
+    return core::Error{
+        "formation: real time cannot start: the wall origin (the head node's PPS epoch) never came"};
+  if (origin == 0) origin = MonotonicNs() + 20000000;  // 20 ms to get going
+  const std::int64_t wall0 = origin - now_.ns;
+  const SimTime begin = now_;
   wall_origin_ns_ = wall0;
+  const bool split = exchange_.split();
+  if (split) {
+    auto s = exchange_.StartRealtime(
+        [this](const Message& m) {
+          std::lock_guard lock(post_mu_);
+          pending_[m.to].push_back(m);
+          has_pending_[m.to].store(true, std::memory_order_release);
+        },
+        [wall0] { return MonotonicNs() - wall0; }, {o_.fifo, o_.fifo_priority + 5});
+    if (!s.ok()) return s;
+  }
   // One pacer and one error per spacecraft, each used by the one worker that ticks it.
   std::vector<TickPacer> pacers(sc_.size(), TickPacer(wall0, o_.spin_ns));
-  for (auto& p : pacers) p.Reserve(static_cast<std::size_t>((until - now_).ns / core::kTick.ns + 16));
+  for (int i : local_)
+    pacers[static_cast<std::size_t>(i)].Reserve(
+        static_cast<std::size_t>((until - now_).ns / core::kTick.ns + 16));
   std::vector<core::Status> errors(sc_.size());
   std::vector<std::string> fifo_msg(static_cast<std::size_t>(workers));
   std::vector<char> fifo_ok(static_cast<std::size_t>(workers), 0);
+  std::atomic<bool> stopped{false};
   const std::int64_t window_ticks = window_.ns / core::kTick.ns;
   auto worker = [&](int w) {
     if (o_.fifo)
       fifo_ok[static_cast<std::size_t>(w)] =
           SetThreadFifo(o_.fifo_priority, &fifo_msg[static_cast<std::size_t>(w)]);
     std::vector<int> mine;
-    for (int i = w; i < size(); i += workers) mine.push_back(i);
+    for (std::size_t k = static_cast<std::size_t>(w); k < local_.size();
+         k += static_cast<std::size_t>(workers))
+      mine.push_back(local_[k]);
+    std::vector<Message> remote;
     for (;;) {
       int pick = -1;
       for (int i : mine)
@@ -233,44 +260,73 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
       Spacecraft& sc = *sc_[static_cast<std::size_t>(pick)];
       TickPacer& pacer = pacers[static_cast<std::size_t>(pick)];
       const SimTime t = sc.next_true_time();
-      if (t >= until) return;
+      if (t >= until || stopped.load(std::memory_order_relaxed)) return;
       pacer.Wait(t);
       Deliver(pick);
       auto s = sc.Tick(MonotonicNs());
       if (!s.ok()) {
         errors[static_cast<std::size_t>(pick)] = s;
+        stopped = true;
         return;
       }
-      if (!sc.outbox().empty() || sc.next_tick() % window_ticks == 0) {
-        std::lock_guard lock(post_mu_);
-        for (Message& m : sc.outbox()) {
-          if (m.to >= sc_.size() || m.to == sc.id() || !links_ || !links_->Route(m)) {
-            ++xs_.dropped;
-            continue;
+      const bool publish = sc.next_tick() % window_ticks == 0;
+      if (!sc.outbox().empty() || publish) {
+        remote.clear();
+        {
+          std::lock_guard lock(post_mu_);
+          for (Message& m : sc.outbox()) {
+            if (m.to >= sc_.size() || m.to == sc.id() || !links_ || !links_->Route(m)) {
+              ++xs_.dropped;
+              continue;
+            }
+            ++xs_.routed;
+            if (sc_[m.to] == nullptr) {
+              remote.push_back(m);  // to its process, outside this lock
+              continue;
+            }
+            pending_[m.to].push_back(m);
+            has_pending_[m.to].store(true, std::memory_order_release);
           }
-          ++xs_.routed;
-          pending_[m.to].push_back(m);
-          has_pending_[m.to].store(true, std::memory_order_release);
+          sc.outbox().clear();
+          if (publish) board_.Publish(sc.id());
         }
-        sc.outbox().clear();
-        board_.Publish(sc.id());
+        for (const Message& m : remote)
+          if (!exchange_.SendMessage(m)) {
+            std::lock_guard lock(post_mu_);
+            ++xs_.dropped;
+          }
+        if (split && publish) exchange_.SendNodes(sc.id());
       }
       pacer.TickDone(t, sc.next_true_time(), MonotonicNs());
+      if (stop && stop()) stopped = true;
     }
   };
   const std::int64_t start = MonotonicNs();
   std::vector<std::thread> threads;
   for (int w = 0; w < workers; ++w) threads.emplace_back(worker, w);
   for (auto& t : threads) t.join();
-  rep.wall_s = static_cast<double>(MonotonicNs() - start) * 1e-9;
+  // The run covers [start, until): it ends when `until` is due, not when the last tick's work did.
+  if (!stopped.load()) (void)Pacer(o_.spin_ns).WaitUntil(wall0 + until.ns);
+  if (split) {
+    exchange_.StopRealtime();
+    const auto c = exchange_.realtime_counts();
+    rep.remote_messages = c.messages;
+    rep.remote_node_packets = c.nodes;
+    rep.remote_message_latency = Summarise(c.message_latency_ns);
+  }
+  // Wall seconds from the first tick's deadline (the origin) to the end.
+  rep.wall_s = static_cast<double>(MonotonicNs() - std::max(start, wall0 + begin.ns)) * 1e-9;
   std::vector<std::int64_t> all;
-  for (auto& p : pacers) {
+  rep.spacecraft_lateness.resize(sc_.size());
+  for (std::size_t i = 0; i < pacers.size(); ++i) {
+    TickPacer& p = pacers[i];
     p.Finish();
     all.insert(all.end(), p.lateness().begin(), p.lateness().end());
     rep.overruns += p.overruns();
     rep.ticks += p.ticks();
     rep.spacecraft_overruns.push_back(p.overruns());
     rep.overrun_episodes.push_back(p.episodes());
+    if (sc_[i] != nullptr) rep.spacecraft_lateness[i] = Summarise(p.lateness());
   }
   rep.lateness = Summarise(std::move(all));
   rep.setup.fifo = o_.fifo && std::all_of(fifo_ok.begin(), fifo_ok.end(), [](char c) { return c != 0; });
@@ -279,10 +335,14 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report) {
       rep.setup.messages.push_back(m);
       break;
     }
-  now_ = until;
+  // Where the run got to: every local spacecraft's next tick is at or past it.
+  SimTime reached = until;
+  for (int i : local_) reached = std::min(reached, sc_[static_cast<std::size_t>(i)]->next_true_time());
+  now_ = reached;
   if (report) *report = rep;
   for (const auto& e : errors)
     if (!e.ok()) return e;
+  if (stopped.load() && reached < until) return core::Error{"interrupted"};
   return {};
 }
 

@@ -91,6 +91,10 @@ struct FormationOptions {
   bool lock_memory = true;
   bool fifo = true;
   int fifo_priority = 80;
+  // CLOCK_MONOTONIC ns of true time 0 for RunRealtime, asked for when it starts (it may block until
+  // known: a split formation's processes take it from the head node's PPS epoch); 0 or unset: 20 ms
+  // from then. A time already past is caught up with (the first ticks overrun).
+  std::function<std::int64_t()> wall_origin = {};
 };
 
 struct RealtimeReport {
@@ -101,6 +105,11 @@ struct RealtimeReport {
   static constexpr std::size_t kOverrunsRecorded = TickPacer::kOverrunsRecorded;
   std::vector<std::int64_t> spacecraft_overruns;
   std::vector<std::vector<Overrun>> overrun_episodes;
+  std::vector<LatenessStats> spacecraft_lateness;  // of each spacecraft's wakes (empty for a remote one)
+  // Split: messages and node-state packets received from other processes, and the transport
+  // latency of the messages (arrival at this process against their sending, true time).
+  std::int64_t remote_messages = 0, remote_node_packets = 0;
+  LatenessStats remote_message_latency;
   std::int64_t ticks = 0;
   double wall_s = 0;
   RealtimeSetup setup;
@@ -140,8 +149,11 @@ class Formation {
   SimTime window() const { return window_; }
   // Lockstep to true time `until` (every tick with true time < until).
   core::Status RunLockstep(SimTime until);
-  // Real time to `until`, paced from now.
-  core::Status RunRealtime(SimTime until, RealtimeReport* report);
+  // Real time to `until`, paced from the wall origin (FormationOptions::wall_origin). `stop`, asked
+  // after every tick, true ends the run there (the error "interrupted"). Split over processes:
+  // messages and node states travel as they happen (WindowExchange's real-time part); Finish says
+  // done to the peers afterwards as in lockstep.
+  core::Status RunRealtime(SimTime until, RealtimeReport* report, const std::function<bool()>& stop = {});
   const ExchangeStats& exchange_stats() const { return xs_; }
   // Split: says done to every peer and waits (peer_timeout_ns at most) for each live peer's done.
   // The destructor calls it; call it yourself to see its error. Nothing runs after it.

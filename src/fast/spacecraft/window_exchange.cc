@@ -63,10 +63,18 @@ void WindowExchange::Lose(int p, std::int64_t window, const std::string& reason)
     board_.SetGone(id);
     sc += fmt::format("{}{} '{}'", sc.empty() ? "" : ", ", id, names_[id]);
   }
-  r.message = fmt::format(
-      "lockstep: process '{}' lost at window {} ({}); its spacecraft {} are gone, the "
-      "formation runs on without them",
-      peer.name, window, reason, sc.empty() ? "(none)" : sc);
+  if (now_ns_) {
+    r.true_ns = now_ns_();
+    r.message = fmt::format(
+        "real time: process '{}' lost at {:.3f} s ({}); its spacecraft {} are gone, the formation runs on "
+        "without them",
+        peer.name, static_cast<double>(r.true_ns) * 1e-9, reason, sc.empty() ? "(none)" : sc);
+  } else {
+    r.message = fmt::format(
+        "lockstep: process '{}' lost at window {} ({}); its spacecraft {} are gone, the "
+        "formation runs on without them",
+        peer.name, window, reason, sc.empty() ? "(none)" : sc);
+  }
   // Tell it we have stopped listening (a hung peer that wakes up then leaves instead of waiting).
   if (!peer.sent_done) {
     peer.out.Clear();
@@ -137,7 +145,8 @@ bool WindowExchange::Await(int p, std::int64_t window, SimTime end, std::int64_t
       Lose(p, window, "it finished or stopped its run");
       return false;
     }
-    if (window == WindowPacket::kDone && in_.window >= 0) continue;  // its last window; we are leaving
+    // Its last window, or real-time traffic still in flight: we are leaving.
+    if (window == WindowPacket::kDone && (in_.window >= 0 || in_.window == WindowPacket::kRealtime)) continue;
     *error = core::Error{fmt::format("lockstep {}: {} sent window {} instead", what, Who(p), in_.window)};
     return false;
   }
@@ -316,6 +325,120 @@ bool WindowExchange::Load(core::StateReader& r) {
   gone_ = gone;
   for (std::size_t p = 0; p < peers_.size(); ++p) peers_[p].lost = lost[p] != 0;
   return true;
+}
+
+// ---- Real time across processes ----
+
+core::Status WindowExchange::StartRealtime(std::function<void(const Message&)> deliver,
+                                           std::function<std::int64_t()> now_ns, RealtimeOptions o) {
+  if (!link_) return {};
+  deliver_ = std::move(deliver);
+  now_ns_ = std::move(now_ns);
+  rt_ = o;
+  rt_stop_ = false;
+  const int n = static_cast<int>(peers_.size());
+  for (int p = 0; p < n; ++p)
+    if (!peers_[static_cast<std::size_t>(p)].lost) receivers_.emplace_back([this, p] { Receiver(p); });
+  return {};
+}
+
+void WindowExchange::Receiver(int p) {
+  if (rt_.fifo) {
+    std::string why;
+    (void)SetThreadFifo(rt_.fifo_priority, &why);  // the pacer's report says whether FIFO was granted
+  }
+  WindowPacket in;
+  while (!rt_stop_.load()) {
+    const auto got = link_->Receive(p, in, 20'000'000);
+    if (got.outcome == WindowPeerLink::Outcome::kTimeout) continue;
+    std::lock_guard lock(rt_mu_);
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (got.outcome == WindowPeerLink::Outcome::kLost) {
+      Lose(p, -1, got.why);
+      return;
+    }
+    if (got.outcome == WindowPeerLink::Outcome::kRejected) {
+      Lose(p, -1, "a packet was rejected: " + got.why);
+      return;
+    }
+    ++stats_.packets_received;
+    if (in.window == WindowPacket::kDone) {
+      // It has finished its run (or was stopped): its spacecraft send nothing more.
+      peer.done = true;
+      peer.lost = true;
+      for (std::uint32_t id : peer.spacecraft) board_.SetGone(id);
+      return;
+    }
+    if (in.window != WindowPacket::kRealtime) continue;  // window 0 of its start: nothing new
+    const std::int64_t now = now_ns_ ? now_ns_() : 0;
+    for (const NodeSnapshot& ns : in.nodes)
+      if (ns.spacecraft < owner_.size() && owner_[ns.spacecraft] == p) {
+        board_.Apply(ns.spacecraft, ns.node, ns.time, ns.state);
+        ++rt_counts_.nodes;
+      }
+    for (const Message& m : in.messages)
+      if (m.to < names_.size() && local(m.to) && m.from < owner_.size() && owner_[m.from] == p) {
+        ++stats_.remote_received;
+        ++rt_counts_.messages;
+        if (rt_counts_.message_latency_ns.size() < (1u << 20))
+          rt_counts_.message_latency_ns.push_back(now - m.sent_true.ns);
+        deliver_(m);
+      }
+  }
+}
+
+bool WindowExchange::SendMessage(const Message& m) {
+  std::lock_guard lock(rt_mu_);
+  const int p = owner_[m.to];
+  if (p < 0 || peers_[static_cast<std::size_t>(p)].lost) return false;
+  rt_out_.Clear();
+  rt_out_.window = WindowPacket::kRealtime;
+  rt_out_.end = m.sent_true;
+  rt_out_.messages.push_back(m);
+  if (auto s = link_->Send(p, rt_out_); !s.ok()) {
+    Lose(p, -1, "sending: " + s.message());
+    return false;
+  }
+  ++stats_.packets_sent;
+  ++stats_.remote_sent;
+  return true;
+}
+
+void WindowExchange::SendNodes(std::uint32_t id) {
+  if (!link_) return;
+  std::lock_guard lock(rt_mu_);
+  const int n = static_cast<int>(peers_.size());
+  for (int p = 0; p < n; ++p) {
+    Peer& peer = peers_[static_cast<std::size_t>(p)];
+    if (peer.lost) continue;
+    rt_out_.Clear();
+    rt_out_.window = WindowPacket::kRealtime;
+    for (const NodeRequest& r : peer.wants) {
+      if (r.spacecraft != id) continue;
+      NodeSnapshot ns;
+      ns.spacecraft = r.spacecraft;
+      ns.node = r.node;
+      if (board_.Read(r.spacecraft, r.node, &ns.state, &ns.time)) rt_out_.nodes.push_back(ns);
+    }
+    if (rt_out_.nodes.empty()) continue;
+    rt_out_.end = rt_out_.nodes.front().time;
+    if (auto s = link_->Send(p, rt_out_); !s.ok()) {
+      Lose(p, -1, "sending: " + s.message());
+      continue;
+    }
+    ++stats_.packets_sent;
+  }
+}
+
+void WindowExchange::StopRealtime() {
+  rt_stop_ = true;
+  for (auto& t : receivers_) t.join();
+  receivers_.clear();
+}
+
+WindowExchange::RealtimeCounts WindowExchange::realtime_counts() const {
+  std::lock_guard lock(rt_mu_);
+  return rt_counts_;
 }
 
 }  // namespace fast::spacecraft

@@ -26,10 +26,13 @@
 // the thread that runs the Formation only.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "fast/core/archive.h"
@@ -68,8 +71,9 @@ struct NodeRequest {
 struct WindowPacket {
   static constexpr std::int64_t kHello = -1;
   static constexpr std::int64_t kDone = -2;
-  std::int64_t window = 0;  // kHello, kDone, 0 (first node states) or k (after window k)
-  SimTime end;              // true time the window ended (both ends must agree)
+  static constexpr std::int64_t kRealtime = -3;  // real time: messages or node states as they happen
+  std::int64_t window = 0;                       // kHello, kDone, 0 (first node states) or k (after window k)
+  SimTime end;                                   // true time the window ended (both ends must agree)
   // kHello only
   std::uint32_t formation_size = 0;
   SimTime lookahead;                     // the window the sender's couplings allow
@@ -109,7 +113,8 @@ struct PeerReport {
   int peer = -1;
   std::string process;                    // the link's name for it
   std::vector<std::uint32_t> spacecraft;  // now gone
-  std::int64_t window = 0;                // the window it was awaited for
+  std::int64_t window = 0;                // the window it was awaited for (real time: -1)
+  std::int64_t true_ns = -1;              // real time: this process's true time when it was noticed
   std::string reason;
   std::string message;  // one line naming the process, its spacecraft, the window and the reason
 };
@@ -149,6 +154,33 @@ class WindowExchange {
   // Says done to every peer and waits (peer_timeout_ns at most) for each live peer's done.
   core::Status Finish();
 
+  // ---- Real time across processes ----
+  // No windows: a message routed to a remote spacecraft goes to its process at once (SendMessage,
+  // one packet of window kRealtime), node states the peers asked for go out whenever the board
+  // publishes them (SendNodes), and one receive thread per peer (above the dynamics' priority when
+  // permitted: the paper's ISC application) takes packets off the link as they come: messages to
+  // `deliver`, node states to the board. A peer whose link closes is lost (reported, its spacecraft
+  // gone); a peer's done ends its thread. `now_ns` gives this process's true time for reports. The
+  // sends may come from any thread (serialised here).
+  struct RealtimeOptions {
+    bool fifo = true;
+    int fifo_priority = 85;
+  };
+  core::Status StartRealtime(std::function<void(const Message&)> deliver,
+                             std::function<std::int64_t()> now_ns, RealtimeOptions o);
+  // False: the owner process is lost (the message is dropped).
+  bool SendMessage(const Message& m);
+  // The node states of spacecraft `id` (local) that peers asked for, as the board has them now.
+  void SendNodes(std::uint32_t id);
+  // Joins the receive threads (before Finish). Messages received and their transport latency
+  // (receive time against the sender's send time, both this host's clock) are counted.
+  void StopRealtime();
+  struct RealtimeCounts {
+    std::int64_t messages = 0, nodes = 0;
+    std::vector<std::int64_t> message_latency_ns;  // per message received: true arrival - sent_true
+  };
+  RealtimeCounts realtime_counts() const;
+
   // A remote spacecraft whose process was lost.
   bool gone(int i) const {
     return static_cast<std::size_t>(i) < gone_.size() && gone_[static_cast<std::size_t>(i)] != 0;
@@ -186,6 +218,16 @@ class WindowExchange {
   std::vector<Message> incoming_;
   std::vector<PeerReport> reports_;
   std::function<void(const PeerReport&)> on_lost_;
+  // Real time
+  void Receiver(int p);
+  std::function<void(const Message&)> deliver_;
+  std::function<std::int64_t()> now_ns_;
+  RealtimeOptions rt_;
+  std::vector<std::thread> receivers_;
+  std::atomic<bool> rt_stop_{false};
+  mutable std::mutex rt_mu_;  // peers_' lost/done, gone_, reports_, the link's sends, counts
+  WindowPacket rt_out_;
+  RealtimeCounts rt_counts_;
 };
 
 }  // namespace fast::spacecraft
