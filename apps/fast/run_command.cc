@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -417,6 +418,15 @@ int LaunchMain(const LaunchArgs& l) {
   if (a.seed >= 0) common += fmt::format(" --seed {}", a.seed);
   if (!a.timing.empty()) common += " --timing " + a.timing;
   if (a.fsw_processes) common += " --fsw-processes";
+  // Real time: the server here is the head node, sending the PPS once every process listens.
+  const bool realtime =
+      a.mode == "realtime" || (a.mode.empty() && spec->timing.mode == scenario::TimingSpec::Mode::kRealtime);
+  std::string head;
+  if (realtime) {
+    common += " --mode realtime";
+    head = fmt::format(" --pps-run {} --pps-consumers {} --pps-run-period-ms {}", Quote(run),
+                       spec->spacecraft.size(), std::llround(spec->timing.pps_period_s * 1000));
+  }
   std::string s = fmt::format(
       "#!/usr/bin/env bash\n"
       "# Written by fast launch: scenario '{}' ({} spacecraft), one `fast spacecraft` per spacecraft\n"
@@ -424,9 +434,9 @@ int LaunchMain(const LaunchArgs& l) {
       "# Every host needs this build and the scenario and vehicle files at the same paths; set FAST to\n"
       "# the fast executable if it is elsewhere on them.\n"
       "set -uo pipefail\nFAST=${{FAST:-{}}}\ncd {}\n"
-      "\"$FAST\" server --listen {} --pps-period-ms 0 & server=$!\n"
+      "\"$FAST\" server --listen {} --pps-period-ms 0{} & server=$!\n"
       "trap 'kill $server 2>/dev/null' EXIT\nsleep 1\npids=()\n",
-      spec->name, spec->spacecraft.size(), a.server, Quote(SelfExe()), Quote(cwd), Quote(a.server));
+      spec->name, spec->spacecraft.size(), a.server, Quote(SelfExe()), Quote(cwd), Quote(a.server), head);
   std::vector<std::string> remote;
   for (std::size_t i = 0; i < spec->spacecraft.size(); ++i) {
     const std::string host = l.hosts.empty() ? "local" : l.hosts[i % l.hosts.size()];
@@ -535,6 +545,10 @@ void AddRunCommand(CLI::App& app) {
   launch->add_option("--hosts", l->hosts, "Host of each spacecraft in order, cycled (local: this host)")
       ->delimiter(',');
   launch->add_option("--run", l->run.run, "Run name (default: the scenario's name)");
+  launch
+      ->add_option("--mode", l->run.mode,
+                   "lockstep | realtime (default: the scenario's; realtime: the server sends the PPS)")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
   launch->callback([l] { std::exit(LaunchMain(*l)); });
 
   auto dir = std::make_shared<std::string>();

@@ -7,6 +7,8 @@
 
 #include "fast/hydra/client.h"
 #include "fast/hydra/demo.h"
+#include "fast/hydra/net.h"
+#include "fast/hydra/pps.h"
 #include "fast/hydra/server.h"
 
 namespace fast::apps {
@@ -51,6 +53,12 @@ void AddServerCommands(CLI::App& app) {
   {
     auto opts = std::make_shared<hydra::ServerOptions>();
     auto pps_ms = std::make_shared<int>(1000);
+    struct HeadPps {
+      std::string run;
+      std::size_t consumers = 0;
+      int period_ms = 1000;
+    };
+    auto head = std::make_shared<HeadPps>();
     CLI::App* sub = app.add_subcommand("server",
                                        "Run the HYDRA server: matches Services, watches liveliness, "
                                        "broadcasts PPS and run control");
@@ -58,11 +66,68 @@ void AddServerCommands(CLI::App& app) {
         ->capture_default_str();
     sub->add_option("--pps-period-ms", *pps_ms, "PPS broadcast period in ms (0: off)")->capture_default_str();
     sub->add_option("--dds-domain", opts->dds_domain, "DDS domain for dds links")->capture_default_str();
-    sub->callback([opts, pps_ms] {
+    sub->add_option("--pps-run", head->run,
+                    "Be the head node of this real-time run: send its spacecraft processes the PPS "
+                    "(Service RUN.pps; fast spacecraft --mode realtime --run RUN)");
+    sub->add_option("--pps-consumers", head->consumers,
+                    "With --pps-run: start the pulses (pulse 0 is true time 0) once this many spacecraft "
+                    "processes listen")
+        ->capture_default_str();
+    sub->add_option("--pps-run-period-ms", head->period_ms,
+                    "With --pps-run: the pulse period (the scenario's)")
+        ->capture_default_str();
+    sub->callback([opts, pps_ms, head] {
       InstallStopHandler();
       hydra::ServerOptions o = *opts;
       o.pps_period_ns = std::int64_t{*pps_ms} * 1'000'000;
-      Check(hydra::RunServer(o, g_stop, std::cout));
+      // The head node's PPS: a client of this server, in this process, once the server listens.
+      std::thread pps;
+      if (!head->run.empty()) {
+        std::string address = o.listen;
+        if (address.rfind("0.0.0.0:", 0) == 0) address = "127.0.0.1:" + address.substr(8);
+        pps = std::thread([head, address] {
+          std::unique_ptr<hydra::Client> client;
+          for (int attempt = 0; attempt < 200 && !g_stop.load() && !client; ++attempt) {
+            hydra::ClientOptions co;
+            co.name = head->run + ".head";
+            co.server = address;
+            co.lease_ns = 2'000'000'000;
+            co.connect_timeout_ns = 1'000'000'000;
+            auto c = hydra::Client::Connect(co);
+            if (c.ok()) {
+              client = std::move(*c);
+            } else {
+              std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            }
+          }
+          if (!client) {
+            std::cerr << "fast server: the head node's PPS could not join the server at " << address << '\n';
+            return;
+          }
+          hydra::PpsSourceOptions po;
+          po.service = head->run + ".pps";
+          po.period_ns = std::int64_t{head->period_ms} * 1'000'000;
+          po.consumers = head->consumers;
+          po.consumers_timeout_ns = 600'000'000'000;
+          auto src = hydra::PpsSource::Start(*client, po);
+          if (!src.ok()) {
+            std::cerr << "fast server: PPS source: " << src.error().message << '\n';
+            return;
+          }
+          const std::int64_t epoch = (*src)->WaitEpoch(600'000'000'000);
+          if (epoch != 0)
+            std::cout << "head node: PPS of run '" << head->run << "' from epoch " << epoch
+                      << " ns (CLOCK_REALTIME)\n"
+                      << std::flush;
+          if (const std::string why = (*src)->setup_message(); !why.empty()) std::cerr << why << '\n';
+          while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          (*src)->Stop();
+        });
+      }
+      const int code = hydra::RunServer(o, g_stop, std::cout);
+      g_stop.store(true);
+      if (pps.joinable()) pps.join();
+      Check(code);
     });
   }
   {

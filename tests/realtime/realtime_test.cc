@@ -143,4 +143,35 @@ TEST(RealtimeProcesses, AKilledSpacecraftProcessIsReportedAtOnceAndTheOthersFini
   EXPECT_LT(s["wall_s"].as<double>(), 13.0);
 }
 
+// Several hosts' way, on this one: `fast server --pps-run` is the head node, each `fast spacecraft
+// --mode realtime` is started by hand (as `fast launch` writes them), `fast merge` joins the parts.
+TEST(RealtimeProcesses, SpacecraftStartedByHandRunInRealTimeFromTheServersPps) {
+  const fs::path out = Dir("byhand");
+  const std::string fast = FAST_EXECUTABLE;
+  const std::string server = "127.0.0.1:" + std::to_string(20000 + ::getpid() % 20000);
+  std::string script = "set -u; \"" + fast + "\" server --listen " + server +
+                       " --pps-period-ms 0 --pps-run byhand --pps-consumers 3 & s=$!; pids=();";
+  for (const char* name : {"robot1", "robot2", "robot3"})
+    script += " \"" + fast + "\" spacecraft " + kFct + " --name " + name + " --server " + server +
+              " --run byhand --mode realtime --duration 8 --out " + out.string() + " & pids+=($!);";
+  script += " st=0; for p in \"${pids[@]}\"; do wait $p || st=1; done; kill $s; wait $s; exit $st";
+  const fs::path sh = out.string() + ".sh";
+  std::ofstream(sh) << script << "\n";
+  const Ran r = Fast("merge " + out.string(), out.string() + ".merge.log",
+                     "bash " + sh.string() + " > " + out.string() + ".log 2>&1 &&");
+  ASSERT_EQ(r.code, 0) << Slurp(out.string() + ".log") << r.log;
+  EXPECT_NE(Slurp(out.string() + ".log").find("head node: PPS of run 'byhand' from epoch"),
+            std::string::npos);
+  const YAML::Node s = YAML::LoadFile((out / "summary.json").string());
+  EXPECT_EQ(s["mode"].as<std::string>(), "realtime");
+  for (const auto& sc : s["spacecraft"]) {
+    const std::string name = sc["name"].as<std::string>();
+    EXPECT_FALSE(sc["lost"].as<bool>()) << name;
+    EXPECT_GT(sc["ticks"].as<std::int64_t>(), 7900) << name;
+    ASSERT_TRUE(sc["realtime"]["pps"].IsMap()) << name;
+    EXPECT_GE(sc["realtime"]["pps"]["received"].as<std::int64_t>(), 7) << name;
+    EXPECT_EQ(sc["realtime"]["pps"]["lost"].as<std::int64_t>(), 0) << name;
+  }
+}
+
 }  // namespace

@@ -17,7 +17,11 @@
 // A spacecraft without a part (its process was killed) or reported lost by the others is marked
 // lost; the others' peer_lost events say when it went.
 //
-// Real time across processes is refused: the split formation exchanges windows in virtual time.
+// Real time (the scenario's mode, or --mode realtime): `fast run --processes` is the head node (a
+// PpsSource, hydra/pps.h, on its server); each spacecraft process listens for the pulses once it
+// is built, takes true time 0 from their epoch on its own clock, latches its SCLK at each pulse's
+// arrival, and paces its spacecraft (Formation::RunRealtime, split: messages and node states as
+// they happen). Checkpoints are lockstep only.
 #pragma once
 
 #include <atomic>
