@@ -101,7 +101,10 @@ bool RelativeSensor::Sample(const integrate::MultibodySystem& sys, std::int64_t 
   RemoteNodeState target;
   if (p_.fixed_target) {
     target.T_WN.p = p_.target_point_m;
-  } else if (!source_->Query(p_.target_spacecraft, target_node_, t, &target)) {
+  } else if (!source_->Query(p_.target_spacecraft, target_node_, sys.time(), &target)) {
+    // The target's state is asked for at this spacecraft's integrator time (its notion of true time,
+    // the frame the target's published states are in), not at its tick count: under local timing a
+    // fast clock's ticks run ahead of true time and would leave the published window.
     return false;
   }
   const dynamics::Transform T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), node_);
@@ -163,7 +166,7 @@ bool OpticalMetrology::Sample(const integrate::MultibodySystem& sys, std::int64_
   const FaultEffects fx = faults_.Evaluate(t);
   if (fx.dropout) return false;
   RemoteNodeState target;
-  if (!source_->Query(p_.target_spacecraft, target_node_, t, &target)) return false;
+  if (!source_->Query(p_.target_spacecraft, target_node_, sys.time(), &target)) return false;  // as above
   const dynamics::Transform T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), node_);
   const double d = (target.T_WN.p - T_WN.p).dot(T_WN.R.col(2));
   const double w = rng_.Normals(static_cast<std::uint64_t>(tick), 0)[0];

@@ -254,6 +254,41 @@ TEST(Lockstep, BitIdenticalOnOneAndTwoThreadsAndAcrossRuns) {
   }
 }
 
+// Under local timing a fast clock's ticks run ahead of true time; relative sensors ask for their
+// target at their integrator time (true time, by the PPS), so none of their samples is lost however
+// far the tick count has run ahead (here 2000 ppm: 400 ms ahead after 200 s, four times the
+// board's extrapolation limit; asked at the tick count, every sample after about 50 s was lost).
+TEST(Lockstep, RelativeSensorsOnADriftingClockLoseNoSample) {
+  Formation f;
+  const double ppm[2] = {2000, -2000};
+  std::shared_ptr<devices::RelativeSensor> rel;
+  for (std::uint32_t i = 0; i < 2; ++i) {
+    auto o = Options(i, Timing::kLocal, ppm[i]);
+    o.integrator.method = "euler";
+    o.telemetry_divider = 1000000;
+    o.pps_max_rate_error = 1e-2;  // 2000 ppm is drift, not a step each second
+    ASSERT_TRUE(f.Add(Make(o, Vec3(10.0 * i, 0, 0))).ok());
+  }
+  devices::RelativeSensorParams rp;
+  rp.config = {"rel", "px", 3, 0, 7, {100, 0}};
+  rp.target_spacecraft = 1;
+  rp.target_node = "center";
+  rel = f.at(0).AddDevice(*devices::RelativeSensor::Create(Bus(), rp, &f.board()));
+  f.AddCoupling(SimTime::Milliseconds(100));
+  std::int64_t due = 0, got = 0;
+  f.at(0).On(Phase::kSensorsWritten, [&](TickContext& c) {
+    if (c.tick % 100 != 0) return;
+    ++due;
+    if (rel->sample().tick == c.tick) ++got;
+  });
+  ASSERT_TRUE(f.Start().ok());
+  ASSERT_TRUE(f.RunLockstep(SimTime::Seconds(200)).ok());
+  EXPECT_GT(due, 2000);
+  EXPECT_EQ(got, due);
+  // And the range is the true one (10 m apart at rest, sensed from node px 0.5 m along x).
+  EXPECT_NEAR(rel->sample().range_m, 9.5, 1e-9);
+}
+
 TEST(Lockstep, WindowIsTheLookaheadTheCouplingsAllowNotOneTick) {
   Wired w = Build(3, 2, Timing::kGlobal);
   // 20 ms link delay < 100 ms relative-sensing period.
