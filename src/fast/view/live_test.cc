@@ -138,7 +138,10 @@ TEST(LiveView, FramesPauseResumeStop) {
       break;
     }
     if (m["type"].as<std::string>() == "frame") {
-      EXPECT_LE(m["sim_s"].as<double>(), paused_at) << ws.last();
+      // The chunk that was running when the pause came is shown once it resumes: its frame is one
+      // chunk (48 ms) past the pause at most, and it may reach the socket before the "running"
+      // state does (two threads write to it).
+      EXPECT_LE(m["sim_s"].as<double>(), paused_at + 0.048 + 1e-6) << ws.last();
       ++between;
     }
   }
