@@ -1,4 +1,9 @@
-# Real-time tick quality: `bench_realtime --json bench/results/realtime.json`.
+# Real-time tick quality: `bench_realtime --json bench/results/realtime.json`; then distributed real
+# time through `fast run --mode realtime --processes`.
 add_executable(bench_realtime bench_realtime.cc)
 target_include_directories(bench_realtime PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(bench_realtime PRIVATE FAST::spacecraft fast_warnings)
+# The distributed rows run the build's `fast` on the repository's scenarios.
+target_compile_definitions(bench_realtime PRIVATE FAST_EXECUTABLE="$<TARGET_FILE:fast>"
+                                                  FAST_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios")
+add_dependencies(bench_realtime fast)

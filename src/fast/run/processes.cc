@@ -251,6 +251,16 @@ core::Result<ProcessPart> ReadPart(const fs::path& dir, const scenario::Formatio
       f.pps_integrator_error_p99_us = r.Num(pps, "integrator_error_p99_us");
       f.pps_integrator_error_max_us = r.Num(pps, "integrator_error_max_us");
     }
+    if (const YAML::Node isc = r.Get(rt, "isc"); r.error().empty() && !isc.IsNull()) {
+      auto num = [&](const char* k) {
+        const double v = r.Num(isc, k);
+        return std::isnan(v) ? -1.0 : v;
+      };
+      f.isc_received = r.Int(isc, "received");
+      f.isc_latency_p50_us = num("latency_p50_us");
+      f.isc_latency_p99_us = num("latency_p99_us");
+      f.isc_latency_max_us = num("latency_max_us");
+    }
   }
   const YAML::Node starts = r.Get(sc, "manoeuvre_starts");
   if (r.error().empty())

@@ -175,11 +175,19 @@ std::string RealtimeJson(const RealtimeFigures& r) {
                   JsonNumber(r.pps_jitter_p99_us), JsonNumber(r.pps_integrator_error_p99_us),
                   JsonNumber(r.pps_integrator_error_max_us))
             : std::string("null");
+  auto opt = [](double v) { return v < 0 ? std::string("null") : JsonNumber(v); };
+  const std::string isc = r.pps ? fmt::format(
+                                      "{{\"received\": {}, \"latency_p50_us\": {}, \"latency_p99_us\": {}, "
+                                      "\"latency_max_us\": {}}}",
+                                      r.isc_received, opt(r.isc_latency_p50_us), opt(r.isc_latency_p99_us),
+                                      opt(r.isc_latency_max_us))
+                                : std::string("null");
   return fmt::format(
       "{{\"wakes\": {}, \"lateness_p50_us\": {}, \"lateness_p99_us\": {}, \"lateness_max_us\": {}, \"pps\": "
-      "{}}}",
+      "{}, "
+      "\"isc\": {}}}",
       r.wakes, JsonNumber(r.lateness_p50_us), JsonNumber(r.lateness_p99_us), JsonNumber(r.lateness_max_us),
-      pps);
+      pps, isc);
 }
 
 std::string SummaryJson(const RunSummary& s) {
@@ -215,15 +223,17 @@ std::string SummaryJson(const RunSummary& s) {
       w.pps_jitter_p99_us = std::max(w.pps_jitter_p99_us, r.pps_jitter_p99_us);
       w.pps_integrator_error_p99_us = std::max(w.pps_integrator_error_p99_us, r.pps_integrator_error_p99_us);
       w.pps_integrator_error_max_us = std::max(w.pps_integrator_error_max_us, r.pps_integrator_error_max_us);
+      w.isc_latency_p99_us = std::max(w.isc_latency_p99_us, r.isc_latency_p99_us);
     }
     if (w.pps)
       pps = fmt::format(
           "{{\"received_min\": {}, \"lost\": {}, \"latency_p50_us\": {}, \"latency_p99_us\": {}, "
           "\"latency_max_us\": {}, \"jitter_p99_us\": {}, \"integrator_error_p99_us\": {}, "
-          "\"integrator_error_max_us\": {}}}",
+          "\"integrator_error_max_us\": {}, \"isc_latency_p99_us\": {}}}",
           w.pps_received, w.pps_lost, JsonNumber(w.pps_latency_p50_us), JsonNumber(w.pps_latency_p99_us),
           JsonNumber(w.pps_latency_max_us), JsonNumber(w.pps_jitter_p99_us),
-          JsonNumber(w.pps_integrator_error_p99_us), JsonNumber(w.pps_integrator_error_max_us));
+          JsonNumber(w.pps_integrator_error_p99_us), JsonNumber(w.pps_integrator_error_max_us),
+          opt(w.isc_latency_p99_us));
   }
   const std::string formation =
       s.formation ? fmt::format(

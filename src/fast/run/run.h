@@ -91,6 +91,10 @@ struct RealtimeFigures {
   double pps_latency_p50_us = 0, pps_latency_p99_us = 0, pps_latency_max_us = 0;
   double pps_jitter_p99_us = 0;
   double pps_integrator_error_p99_us = 0, pps_integrator_error_max_us = 0;
+  // Distributed real time: ISC messages its process received from other processes, and their
+  // transport latency (arrival against sending, true time on this host's clock; -1: none).
+  std::int64_t isc_received = 0;
+  double isc_latency_p50_us = -1, isc_latency_p99_us = -1, isc_latency_max_us = -1;
 };
 
 struct SpacecraftSummary {

@@ -309,6 +309,8 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
       spacecraft_overruns_ = rep.spacecraft_overruns;
       spacecraft_lateness_ = rep.spacecraft_lateness;
       realtime_wall_s_ = rep.wall_s;
+      remote_messages_ = rep.remote_messages;
+      remote_latency_ = rep.remote_message_latency;
       overrun_episodes_ = rep.overrun_episodes;
       lateness_p99_us_ = rep.lateness.p99_us;
       report(duration);
@@ -548,6 +550,12 @@ ProcessPart Simulation::Collect() const {
         const auto l = spacecraft::Summarise(std::move(err));
         rt.pps_integrator_error_p99_us = l.p99_us;
         rt.pps_integrator_error_max_us = l.max_us;
+        rt.isc_received = remote_messages_;
+        if (remote_messages_ > 0) {
+          rt.isc_latency_p50_us = remote_latency_.p50_us;
+          rt.isc_latency_p99_us = remote_latency_.p99_us;
+          rt.isc_latency_max_us = remote_latency_.max_us;
+        }
       }
     }
     if (ui < overrun_episodes_.size())

@@ -168,6 +168,8 @@ class Simulation {
   double lateness_p99_us_ = 0;
   std::vector<spacecraft::LatenessStats> spacecraft_lateness_;  // real time, per spacecraft
   double realtime_wall_s_ = 0;
+  std::int64_t remote_messages_ = 0;          // split real time: from other processes
+  spacecraft::LatenessStats remote_latency_;  // their transport latency
   bool has_pps_ = false;
   hydra::PpsStats pps_stats_;
 };
