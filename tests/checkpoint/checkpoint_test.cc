@@ -25,41 +25,20 @@
 #include <thread>
 #include <vector>
 
+#include "fast_cli.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
 fs::path Dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("ckpt_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d.parent_path());
-  return d;
+  return fast::testing::FreshDir("ckpt_test", name);
 }
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-void Spit(const fs::path& p, const std::string& s) {
-  std::ofstream f(p, std::ios::binary | std::ios::trunc);
-  f << s;
-}
-
-struct Ran {
-  int code = -1;
-  std::string log;
-};
-
+using fast::testing::Ran;
+using fast::testing::Slurp;
+using fast::testing::Spit;
 Ran Fast(const std::string& args, const fs::path& log) {
-  const std::string cmd = std::string(FAST_EXECUTABLE) + " " + args + " > " + log.string() + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  Ran r;
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
-  r.log = Slurp(log);
-  return r;
+  return fast::testing::RunFast(args, log);
 }
 
 std::string Digest(const fs::path& out) {

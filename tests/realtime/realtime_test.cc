@@ -11,47 +11,28 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 
+#include "fast_cli.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
 fs::path Dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("realtime_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d.parent_path());
-  return d;
+  return fast::testing::FreshDir("realtime_test", name);
 }
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-struct Ran {
-  int code = -1;
-  std::string log;
-  double wall_s = 0;
-};
-
+using fast::testing::Ran;
+using fast::testing::Slurp;
 Ran Fast(const std::string& args, const fs::path& log, const std::string& env = "") {
-  const std::string cmd =
-      env + " " + std::string(FAST_EXECUTABLE) + " " + args + " > " + log.string() + " 2>&1";
-  const auto t0 = std::chrono::steady_clock::now();
-  const int rc = std::system(cmd.c_str());
-  Ran r;
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
-  r.log = Slurp(log);
-  return r;
+  return fast::testing::RunFast(args, log, env);
 }
 
 const std::string kFct = std::string(FAST_SCENARIOS) + "/fct.yaml";
@@ -175,3 +156,81 @@ TEST(RealtimeProcesses, SpacecraftStartedByHandRunInRealTimeFromTheServersPps) {
 }
 
 }  // namespace
+
+// fct.yaml with robot3's SCLK on this host's CLOCK_REALTIME and +50 ppm dialled in (robot1 and
+// robot2 keep their synthetic oscillators), written beside the run with absolute vehicle paths.
+fs::path HostClockScenario(const fs::path& dir) {
+  std::string text = Slurp(kFct);
+  const std::string vehicles = "../vehicles/", absolute = std::string(FAST_SCENARIOS) + "/../vehicles/";
+  for (auto at = text.find(vehicles); at != std::string::npos; at = text.find(vehicles, at + absolute.size()))
+    text.replace(at, vehicles.size(), absolute);
+  const std::string robot3 = "clock: {offset_ms: 4.2, drift_ppm: 20, jitter_us: 1}";
+  const auto at = text.find(robot3);
+  if (at == std::string::npos) return {};
+  text.replace(at, robot3.size(),
+               "clock: {offset_ms: 4.2, drift_ppm: 50, jitter_us: 1, source: host, timebase: realtime}");
+  fs::create_directories(dir);
+  const fs::path p = dir / "fct-host-clock.yaml";
+  fast::testing::Spit(p, text);
+  return p;
+}
+
+TEST(RealtimeProcesses, AClockOnItsHostTicksAtItsDialledRateAndReportsTheHostsNtpState) {
+  const fs::path out = Dir("hostclock");
+  const fs::path scenario = HostClockScenario(out.string() + ".in");
+  ASSERT_FALSE(scenario.empty()) << "fct.yaml's robot3 clock line changed";
+  // Lockstep's time is virtual: a host clock there is refused, naming the key.
+  const Ran refused = Fast("run " + scenario.string() + " --duration 1 --out " + out.string() + ".lockstep",
+                           out.string() + ".l.log");
+  EXPECT_NE(refused.code, 0);
+  EXPECT_NE(refused.log.find("spacecraft 'robot3': a clock with source: host runs only in real time"),
+            std::string::npos)
+      << refused.log;
+  const Ran r =
+      Fast("run " + scenario.string() + " --mode realtime --processes --duration 8 --out " + out.string(),
+           out.string() + ".log");
+  ASSERT_EQ(r.code, 0) << r.log;
+  EXPECT_NE(
+      r.log.find("spacecraft 'robot3': SCLK on the host's CLOCK_REALTIME, +50 ppm dialled in; host clock: "),
+      std::string::npos)
+      << r.log;
+  const YAML::Node s = YAML::LoadFile((out / "summary.json").string());
+  for (const auto& sc : s["spacecraft"]) {
+    const std::string name = sc["name"].as<std::string>();
+    const YAML::Node clock = sc["realtime"]["clock"];
+    if (name != "robot3") {
+      EXPECT_TRUE(clock.IsNull()) << name;
+      continue;
+    }
+    ASSERT_TRUE(clock.IsMap()) << "robot3: no host clock figures";
+    EXPECT_EQ(clock["source"].as<std::string>(), "host");
+    EXPECT_EQ(clock["timebase"].as<std::string>(), "realtime");
+    EXPECT_TRUE(clock["ntp"]["read"].as<bool>());  // ntp_adjtime with no modes needs no privilege
+    EXPECT_EQ(clock["compensation_ppm"].as<double>(), 0.0);
+  }
+  // Robot3's ticks fall where CLOCK_REALTIME, at +50 ppm, reaches each register value: true time
+  // (sclk - offset) / (1 + 50e-6) within the clock's 1 us jitter (4 sigma) and the reads of
+  // CLOCK_REALTIME against CLOCK_MONOTONIC (measured: 3.3 us at most). Without the dialled-in rate the last
+  // row would be 400 us off.
+  std::ifstream csv(out / "telemetry" / "robot3.csv");
+  std::string line;
+  std::getline(csv, line);
+  ASSERT_EQ(line.rfind("tick,true_ns,sclk_ns,integ_ns,wall_ns,", 0), 0u) << line;
+  std::int64_t rows = 0;
+  double worst_us = 0, last_true_s = 0;
+  while (std::getline(csv, line)) {
+    std::stringstream ls(line);
+    std::string tick, true_ns, sclk_ns;
+    std::getline(ls, tick, ',');
+    std::getline(ls, true_ns, ',');
+    std::getline(ls, sclk_ns, ',');
+    const double t = std::stod(true_ns), sclk = std::stod(sclk_ns);
+    worst_us = std::max(worst_us, std::abs(t - (sclk - 4.2e6) / (1 + 50e-6)) * 1e-3);
+    last_true_s = t * 1e-9;
+    ++rows;
+  }
+  EXPECT_GE(rows, 80);  // fct.yaml records 10 rows a second
+  EXPECT_GT(last_true_s, 7.9);
+  EXPECT_LT(worst_us, 30.0);
+  RecordProperty("worst_us", std::to_string(worst_us));
+}

@@ -48,7 +48,7 @@ using telemetry::JsonString;
 
 namespace {
 
-constexpr int kPartFormat = 2;
+constexpr int kPartFormat = 3;
 
 // [A-Za-z0-9_-] (and '.' if `dot`), other characters as '_', at most 64.
 std::string Sanitize(const std::string& s, bool dot) {
@@ -260,6 +260,16 @@ core::Result<ProcessPart> ReadPart(const fs::path& dir, const scenario::Formatio
       f.isc_latency_p50_us = num("latency_p50_us");
       f.isc_latency_p99_us = num("latency_p99_us");
       f.isc_latency_max_us = num("latency_max_us");
+    }
+    if (const YAML::Node c = r.Get(rt, "clock"); r.error().empty() && !c.IsNull()) {
+      f.host_clock = true;
+      f.host_timebase = r.Str(c, "timebase");
+      const YAML::Node ntp = r.Get(c, "ntp");
+      f.ntp_read = r.Bool(ntp, "read");
+      f.ntp_synchronised = r.Bool(ntp, "synchronised");
+      f.ntp_frequency_ppm = r.Num(ntp, "frequency_ppm");
+      f.ntp_estimated_error_us = r.Num(ntp, "estimated_error_us");
+      f.ntp_compensation_ppm = r.Num(c, "compensation_ppm");
     }
   }
   const YAML::Node starts = r.Get(sc, "manoeuvre_starts");

@@ -182,12 +182,20 @@ std::string RealtimeJson(const RealtimeFigures& r) {
                                       r.isc_received, opt(r.isc_latency_p50_us), opt(r.isc_latency_p99_us),
                                       opt(r.isc_latency_max_us))
                                 : std::string("null");
+  const std::string clock =
+      r.host_clock
+          ? fmt::format(
+                "{{\"source\": \"host\", \"timebase\": {}, \"ntp\": {{\"read\": {}, \"synchronised\": {}, "
+                "\"frequency_ppm\": {}, \"estimated_error_us\": {}}}, \"compensation_ppm\": {}}}",
+                telemetry::JsonString(r.host_timebase), r.ntp_read, r.ntp_synchronised,
+                JsonNumber(r.ntp_frequency_ppm), JsonNumber(r.ntp_estimated_error_us),
+                JsonNumber(r.ntp_compensation_ppm))
+          : std::string("null");
   return fmt::format(
       "{{\"wakes\": {}, \"lateness_p50_us\": {}, \"lateness_p99_us\": {}, \"lateness_max_us\": {}, \"pps\": "
-      "{}, "
-      "\"isc\": {}}}",
+      "{}, \"isc\": {}, \"clock\": {}}}",
       r.wakes, JsonNumber(r.lateness_p50_us), JsonNumber(r.lateness_p99_us), JsonNumber(r.lateness_max_us),
-      pps, isc);
+      pps, isc, clock);
 }
 
 std::string SummaryJson(const RunSummary& s) {

@@ -95,6 +95,12 @@ struct RealtimeFigures {
   // transport latency (arrival against sending, true time on this host's clock; -1: none).
   std::int64_t isc_received = 0;
   double isc_latency_p50_us = -1, isc_latency_p99_us = -1, isc_latency_max_us = -1;
+  // An SCLK on its host's clock (`clock.source: host`): the timebase, the host's NTP state as read
+  // at the start (never set) and the frequency error removed (ppm; 0: uncompensated).
+  bool host_clock = false;
+  std::string host_timebase;
+  bool ntp_read = false, ntp_synchronised = false;
+  double ntp_frequency_ppm = 0, ntp_estimated_error_us = 0, ntp_compensation_ppm = 0;
 };
 
 struct SpacecraftSummary {

@@ -107,6 +107,13 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
   const SimTime duration = SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
+  for (const auto& s : spec.spacecraft)
+    if (s.clock.host.on && spec.timing.mode == scenario::TimingSpec::Mode::kLockstep)
+      return core::Error{
+          fmt::format("spacecraft '{}': a clock with source: host runs only in real time (--mode "
+                      "realtime); lockstep's time is virtual",
+                      s.name),
+          fmt::format("spacecraft[{}].clock.source", s.id), spec.file};
   std::unique_ptr<Simulation> sim(new Simulation());
   sim->spec_ = spec;
   const int n = static_cast<int>(spec.spacecraft.size());
@@ -135,6 +142,16 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
       auto sc = scenario::MakeSpacecraft(spec, s);
       if (!sc.ok()) return sc.error();
       (*sc)->set_external_pps(o.external_pps);
+      if (const sclk::HostTimeline* h = (*sc)->host_timeline()) {
+        const auto& hp = h->host().params();
+        std::fprintf(stderr, "spacecraft '%s': SCLK on the host's CLOCK_%s%s, %+g ppm dialled in; %s\n",
+                     s.name.c_str(),
+                     hp.timebase == sclk::HostTimebase::kMonotonic  ? "MONOTONIC"
+                     : hp.timebase == sclk::HostTimebase::kRealtime ? "REALTIME"
+                                                                    : "MONOTONIC_RAW",
+                     hp.ntp_compensation ? " with NTP's frequency error removed" : "", hp.drift_ppm,
+                     h->host().ntp().Describe().c_str());
+      }
       auto added = f.Add(std::move(*sc));
       if (!added.ok()) return added.error();
     } else {
@@ -536,6 +553,16 @@ ProcessPart Simulation::Collect() const {
         rt.lateness_p50_us = l.p50_us;
         rt.lateness_p99_us = l.p99_us;
         rt.lateness_max_us = l.max_us;
+      }
+      if (const sclk::HostTimeline* h = sc.host_timeline()) {
+        rt.host_clock = true;
+        rt.host_timebase = sclk::HostTimebaseName(h->host().params().timebase);
+        const sclk::NtpState& ntp = h->host().ntp();
+        rt.ntp_read = ntp.read;
+        rt.ntp_synchronised = ntp.synchronised;
+        rt.ntp_frequency_ppm = ntp.frequency_ppm;
+        rt.ntp_estimated_error_us = ntp.estimated_error_us;
+        rt.ntp_compensation_ppm = h->host().compensation_ppm();
       }
       if (has_pps_) {
         rt.pps = true;

@@ -138,6 +138,11 @@ class Writer {
     Number("drift_ppm", s.clock.drift_ppm);
     Number("jitter_us", s.clock.jitter_us);
     Number("max_drift_ppm", s.clock.max_drift_ppm);
+    if (s.clock.host.on) {
+      Plain("source", "host");
+      Plain("timebase", sclk::HostTimebaseName(s.clock.host.timebase));
+      Bool("ntp_compensation", s.clock.host.ntp_compensation);
+    }
     Key("steps");
     out << YAML::BeginSeq;
     for (const auto& st : s.clock.steps) {

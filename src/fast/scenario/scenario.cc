@@ -150,6 +150,8 @@ const std::vector<std::string> kModes = {"lockstep", "realtime"};
 const std::vector<std::string> kTimings = {"global", "local"};
 const std::vector<std::string> kArchs = {"native", "ppc"};
 const std::vector<std::string> kHosts = {"thread", "process"};
+const std::vector<std::string> kClockSources = {"synthetic", "host"};
+const std::vector<std::string> kTimebases = {"monotonic", "realtime", "monotonic_raw"};
 const std::vector<std::string> kMethods = {"euler", "rk4", "cvode"};
 const std::vector<std::string> kCvodeMethods = {"adams", "bdf"};
 const std::vector<std::string> kManoeuvres = {"rotate", "reconfigure"};
@@ -309,6 +311,19 @@ struct Loader {
       }
       s.Read("delta_ms", st.delta_ms);
       clock.steps.push_back(st);
+    }
+    if (auto src = c.Get("source").Enum(kClockSources)) clock.host.on = *src == 1;
+    if (auto tb = c.Get("timebase").Enum(kTimebases))
+      clock.host.timebase = static_cast<sclk::HostTimebase>(*tb);
+    c.Read("ntp_compensation", clock.host.ntp_compensation);
+    if (!clock.host.on) {
+      for (const char* k : {"timebase", "ntp_compensation"})
+        if (c.Get(k).present()) c.ErrorAt(k, "applies only to a clock with source: host");
+    } else if (clock.host.ntp_compensation && clock.host.timebase != sclk::HostTimebase::kMonotonicRaw) {
+      c.ErrorAt(
+          "ntp_compensation",
+          "needs timebase: monotonic_raw (the kernel already slews CLOCK_MONOTONIC and CLOCK_REALTIME by "
+          "NTP's frequency correction)");
     }
     if (!doc.ok()) return;
     auto made = sclk::Sclk::Create(clock.ToSclkParams(), devices::StreamKey{});

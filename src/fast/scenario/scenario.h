@@ -16,6 +16,7 @@
 #include "fast/dynamics/model.h"
 #include "fast/scenario/reader.h"
 #include "fast/scenario/vehicle.h"
+#include "fast/sclk/host_clock.h"
 #include "fast/sclk/sclk.h"
 
 namespace fast::scenario {
@@ -73,6 +74,10 @@ struct ClockSpec {
   double jitter_us = 0;        // rms timing error of each tick
   double max_drift_ppm = 1e4;  // the largest |drift_ppm| accepted (sclk::SclkParams::max_drift_ppm)
   std::vector<ClockStepSpec> steps;
+  // `source: synthetic | host` (the oscillator of sclk.h, or the host's clock in real time with the
+  // above on top: sclk::HostTimeline), `timebase: monotonic | realtime | monotonic_raw`,
+  // `ntp_compensation` (raw timebase: remove the host's NTP-measured frequency error).
+  sclk::HostSource host;
   sclk::SclkParams ToSclkParams() const;
   bool operator==(const ClockSpec&) const = default;
 };

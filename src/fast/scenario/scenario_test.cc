@@ -774,6 +774,57 @@ TEST(ErrorsAsData, ClockJitterIsAtItsKey) {
   EXPECT_EQ(r.error().message, Text(d));
 }
 
+TEST(Scenario, AClockOnItsHostIsReadWrittenAndReadBack) {
+  auto s = ParseScenario(
+      "name: x\nduration_s: 10\ntiming: {timing: local}\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml, clock: {drift_ppm: 50, source: host, timebase: monotonic_raw, "
+      "ntp_compensation: true}}\n"
+      "  - {name: b, vehicle: probe.yaml}\n",
+      kS);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  const sclk::HostSource& h = s->spacecraft[0].clock.host;
+  EXPECT_TRUE(h.on);
+  EXPECT_EQ(h.timebase, sclk::HostTimebase::kMonotonicRaw);
+  EXPECT_TRUE(h.ntp_compensation);
+  EXPECT_FALSE(s->spacecraft[1].clock.host.on);
+  const std::string text = WriteResolved(*s);
+  EXPECT_NE(text.find("      source: host\n      timebase: monotonic_raw\n      ntp_compensation: true\n"),
+            std::string::npos)
+      << text;
+  auto back = ParseScenario(text, "/tmp/elsewhere/scenario.resolved.yaml");
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_TRUE(*back == *s);
+  // A synthetic clock writes none of the host keys (resolved files of existing scenarios unchanged).
+  EXPECT_EQ(text.find("source:"), text.rfind("source:"));
+}
+
+TEST(ErrorsAsData, HostClockKeysAreCheckedAtTheirKeys) {
+  auto r = ParseScenario(
+      "name: x\nduration_s: 10\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml, clock: {timebase: realtime}}\n",
+      kS);
+  core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "spacecraft[0].clock.timebase");
+  EXPECT_EQ(d.message, "applies only to a clock with source: host");
+  r = ParseScenario(
+      "name: x\nduration_s: 10\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml, clock: {source: host, ntp_compensation: true}}\n",
+      kS);
+  d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "spacecraft[0].clock.ntp_compensation");
+  EXPECT_EQ(d.line, 4);
+  EXPECT_EQ(
+      d.message,
+      "needs timebase: monotonic_raw (the kernel already slews CLOCK_MONOTONIC and CLOCK_REALTIME by NTP's "
+      "frequency correction)");
+  r = ParseScenario(
+      "name: x\nduration_s: 10\nspacecraft:\n"
+      "  - {name: a, vehicle: probe.yaml, clock: {source: atomic}}\n",
+      kS);
+  d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "spacecraft[0].clock.source");
+}
+
 // A clock step before time 0 and the tick are refused by the scenario's own reading (at_s >= 0) or
 // set by no key, so no file reaches Sclk::Create with them: their mapping is checked directly.
 TEST(ErrorsAsData, ClockKeysMapOntoTheClockMapping) {

@@ -15,6 +15,7 @@ spacecraft::SpacecraftOptions SpacecraftOptionsFor(const FormationSpec& spec, co
   o.seed = spec.seed;
   o.timing = ToSpacecraftTiming(spec.timing.timing);
   o.clock = s.clock.ToSclkParams();
+  o.host_clock = s.clock.host;
   o.pps = spec.timing.pps;
   o.pps_period = core::SimTime::FromSeconds(spec.timing.pps_period_s);
   o.pps_max_rate_error = spec.timing.pps_max_rate_error;

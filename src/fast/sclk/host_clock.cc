@@ -58,6 +58,8 @@ core::Result<HostClock> HostClock::Create(const HostClockParams& p, const NtpSta
   HostClock c;
   c.p_ = p;
   const double comp = p.ntp_compensation && ntp.read && ntp.synchronised ? ntp.frequency_ppm : 0.0;
+  c.ntp_ = ntp;
+  c.compensation_ppm_ = comp;
   c.rate_ = (1 + p.drift_ppm * 1e-6) * (1 + comp * 1e-6);
   return c;
 }
@@ -73,6 +75,36 @@ std::int64_t HostClock::HostNs() const {
   timespec ts{};
   clock_gettime(id, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+std::int64_t HostTimeline::HostMinusMonotonic() const {
+  if (host_.params().timebase == HostTimebase::kMonotonic) return 0;
+  timespec a{}, b{};
+  clock_gettime(CLOCK_MONOTONIC, &a);
+  const std::int64_t h = host_.HostNs();
+  clock_gettime(CLOCK_MONOTONIC, &b);
+  const std::int64_t m1 = static_cast<std::int64_t>(a.tv_sec) * 1'000'000'000 + a.tv_nsec;
+  const std::int64_t m2 = static_cast<std::int64_t>(b.tv_sec) * 1'000'000'000 + b.tv_nsec;
+  return h - (m1 + (m2 - m1) / 2);
+}
+
+void HostTimeline::Anchor(std::int64_t mono_origin_ns) {
+  mono_origin_ = mono_origin_ns;
+  host_.StartAt(mono_origin_ns + HostMinusMonotonic());
+  anchored_ = true;
+}
+
+SimTime HostTimeline::TickTime(std::int64_t n) const {
+  if (n == 0) return SimTime{};
+  FAST_CHECK(anchored_, "HostTimeline::TickTime before Anchor");
+  const double elapsed = static_cast<double>((sclk_.tick() * n).ns) / host_.rate();
+  const std::int64_t h = host_.origin_ns() + static_cast<std::int64_t>(std::llround(elapsed));
+  return SimTime{h - HostMinusMonotonic() - mono_origin_} + sclk_.Jitter(n);
+}
+
+SimTime HostTimeline::Fine(SimTime t) const {
+  const std::int64_t h = mono_origin_ + t.ns + HostMinusMonotonic();
+  return host_.At(h) + sclk_.StepsAt(t);
 }
 
 core::SimTime HostClock::At(std::int64_t host_ns) const {

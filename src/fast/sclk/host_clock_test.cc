@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <thread>
+#include <vector>
 
 namespace fast::sclk {
 namespace {
@@ -76,6 +77,73 @@ TEST(HostClock, NtpStateIsReadAndDescribedAndCompensationNeedsTheRawClock) {
   EXPECT_DOUBLE_EQ(c->rate(), 1 - 12.5e-6);
   synced.synchronised = false;
   EXPECT_DOUBLE_EQ(HostClock::Create(p, synced)->rate(), 1.0);
+}
+
+// An Sclk and a host clock with the same dialled-in offset and drift, as a spacecraft builds them.
+struct OnHost {
+  Sclk sclk;
+  HostTimeline timeline;
+};
+OnHost MakeOnHost(HostTimebase timebase, double drift_ppm, std::vector<ClockStep> steps = {}) {
+  SclkParams sp;
+  sp.offset = core::SimTime::Milliseconds(7);
+  sp.drift_ppm = drift_ppm;
+  sp.steps = std::move(steps);
+  auto sclk = Sclk::Create(sp, devices::StreamKey{1, 2, 0});
+  FAST_CHECK(sclk.ok(), "test clock");
+  HostClockParams hp;
+  hp.timebase = timebase;
+  hp.offset = sp.offset;
+  hp.drift_ppm = drift_ppm;
+  auto host = HostClock::Create(hp, ReadNtp());
+  FAST_CHECK(host.ok(), "test host clock");
+  return OnHost{*sclk, HostTimeline(*host, *sclk)};
+}
+
+TEST(HostTimeline, OnTheMonotonicClockTickNFallsAtNTicksOverTheRateExactly) {
+  OnHost c = MakeOnHost(HostTimebase::kMonotonic, 50);
+  EXPECT_EQ(c.timeline.TickTime(0).ns, 0);
+  c.timeline.Anchor(Monotonic());
+  for (std::int64_t n : {1LL, 1000LL, 3600000LL, 86400000LL}) {
+    const double want = static_cast<double>(n) * 1e6 / (1 + 50e-6);
+    EXPECT_NEAR(static_cast<double>(c.timeline.TickTime(n).ns), want, 1.0) << n;
+    // The synthetic oscillator with the same drift ticks at the same true times (real time's true
+    // time is CLOCK_MONOTONIC less the origin).
+    EXPECT_LE(std::abs(c.timeline.TickTime(n).ns - c.sclk.NominalTickTime(n).ns), 1) << n;
+    // A latch at the tick reads the tick's register to the nanosecond.
+    EXPECT_LE(std::abs(c.timeline.Fine(c.timeline.TickTime(n)).ns - c.sclk.Register(n).ns), 1) << n;
+  }
+}
+
+TEST(HostTimeline, OnTheRealtimeClockTicksAndLatchesFollowThatClock) {
+  OnHost c =
+      MakeOnHost(HostTimebase::kRealtime, -20, {{core::SimTime::Seconds(2), core::SimTime::Milliseconds(3)}});
+  const std::int64_t origin = Monotonic();
+  c.timeline.Anchor(origin);
+  // The register's host reading at true time 0 is CLOCK_REALTIME at the origin: H0 - origin is
+  // CLOCK_REALTIME - CLOCK_MONOTONIC, read between two monotonic reads.
+  timespec rt{};
+  const std::int64_t m1 = Monotonic();
+  clock_gettime(CLOCK_REALTIME, &rt);
+  const std::int64_t m2 = Monotonic();
+  const std::int64_t realtime_minus_mono =
+      static_cast<std::int64_t>(rt.tv_sec) * 1'000'000'000 + rt.tv_nsec - (m1 + m2) / 2;
+  EXPECT_NEAR(static_cast<double>(c.timeline.host().origin_ns() - origin - realtime_minus_mono), 0.0,
+              static_cast<double>(m2 - m1) + 20000.0);
+  for (std::int64_t n : {1LL, 1000LL, 3600000LL}) {
+    const double want = static_cast<double>(n) * 1e6 / (1 - 20e-6);
+    // Unless the host clock is stepped meanwhile, within the reads' bracket (tens of us at most).
+    EXPECT_NEAR(static_cast<double>(c.timeline.TickTime(n).ns), want, 20000.0) << n;
+    // Round trip: a latch at tick n's time reads the register of tick n (the steps included).
+    EXPECT_NEAR(static_cast<double>(c.timeline.Fine(c.timeline.TickTime(n)).ns),
+                static_cast<double>(c.sclk.Register(n).ns), 20000.0)
+        << n;
+  }
+  // The dialled-in step is on top of the host's reading.
+  EXPECT_NEAR(
+      static_cast<double>(
+          (c.timeline.Fine(core::SimTime::Seconds(3)) - c.timeline.Fine(core::SimTime::Seconds(1))).ns),
+      2e9 * (1 - 20e-6) + 3e6, 40000.0);
 }
 
 }  // namespace

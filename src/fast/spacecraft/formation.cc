@@ -121,6 +121,11 @@ core::Status Formation::Advance(int k, SimTime end) {
 core::Status Formation::RunLockstep(SimTime until) {
   if (!started_) return core::Error{"formation: RunLockstep before Start"};
   if (finished_) return core::Error{"formation: RunLockstep after Finish"};
+  for (int i : local_)
+    if (sc_[static_cast<std::size_t>(i)]->host_timeline() != nullptr)
+      return core::Error{fmt::format("spacecraft '{}': a clock on its host runs only in real time",
+                                     names_[static_cast<std::size_t>(i)]),
+                         "clock.source"};
   while (now_ < until) {
     const SimTime end = std::min(until, now_ + window_);
     // Every local spacecraft through the window, in any order on any thread: each touches only its
@@ -221,6 +226,7 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report,
   const std::int64_t wall0 = origin - now_.ns;
   const SimTime begin = now_;
   wall_origin_ns_ = wall0;
+  for (int i : local_) sc_[static_cast<std::size_t>(i)]->SetWallOrigin(wall0);
   const bool split = exchange_.split();
   if (split) {
     auto s = exchange_.StartRealtime(

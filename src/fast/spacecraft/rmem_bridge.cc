@@ -341,7 +341,7 @@ void RmemBridge::Report(std::string s) {
 void RmemBridge::OnDeliver(TickContext& ctx) {
   const Message& m = ctx.sc.delivering();
   // The receive time stamp: this spacecraft's clock at the arrival (sub-tick, from the oscillator).
-  const std::int64_t rx = ctx.sc.clock().Fine(m.deliver_true).ns;
+  const std::int64_t rx = ctx.sc.SclkFine(m.deliver_true).ns;
   if (mem_.PushToFsw({.from = m.from,
                       .to = m.to,
                       .sclk_ns = m.sent_sclk.ns,

@@ -39,8 +39,30 @@ core::Result<std::unique_ptr<Spacecraft>> Spacecraft::Create(const dynamics::Mod
   if (!clock.ok()) return core::Error{fmt::format("{}: {}", who, clock.error().message)};
   auto integrator = integrate::MakeIntegrator(o.integrator);
   if (!integrator.ok()) return core::Error{fmt::format("{}: {}", who, integrator.error().message)};
+  std::optional<sclk::HostClock> host;
+  if (o.host_clock.on) {
+    if (o.timing != Timing::kLocal)
+      return core::Error{fmt::format("{}: a clock on its host needs local timing (under global timing every "
+                                     "spacecraft ticks on the one time signal)",
+                                     who),
+                         "clock.source"};
+    sclk::HostClockParams hp;
+    hp.timebase = o.host_clock.timebase;
+    hp.offset = o.clock.offset;
+    hp.drift_ppm = o.clock.drift_ppm;
+    hp.ntp_compensation = o.host_clock.ntp_compensation;
+    auto h = sclk::HostClock::Create(hp, sclk::ReadNtp());
+    if (!h.ok()) {
+      core::Error e = h.error();
+      e.message = fmt::format("{}: clock.{}", who, e.message);
+      e.key = "clock." + e.key;
+      return e;
+    }
+    host = std::move(*h);
+  }
   std::unique_ptr<Spacecraft> sc(new Spacecraft(model, std::move(o)));
   sc->clock_ = std::move(*clock);
+  if (host) sc->host_.emplace(std::move(*host), sc->clock_);
   sc->integrator_ = std::move(*integrator);
   sc->pps_ = sclk::PpsDiscipline(sc->o_.pps_period, sc->o_.pps_max_rate_error);
   return sc;
@@ -87,7 +109,8 @@ core::Status Spacecraft::Start() {
 }
 
 SimTime Spacecraft::TrueTimeOf(std::int64_t n) const {
-  return o_.timing == Timing::kGlobal ? core::kTick * n : clock_.TickTime(n);
+  if (o_.timing == Timing::kGlobal) return core::kTick * n;
+  return host_ ? host_->TickTime(n) : clock_.TickTime(n);
 }
 
 SimTime Spacecraft::IntegratorTarget(std::int64_t n) const {
@@ -107,7 +130,7 @@ core::Status Spacecraft::Tick(std::int64_t wall_ns) {
     if (has_arrived_.load(std::memory_order_acquire)) LatchArrived(now);
   } else if (o_.timing == Timing::kLocal && o_.pps) {
     while (o_.pps_period * next_pulse_ <= now) {
-      pps_.OnPulse(next_pulse_, clock_.Fine(o_.pps_period * next_pulse_));
+      pps_.OnPulse(next_pulse_, SclkFine(o_.pps_period * next_pulse_));
       ++next_pulse_;
     }
   }
@@ -231,7 +254,7 @@ void Spacecraft::LatchArrived(SimTime now) {
       continue;
     }
     if (a.m < next_pulse_) continue;
-    const SimTime latched = clock_.Fine(a.at);
+    const SimTime latched = SclkFine(a.at);
     pps_errors_.push_back((pps_.IntegratorTime(latched) - o_.pps_period * a.m).ns);
     pps_.OnPulse(a.m, latched);
     next_pulse_ = a.m + 1;

@@ -32,6 +32,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,7 @@
 #include "fast/devices/device.h"
 #include "fast/integrate/integrator.h"
 #include "fast/integrate/multibody_system.h"
+#include "fast/sclk/host_clock.h"
 #include "fast/sclk/sclk.h"
 
 namespace fast::spacecraft {
@@ -69,6 +71,8 @@ struct SpacecraftOptions {
   std::uint64_t seed = 0;  // run seed (devices' streams and the clock's jitter)
   Timing timing = Timing::kGlobal;
   sclk::SclkParams clock;
+  // The SCLK on the host's clock (real time, local timing only): sclk::HostTimeline.
+  sclk::HostSource host_clock;
   bool pps = true;                           // local timing: discipline integrator time
   SimTime pps_period = SimTime::Seconds(1);  // true time between pulses
   // A pulse interval whose SCLK advance differs from the period by more than this fraction is a
@@ -118,6 +122,15 @@ class Spacecraft {
   const integrate::MultibodySystem& system() const { return sys_; }
   devices::DeviceSet& devices() { return devices_; }
   const sclk::Sclk& clock() const { return clock_; }
+  // The clock's fine count at true time t (a latch): the Sclk's, or the host clock's.
+  SimTime SclkFine(SimTime t) const { return host_ ? host_->Fine(t) : clock_.Fine(t); }
+  // The host timeline of an SCLK on its host (null for a synthetic clock).
+  const sclk::HostTimeline* host_timeline() const { return host_ ? &*host_ : nullptr; }
+  // Real time: CLOCK_MONOTONIC ns of true time 0, before the first tick (an SCLK on its host is
+  // anchored there; a synthetic clock ignores it).
+  void SetWallOrigin(std::int64_t mono_ns) {
+    if (host_) host_->Anchor(mono_ns);
+  }
   const sclk::PpsDiscipline& pps() const { return pps_; }
 
   // Adds a device; actuators with continuous states are attached to the system (before Start).
@@ -191,6 +204,7 @@ class Spacecraft {
   std::unique_ptr<integrate::Integrator> integrator_;
   devices::DeviceSet devices_;
   sclk::Sclk clock_;
+  std::optional<sclk::HostTimeline> host_;
   sclk::PpsDiscipline pps_;
   std::array<std::vector<std::function<void(TickContext&)>>, 5> callbacks_;
   bool started_ = false;
