@@ -1,4 +1,4 @@
-fast_layer(devices SOURCES random.cc faults.cc device.cc allan.cc inertial.cc actuators.cc star_tracker.cc
+fast_layer(devices SOURCES random.cc faults.cc device_state.cc device.cc allan.cc inertial.cc actuators.cc star_tracker.cc
            relative.cc telemetry.cc
            DEPS FAST::integrate fmt::fmt)
 fast_test(devices_test SOURCES random_test.cc inertial_test.cc actuators_test.cc faults_test.cc checkpoint_test.cc

@@ -61,11 +61,11 @@ Vec3 ReactionWheel::MomentumInertial(const integrate::MultibodySystem& sys) cons
 }
 
 double ReactionWheel::NetTorque(double omega) const {
-  double tau = motor_failed_ ? 0.0 : std::clamp(applied_, -p_.max_torque_N_m, p_.max_torque_N_m);
+  double tau = s_.motor_failed ? 0.0 : std::clamp(s_.applied, -p_.max_torque_N_m, p_.max_torque_N_m);
   if (std::abs(omega) >= p_.max_speed_rad_s && tau * omega > 0) tau = 0;
   const double friction =
-      friction_factor_ * (p_.viscous_friction_N_m_s * omega +
-                          p_.coulomb_friction_N_m * std::tanh(omega / p_.coulomb_smoothing_rad_s));
+      s_.friction_factor * (p_.viscous_friction_N_m_s * omega +
+                            p_.coulomb_friction_N_m * std::tanh(omega / p_.coulomb_smoothing_rad_s));
   return tau - friction;
 }
 
@@ -88,48 +88,41 @@ void ReactionWheel::Derivatives(const integrate::ModelContext& ctx, std::span<do
 }
 
 core::Status ReactionWheel::ScheduleFault(const Fault& f) {
-  return faults_.Add("reaction wheel", name(), f, {FaultKind::kWheelFailed, FaultKind::kWheelFriction});
+  return AddFault("reaction wheel", f, {FaultKind::kWheelFailed, FaultKind::kWheelFriction});
 }
 
 bool ReactionWheel::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   FAST_CHECK(offset_ >= 0, "reaction wheel used before Attach");
-  sample_.tick = tick;
-  sample_.time = core::kTick * tick;
-  sample_.speed_rad_s = Speed(sys);
-  sample_.momentum_N_m_s = sys.model_states(offset_, 1)[0];
-  sample_.torque_command_N_m = command_;
+  s_.sample.tick = tick;
+  s_.sample.time = core::kTick * tick;
+  s_.sample.speed_rad_s = Speed(sys);
+  s_.sample.momentum_N_m_s = sys.model_states(offset_, 1)[0];
+  s_.sample.torque_command_N_m = s_.command;
   return true;
 }
 
 bool ReactionWheel::PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) {
   (void)sys;
-  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
-  const bool changed =
-      applied_ != command_ || motor_failed_ != fx.wheel_failed || friction_factor_ != fx.friction_factor;
-  applied_ = command_;
-  motor_failed_ = fx.wheel_failed;
-  friction_factor_ = fx.friction_factor;
+  const FaultEffects fx = EvaluateFaults(core::kTick * tick);
+  const bool changed = s_.applied != s_.command || s_.motor_failed != fx.wheel_failed ||
+                       s_.friction_factor != fx.friction_factor;
+  s_.applied = s_.command;
+  s_.motor_failed = fx.wheel_failed;
+  s_.friction_factor = fx.friction_factor;
   return changed;
 }
 
-static_assert(sizeof(ReactionWheelSample) == 5 * 8 && sizeof(ThrusterSample) == 4 * 8,
-              "samples go to checkpoints as their bytes: no padding");
-
-void ReactionWheel::SaveState(core::StateWriter& w) const {
-  w.Put(command_);
-  w.Put(applied_);
-  w.Put<std::uint8_t>(motor_failed_ ? 1 : 0);
-  w.Put(friction_factor_);
-  w.Put(sample_);
+namespace {
+// The actuators' states are those of a wheel or valve on a system: refused before Attach.
+core::Status RequireAttached(int offset, const std::string& who) {
+  if (offset < 0) return core::Error{who + ": loaded before Attach"};
+  return {};
 }
+}  // namespace
 
-void ReactionWheel::LoadState(core::StateReader& r) {
-  if (offset_ < 0) return r.Fail(who() + ": loaded before Attach");
-  r.Get(command_);
-  r.Get(applied_);
-  motor_failed_ = r.Get<std::uint8_t>() != 0;
-  r.Get(friction_factor_);
-  r.Get(sample_);
+core::Status ReactionWheel::CheckKindState(const DeviceKindState& s) const {
+  (void)s;
+  return RequireAttached(offset_, who());
 }
 
 // ---- Thruster ----
@@ -167,20 +160,20 @@ void Thruster::Attach(integrate::MultibodySystem& sys) {
 bool Thruster::CommandPulse(std::int64_t tick, double width_s) {
   if (!(width_s > 0) || p_.thrust_N * width_s < p_.minimum_impulse_bit_N_s) return false;
   const std::int64_t now = (core::kTick * tick).ns;
-  if (!(open_ns_ <= now && now < close_ns_)) open_ns_ = now;  // closed: opens now
-  close_ns_ = now + core::SimTime::FromSeconds(width_s).ns;
+  if (!(s_.open_ns <= now && now < s_.close_ns)) s_.open_ns = now;  // closed: opens now
+  s_.close_ns = now + core::SimTime::FromSeconds(width_s).ns;
   return true;
 }
 
 void Thruster::CommandOn(std::int64_t tick) {
   const std::int64_t now = (core::kTick * tick).ns;
-  if (!(open_ns_ <= now && now < close_ns_)) open_ns_ = now;
-  close_ns_ = kNever;
+  if (!(s_.open_ns <= now && now < s_.close_ns)) s_.open_ns = now;
+  s_.close_ns = kNever;
 }
 
 void Thruster::CommandOff(std::int64_t tick) {
   const std::int64_t now = (core::kTick * tick).ns;
-  if (open_ns_ <= now && now < close_ns_) close_ns_ = now;
+  if (s_.open_ns <= now && now < s_.close_ns) s_.close_ns = now;
 }
 
 double Thruster::Propellant(const integrate::MultibodySystem& sys) const {
@@ -190,10 +183,10 @@ double Thruster::Propellant(const integrate::MultibodySystem& sys) const {
 
 bool Thruster::PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) {
   const std::int64_t t0 = (core::kTick * tick).ns, t1 = t0 + core::kTick.ns;
-  const std::int64_t a = std::max(t0, open_ns_ + open_delay_ns_);
-  const std::int64_t b = std::min(t1, close_ns_ >= kNever ? kNever : close_ns_ + close_delay_ns_);
+  const std::int64_t a = std::max(t0, s_.open_ns + open_delay_ns_);
+  const std::int64_t b = std::min(t1, s_.close_ns >= kNever ? kNever : s_.close_ns + close_delay_ns_);
   double duty = b > a ? static_cast<double>(b - a) / static_cast<double>(core::kTick.ns) : 0.0;
-  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
+  const FaultEffects fx = EvaluateFaults(core::kTick * tick);
   if (fx.stuck_on) duty = 1.0;
   if (fx.stuck_off) duty = 0.0;
   duty *= fx.thrust_factor;  // a degraded thruster: thrust and flow scale together
@@ -202,47 +195,37 @@ bool Thruster::PrepareStep(const integrate::MultibodySystem& sys, std::int64_t t
     duty = 0;
   else if (duty * mdot_kg_s_ * dt > m)
     duty = m / (mdot_kg_s_ * dt);  // the tank runs dry within this tick
-  const bool changed = duty != duty_;
-  duty_ = duty;
+  const bool changed = duty != s_.duty;
+  s_.duty = duty;
   return changed;
 }
 
 void Thruster::AddLoads(const integrate::ModelContext& ctx, dynamics::Loads& loads) const {
   (void)ctx;
-  if (duty_ > 0) loads.AddNodeWrench(node_, dynamics::Frame::kNode, duty_ * force_N_, Vec3::Zero());
+  if (s_.duty > 0) loads.AddNodeWrench(node_, dynamics::Frame::kNode, s_.duty * force_N_, Vec3::Zero());
 }
 
 void Thruster::Derivatives(const integrate::ModelContext& ctx, std::span<double> xdot) const {
   (void)ctx;
-  xdot[0] = -duty_ * mdot_kg_s_;
+  xdot[0] = -s_.duty * mdot_kg_s_;
 }
 
 core::Status Thruster::ScheduleFault(const Fault& f) {
-  return faults_.Add("thruster", name(), f,
-                     {FaultKind::kThrusterStuckOn, FaultKind::kThrusterStuckOff, FaultKind::kThrustDegraded});
+  return AddFault("thruster", f,
+                  {FaultKind::kThrusterStuckOn, FaultKind::kThrusterStuckOff, FaultKind::kThrustDegraded});
 }
 
 bool Thruster::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
-  sample_.tick = tick;
-  sample_.time = core::kTick * tick;
-  sample_.duty = duty_;
-  sample_.propellant_kg = Propellant(sys);
+  s_.sample.tick = tick;
+  s_.sample.time = core::kTick * tick;
+  s_.sample.duty = s_.duty;
+  s_.sample.propellant_kg = Propellant(sys);
   return true;
 }
 
-void Thruster::SaveState(core::StateWriter& w) const {
-  w.Put(open_ns_);
-  w.Put(close_ns_);
-  w.Put(duty_);
-  w.Put(sample_);
-}
-
-void Thruster::LoadState(core::StateReader& r) {
-  if (offset_ < 0) return r.Fail(who() + ": loaded before Attach");
-  r.Get(open_ns_);
-  r.Get(close_ns_);
-  r.Get(duty_);
-  r.Get(sample_);
+core::Status Thruster::CheckKindState(const DeviceKindState& s) const {
+  (void)s;
+  return RequireAttached(offset_, who());
 }
 
 }  // namespace fast::devices

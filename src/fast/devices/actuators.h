@@ -30,13 +30,6 @@ struct ReactionWheelParams {
   double coulomb_smoothing_rad_s = 0.01;  // omega_s > 0
   double initial_speed_rad_s = 0;         // relative to a body at rest
 };
-struct ReactionWheelSample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  double speed_rad_s = 0;     // relative to the body
-  double momentum_N_m_s = 0;  // H about the spin axis
-  double torque_command_N_m = 0;
-};
 
 class ReactionWheel final : public Device,
                             public integrate::ContinuousModel,
@@ -48,11 +41,11 @@ class ReactionWheel final : public Device,
   void Attach(integrate::MultibodySystem& sys);
   // Sets the relative speed at the current body rate (after sys.SetState).
   void SetSpeed(integrate::MultibodySystem& sys, double speed_rad_s) const;
-  void SetTorqueCommand(double torque_N_m) { command_ = torque_N_m; }
+  void SetTorqueCommand(double torque_N_m) { s_.command = torque_N_m; }
   // Relative speed and spin momentum (inertial axes) at sys's current state.
   double Speed(const integrate::MultibodySystem& sys) const;
   Vec3 MomentumInertial(const integrate::MultibodySystem& sys) const;
-  const ReactionWheelSample& sample() const { return sample_; }
+  const ReactionWheelSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
@@ -71,19 +64,16 @@ class ReactionWheel final : public Device,
  private:
   ReactionWheel(const ReactionWheelParams& p, int node);
   std::string_view state_code() const override { return "RWHL"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  core::Status CheckKindState(const DeviceKindState& s) const override;
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<ReactionWheelState>(s); }
   // Motor minus friction torque on the wheel at relative speed omega.
   double NetTorque(double omega) const;
   double RelativeSpeed(const integrate::ModelContext& ctx, double H, Vec3* w_N) const;
   ReactionWheelParams p_;
   Vec3 axis_;
-  double command_ = 0;  // written by flight software
-  double applied_ = 0;  // held over the current tick
-  bool motor_failed_ = false;
-  double friction_factor_ = 1.0;
   int offset_ = -1;
-  ReactionWheelSample sample_;
+  ReactionWheelState s_;  // the momentum is the system's
 };
 
 // ---- Thruster ----
@@ -108,12 +98,6 @@ struct ThrusterParams {
   double minimum_impulse_bit_N_s = 0;    // >= 0
   double propellant_kg = 0;              // initial tank mass, >= 0
 };
-struct ThrusterSample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  double duty = 0;           // fraction of the current tick delivering thrust
-  double propellant_kg = 0;  // tank mass
-};
 
 inline constexpr double kStandardGravity = 9.80665;  // m/s^2, for Isp
 
@@ -131,8 +115,8 @@ class Thruster final : public Device,
   double Propellant(const integrate::MultibodySystem& sys) const;
   // Actual force on the body while fully open, node axes, N.
   const Vec3& force_N() const { return force_N_; }
-  double duty() const { return duty_; }
-  const ThrusterSample& sample() const { return sample_; }
+  double duty() const { return s_.duty; }
+  const ThrusterSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
@@ -143,25 +127,23 @@ class Thruster final : public Device,
   std::string name() const override { return config_.name; }
   int num_states() const override { return 1; }
   void InitialState(std::span<double> x) const override { x[0] = p_.propellant_kg; }
-  bool HasLoads() const override { return duty_ > 0; }
+  bool HasLoads() const override { return s_.duty > 0; }
   void AddLoads(const integrate::ModelContext& ctx, dynamics::Loads& loads) const override;
   void Derivatives(const integrate::ModelContext& ctx, std::span<double> xdot) const override;
 
  private:
   Thruster(const ThrusterParams& p, int node);
   std::string_view state_code() const override { return "THRU"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
-  static constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max() / 4;
+  DeviceKindState kind_state() const override { return s_; }
+  core::Status CheckKindState(const DeviceKindState& s) const override;
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<ThrusterState>(s); }
+  static constexpr std::int64_t kNever = kValveNever;
   ThrusterParams p_;
   Vec3 force_N_;
-  double mdot_kg_s_;                // at full thrust
-  std::int64_t open_ns_ = kNever;   // valve commanded open
-  std::int64_t close_ns_ = kNever;  // valve commanded closed
+  double mdot_kg_s_;  // at full thrust
   std::int64_t open_delay_ns_, close_delay_ns_;
-  double duty_ = 0;
   int offset_ = -1;
-  ThrusterSample sample_;
+  ThrusterState s_;  // the tank mass is the system's
 };
 
 }  // namespace fast::devices

@@ -207,7 +207,7 @@ struct World {
                                 rel->sample().tick, om->sample().tick, rw1->sample().tick, j2->sample().tick})
         trace.push_back(static_cast<double>(tick));
       trace.push_back(j1->duty());
-      trace.push_back(gyro->state().gm_bias[2]);
+      trace.push_back(std::get<GyroState>(gyro->state().kind).triad.gm_bias[2]);
       ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());
       ASSERT_TRUE(other.Advance(*other_integ, core::kTick).ok());
     }
@@ -357,6 +357,133 @@ TEST(DeviceCheckpoint, CorruptCheckpointsFailWithTheirMessage) {
     j->Load(r);
     EXPECT_EQ(r.error(), "device 'j1': loaded before Attach");
   }
+}
+
+}  // namespace
+}  // namespace fast::devices
+
+// ---- The same state as plain data: Device::state() / set_state() ----
+
+namespace fast::devices {
+namespace {
+
+// The system of `from` into `to` (its own checkpoint path: the devices' states are what is tested).
+void CopySystems(const World& from, World& to) {
+  StateWriter w;
+  from.sys.Save(w);
+  from.integ->Save(w);
+  from.other.Save(w);
+  from.other_integ->Save(w);
+  StateReader r(w.bytes());
+  to.sys.Load(r);
+  to.integ->Load(r);
+  to.other.Load(r);
+  to.other_integ->Load(r);
+  ASSERT_TRUE(r.ok()) << r.error();
+}
+
+// Every kind (gyro, accelerometer, imu, star tracker, relative sensor, optical metrology, two
+// wheels, two thrusters) copied one device at a time into a freshly built twin: both run on and give
+// the same outputs to the bit, and the twin's checkpoint bytes are the source's.
+TEST(DeviceState, ATwinGivenEachDevicesStateContinuesBitForBit) {
+  World a, b;
+  std::vector<double> before, ta, tb;
+  a.Run(0, kCheckpoint, before);
+  std::vector<std::string> kinds;
+  for (int d = 0; d < a.set.size(); ++d) {
+    const DeviceState s = a.set.at(d).state();
+    kinds.emplace_back(KindName(s.kind));
+    const core::Status st = b.set.at(d).set_state(s);
+    ASSERT_TRUE(st.ok()) << st.message();
+  }
+  EXPECT_EQ(kinds, (std::vector<std::string>{"gyro", "accelerometer", "imu", "star tracker",
+                                             "relative sensor", "optical metrology", "reaction wheel",
+                                             "reaction wheel", "thruster", "thruster"}));
+  CopySystems(a, b);
+  StateWriter wa, wb;
+  a.set.Save(wa);
+  b.set.Save(wb);
+  EXPECT_EQ(wa.bytes(), wb.bytes());
+  a.Run(kCheckpoint, kEnd, ta);
+  b.Run(kCheckpoint, kEnd, tb);
+  ExpectSameBits(ta, tb);
+  EXPECT_EQ(a.accel->fault_log().size(), 4u);
+  EXPECT_EQ(b.imu->accelerometer_fault_log().size(), a.imu->accelerometer_fault_log().size());
+}
+
+// The test above fails when a device's state is not copied: the twin given every state but one
+// differs in its outputs or, where the device's outputs after the copy do not depend on its state
+// (a relative sensor whose fault was active: the twin starts it at the copy), in its fault log.
+TEST(DeviceState, ATwinMissingOneDevicesStateDiverges) {
+  for (int skip = 0; skip < 10; ++skip) {
+    World a, b;
+    std::vector<double> before, ta, tb;
+    a.Run(0, kCheckpoint, before);
+    for (int d = 0; d < a.set.size(); ++d) {
+      if (d != skip) {
+        ASSERT_TRUE(b.set.at(d).set_state(a.set.at(d).state()).ok());
+      }
+    }
+    CopySystems(a, b);
+    a.Run(kCheckpoint, kEnd, ta);
+    b.Run(kCheckpoint, kEnd, tb);
+    ASSERT_EQ(ta.size(), tb.size());
+    StateWriter wa, wb;
+    a.set.Save(wa);
+    b.set.Save(wb);
+    EXPECT_TRUE(std::memcmp(ta.data(), tb.data(), sizeof(double) * ta.size()) != 0 ||
+                wa.bytes() != wb.bytes())
+        << "device " << skip;
+  }
+}
+
+TEST(DeviceState, TheStateIsACopy) {
+  World a;
+  std::vector<double> before;
+  a.Run(0, kCheckpoint, before);
+  DeviceState s = a.gyro->state();
+  const StateWriter saved = [&] {
+    StateWriter w;
+    a.gyro->Save(w);
+    return w;
+  }();
+  std::get<GyroState>(s.kind).triad.gm_bias[0] += 1;
+  std::get<GyroState>(s.kind).sample.tick = 12345;
+  s.faults.log.clear();
+  StateWriter now;
+  a.gyro->Save(now);
+  EXPECT_EQ(now.bytes(), saved.bytes());
+  EXPECT_NE(a.gyro->sample().tick, 12345);
+}
+
+TEST(DeviceState, AStateThatDoesNotFitIsRefusedAndChangesNothing) {
+  World a, fewer(true, false);
+  std::vector<double> before;
+  a.Run(0, kCheckpoint, before);
+  StateWriter w0;
+  a.set.Save(w0);
+  EXPECT_EQ(a.gyro->set_state(a.st->state()).message(),
+            "device 'gyro': refused a state of kind 'star tracker' (its kind is 'gyro')");
+  EXPECT_EQ(a.rw1->set_state(a.j1->state()).message(),
+            "device 'rw1': refused a state of kind 'thruster' (its kind is 'reaction wheel')");
+  EXPECT_EQ(fewer.gyro->set_state(a.gyro->state()).message(),
+            "device 'gyro': 3 fault phases where the device schedules 2");
+  DeviceState bad = a.gyro->state();
+  bad.faults.phase[0] = 7;
+  EXPECT_EQ(a.gyro->set_state(bad).message(), "device 'gyro': fault phase 7 (expected 0, 1 or 2)");
+  DeviceState imu = a.imu->state();
+  std::get<ImuState>(imu.kind).accelerometer_faults.phase.push_back(0);
+  EXPECT_EQ(a.imu->set_state(imu).message(), "device 'imu': 2 fault phases where the device schedules 1");
+  std::vector<DeviceState> all = a.set.state();
+  all.pop_back();
+  EXPECT_EQ(fewer.set.set_state(all).message(), "devices: 9 states where the spacecraft has 10 devices");
+  all = a.set.state();
+  std::swap(all[0], all[1]);
+  EXPECT_EQ(fewer.set.set_state(all).message(),
+            "device 'gyro': refused a state of kind 'accelerometer' (its kind is 'gyro')");
+  StateWriter w1;
+  a.set.Save(w1);
+  EXPECT_EQ(w1.bytes(), w0.bytes());
 }
 
 }  // namespace

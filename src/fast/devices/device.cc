@@ -66,30 +66,66 @@ void RefreshDerivative(integrate::MultibodySystem& sys) {
   sys.NotifyInputsChanged();
 }
 
-void PutVec3(core::StateWriter& w, const Vec3& v) {
-  for (int i = 0; i < 3; ++i) w.Put(v[i]);
-}
-
-Vec3 GetVec3(core::StateReader& r) {
-  Vec3 v;
-  for (int i = 0; i < 3; ++i) v[i] = r.Get<double>();
-  return v;
-}
-
 std::string Device::who() const {
   return fmt::format("device '{}'", config_.name);
 }
 
+core::Status Device::CheckState(const DeviceState& s) const {
+  const DeviceKindState mine = kind_state();
+  if (s.kind.index() != mine.index())
+    return core::Error{fmt::format("{}: refused a state of kind '{}' (its kind is '{}')", who(),
+                                   KindName(s.kind), KindName(mine))};
+  if (auto st = faults_.Check(s.faults, who()); !st.ok()) return st;
+  return CheckKindState(s.kind);
+}
+
+core::Status Device::set_state(const DeviceState& s) {
+  if (auto st = CheckState(s); !st.ok()) return st;
+  fault_state_ = s.faults;  // copy-assigned: the log keeps its reserved capacity
+  TakeKindState(s.kind);
+  return {};
+}
+
 void Device::Save(core::StateWriter& w) const {
   w.Tag(state_code(), config_.name);
-  faults_.Save(w);
-  SaveState(w);
+  const DeviceState s = state();
+  SaveFaultState(w, s.faults);
+  SaveKindState(w, s.kind);
 }
 
 void Device::Load(core::StateReader& r) {
   if (!r.Expect(state_code(), config_.name)) return;
-  faults_.Load(r, who());
-  LoadState(r);
+  DeviceState s = state();  // the sizes the model fixes (fault phases, values)
+  LoadFaultState(r, s.faults, who());
+  if (!r.ok()) return;
+  LoadKindState(r, s.kind, who());
+  if (!r.ok()) return;
+  if (auto st = set_state(s); !st.ok()) r.Fail(st.message());
+}
+
+std::vector<DeviceState> DeviceSet::state() const {
+  std::vector<DeviceState> s;
+  s.reserve(devices_.size());
+  for (const auto& d : devices_) s.push_back(d->state());
+  return s;
+}
+
+core::Status DeviceSet::CheckState(const std::vector<DeviceState>& s) const {
+  if (s.size() != devices_.size())
+    return core::Error{
+        fmt::format("devices: {} states where the spacecraft has {} devices", s.size(), devices_.size())};
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (auto st = devices_[i]->CheckState(s[i]); !st.ok()) return st;
+  return {};
+}
+
+core::Status DeviceSet::set_state(const std::vector<DeviceState>& s) {
+  if (auto st = CheckState(s); !st.ok()) return st;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const core::Status st = devices_[i]->set_state(s[i]);
+    FAST_CHECK(st.ok(), "a checked device state was refused");
+  }
+  return {};
 }
 
 void DeviceSet::Save(core::StateWriter& w) const {

@@ -1,6 +1,8 @@
 // The device framework (DESIGN.md section 4, paper Section III.B). A device sits on a node of the
 // multibody model, validates its parameters once in a static Create (an Error names the key and
-// why), and is const afterwards except for its state (a copyable struct) and its commands.
+// why), and is const afterwards except for its state and its commands. All of a device's mutable
+// state is one DeviceState (device_state.h), plain data: state() copies it out, set_state() puts
+// it back, and Save/Load write and read it.
 //
 // Scheduling: a device samples on the ticks (1 ms, core::kTick) where tick % divider == phase.
 // One tick of the executive (spacecraft/spacecraft.h) is, in this order:
@@ -21,6 +23,7 @@
 #include "fast/core/archive.h"
 #include "fast/core/error.h"
 #include "fast/core/time.h"
+#include "fast/devices/device_state.h"
 #include "fast/devices/faults.h"
 #include "fast/devices/random.h"
 #include "fast/integrate/multibody_system.h"
@@ -102,7 +105,7 @@ class Device {
   virtual void TelemetryNames(std::vector<std::string>& names) const { (void)names; }
   virtual void Telemetry(double* out) const { (void)out; }
   // When each scheduled fault took effect and ended.
-  const std::vector<FaultEvent>& fault_log() const { return faults_.log(); }
+  const std::vector<FaultEvent>& fault_log() const { return fault_state_.log; }
   // Actuators: fix what is applied over tick [tick, tick + 1). Returns true if that changed, so the
   // system's derivative must be refreshed. Must not allocate or throw.
   virtual bool PrepareStep(const integrate::MultibodySystem& sys, std::int64_t tick) {
@@ -111,32 +114,49 @@ class Device {
     return false;
   }
 
-  // Checkpoints (core/archive.h). Save writes what changes while the device runs: a tag of its kind
-  // code and name, its fault schedule's phases and log, then the derived device's state (commands,
-  // applied values, error processes, the last sample). Load reads that into a device created,
-  // attached and given its faults as the saved one was; it never throws, a mismatch fails the
-  // reader naming the device. Continuous states (a wheel's momentum, a tank) are the system's.
-  virtual void Save(core::StateWriter& w) const;
-  virtual void Load(core::StateReader& r);
+  // The device's mutable state, a copy (device_state.h). Continuous states (a wheel's momentum, a
+  // tank) are the system's.
+  DeviceState state() const { return {fault_state_, kind_state()}; }
+  // Whether `s` fits this device: a state of its kind, with one phase per scheduled fault (and for
+  // the kinds with sizes, its sizes); refusals name the device.
+  core::Status CheckState(const DeviceState& s) const;
+  // Sets the state (CheckState first; a refused state changes nothing). Keeps the capacity the
+  // fault log reserved, so later ticks still allocate nothing.
+  core::Status set_state(const DeviceState& s);
+
+  // Checkpoints (core/archive.h) of state(): a tag of the kind's code and the device's name, the
+  // fault schedule's state, then the kind's state (SaveKindState). Load reads that into a device
+  // created, attached and given its faults as the saved one was; it never throws, a mismatch fails
+  // the reader naming the device, and a failed Load changes nothing.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 
  protected:
   Device(DeviceConfig config, int node) : config_(std::move(config)), node_(node) {}
   // The four-character code of the device's kind in its checkpoint tag.
   virtual std::string_view state_code() const { return "DEVC"; }
-  // The derived device's own state. The defaults write nothing: for a device whose only state is
-  // its fault schedule; every device with more overrides both.
-  virtual void SaveState(core::StateWriter& w) const { (void)w; }
-  virtual void LoadState(core::StateReader& r) { (void)r; }
-  // "device 'name'": how Load's errors name it.
+  // The derived device's own state. The defaults: NoState, for a device whose only state is its
+  // fault schedule; every device with more overrides all three. CheckKindState sees a state of the
+  // alternative kind_state() returns (CheckState checked that).
+  virtual DeviceKindState kind_state() const { return NoState{}; }
+  virtual core::Status CheckKindState(const DeviceKindState& s) const {
+    (void)s;
+    return {};
+  }
+  virtual void TakeKindState(const DeviceKindState& s) { (void)s; }
+  // Schedules a fault on the device's schedule (for ScheduleFault); `kind` names it in refusals.
+  core::Status AddFault(const char* kind, const Fault& f, std::initializer_list<FaultKind> allowed) {
+    return faults_.Add(kind, config_.name, f, allowed, fault_state_);
+  }
+  // The effects of the faults at time t (logs those that start or end). No allocation.
+  FaultEffects EvaluateFaults(core::SimTime t) { return faults_.Evaluate(t, fault_state_); }
+  // "device 'name'": how errors name it.
   std::string who() const;
   DeviceConfig config_;
   int node_;
   FaultSchedule faults_;
+  FaultScheduleState fault_state_;
 };
-
-// A 3-vector in checkpoints (Eigen types are not trivially copyable): three doubles.
-void PutVec3(core::StateWriter& w, const Vec3& v);
-Vec3 GetVec3(core::StateReader& r);
 
 // Refreshes the system's cached derivative after a model's inputs changed outside sys.SetInputs.
 void RefreshDerivative(integrate::MultibodySystem& sys);
@@ -156,6 +176,13 @@ class DeviceSet {
   void PrepareStep(integrate::MultibodySystem& sys, std::int64_t tick);
   int size() const { return static_cast<int>(devices_.size()); }
   Device& at(int i) { return *devices_[i]; }
+  // Every device's state, in order (a copy).
+  std::vector<DeviceState> state() const;
+  // Whether set_state would take `s`: as many states as devices, each one its device takes
+  // (Device::CheckState).
+  core::Status CheckState(const std::vector<DeviceState>& s) const;
+  // Sets every device's state; refuses, changing nothing, what CheckState refuses.
+  core::Status set_state(const std::vector<DeviceState>& s);
   // Every device's state in order (Device::Save); Load refuses another number of devices, and each
   // device its own tag, so a set built differently fails where it first differs.
   void Save(core::StateWriter& w) const;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 
 namespace fast::devices {
 
@@ -32,7 +33,7 @@ const char* FaultKindName(FaultKind k) {
 }
 
 core::Status FaultSchedule::Add(const char* device, const std::string& name, const Fault& f,
-                                std::initializer_list<FaultKind> allowed) {
+                                std::initializer_list<FaultKind> allowed, FaultScheduleState& s) {
   // `key`: the Fault member refused.
   const auto fail = [&](const char* key, const std::string& why) {
     return core::Error{fmt::format("{} '{}': fault {} {}", device, name, FaultKindName(f.kind), why), key};
@@ -49,24 +50,24 @@ core::Status FaultSchedule::Add(const char* device, const std::string& name, con
       !(f.factor >= 0 && std::isfinite(f.factor)))
     return fail("factor", fmt::format("factor must be >= 0 (got {})", f.factor));
   faults_.push_back(f);
-  phase_.push_back(0);
-  log_.reserve(2 * faults_.size());
+  s.phase.push_back(0);
+  s.log.reserve(2 * faults_.size());
   return {};
 }
 
-FaultEffects FaultSchedule::Evaluate(core::SimTime t) {
+FaultEffects FaultSchedule::Evaluate(core::SimTime t, FaultScheduleState& s) const {
   FaultEffects e;
   for (size_t i = 0; i < faults_.size(); ++i) {
     const Fault& f = faults_[i];
-    if (phase_[i] == 0 && t >= f.start) {
-      phase_[i] = 1;
-      log_.push_back({t, f.kind, true});
+    if (s.phase[i] == 0 && t >= f.start) {
+      s.phase[i] = 1;
+      s.log.push_back({t, f.kind, true});
     }
-    if (phase_[i] == 1 && t >= f.end) {
-      phase_[i] = 2;
-      log_.push_back({t, f.kind, false});
+    if (s.phase[i] == 1 && t >= f.end) {
+      s.phase[i] = 2;
+      s.log.push_back({t, f.kind, false});
     }
-    if (phase_[i] != 1) continue;
+    if (s.phase[i] != 1) continue;
     switch (f.kind) {
       case FaultKind::kSensorStuck:
         e.stuck = true;
@@ -101,28 +102,49 @@ FaultEffects FaultSchedule::Evaluate(core::SimTime t) {
   return e;
 }
 
-void FaultSchedule::Save(core::StateWriter& w) const {
+namespace {
+// What is wrong with a schedule state's phases, or its log length given `faults` faults (each
+// fault starts and ends at most once); empty if nothing.
+std::string PhaseError(std::span<const std::uint8_t> phase, std::string_view who) {
+  for (std::uint8_t p : phase)
+    if (p > 2) return fmt::format("{}: fault phase {} (expected 0, 1 or 2)", who, p);
+  return {};
+}
+std::string LogLengthError(std::uint64_t n, std::size_t faults, std::string_view who) {
+  if (n <= 2 * faults) return {};
+  return fmt::format("{}: {} fault log entries where its {} faults give at most {}", who, n, faults,
+                     2 * faults);
+}
+}  // namespace
+
+core::Status FaultSchedule::Check(const FaultScheduleState& s, std::string_view who) const {
+  if (s.phase.size() != faults_.size())
+    return core::Error{fmt::format("{}: {} fault phases where the device schedules {}", who, s.phase.size(),
+                                   faults_.size())};
+  std::string why = PhaseError(s.phase, who);
+  if (why.empty()) why = LogLengthError(s.log.size(), faults_.size(), who);
+  if (!why.empty()) return core::Error{why};
+  return {};
+}
+
+void SaveFaultState(core::StateWriter& w, const FaultScheduleState& s) {
   w.Tag("FLTS", "");
-  w.PutVector(phase_);
-  w.Put<std::uint64_t>(log_.size());
-  for (const FaultEvent& e : log_) {
+  w.PutVector(s.phase);
+  w.Put<std::uint64_t>(s.log.size());
+  for (const FaultEvent& e : s.log) {
     w.Put(e.time.ns);
     w.Put(static_cast<std::uint8_t>(e.kind));
     w.Put<std::uint8_t>(e.started ? 1 : 0);
   }
 }
 
-void FaultSchedule::Load(core::StateReader& r, std::string_view who) {
+void LoadFaultState(core::StateReader& r, FaultScheduleState& s, std::string_view who) {
   if (!r.Expect("FLTS", "")) return;
-  r.GetSpan(std::span<std::uint8_t>(phase_), fmt::format("{}: fault phases", who));
-  for (std::uint8_t p : phase_)
-    if (p > 2) return r.Fail(fmt::format("{}: fault phase {} (expected 0, 1 or 2)", who, p));
-  // Each fault starts and ends at most once.
+  r.GetSpan(std::span<std::uint8_t>(s.phase), fmt::format("{}: fault phases", who));
+  if (std::string why = PhaseError(s.phase, who); !why.empty()) return r.Fail(why);
   const auto n = r.Get<std::uint64_t>();
-  if (n > 2 * faults_.size())
-    return r.Fail(fmt::format("{}: {} fault log entries where its {} faults give at most {}", who, n,
-                              faults_.size(), 2 * faults_.size()));
-  log_.clear();
+  if (std::string why = LogLengthError(n, s.phase.size(), who); !why.empty()) return r.Fail(why);
+  s.log.clear();
   for (std::uint64_t i = 0; i < n && r.ok(); ++i) {
     FaultEvent e;
     e.time.ns = r.Get<std::int64_t>();
@@ -132,7 +154,7 @@ void FaultSchedule::Load(core::StateReader& r, std::string_view who) {
       return r.Fail(fmt::format("{}: fault log entry {} is not a fault event", who, i));
     e.kind = static_cast<FaultKind>(kind);
     e.started = started != 0;
-    log_.push_back(e);
+    s.log.push_back(e);
   }
 }
 

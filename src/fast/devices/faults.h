@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fast/core/archive.h"
@@ -58,29 +59,40 @@ struct FaultEvent {
   bool started;  // false: the fault ended
 };
 
+// The mutable part of a fault schedule: where each fault is and when each took effect and ended
+// (plain data, copied into checkpoints and clones). `log` keeps the capacity FaultSchedule::Add
+// reserved, so evaluating never allocates.
+struct FaultScheduleState {
+  std::vector<std::uint8_t> phase;  // per scheduled fault: 0 pending, 1 active, 2 ended
+  std::vector<FaultEvent> log;
+};
+
+// The scheduled faults (parameters, fixed before the run); their progress is a FaultScheduleState
+// the owner keeps and passes in.
 class FaultSchedule {
  public:
   // Before the run. `device` and `name` name the device in errors; `allowed` lists the kinds that
   // apply to it. A refusal's Error::key is the Fault member at fault: "kind", "start" (a negative
-  // start), "end" (an end not after the start), "value" or "factor".
+  // start), "end" (an end not after the start), "value" or "factor". Grows `s` for the new fault.
   core::Status Add(const char* device, const std::string& name, const Fault& f,
-                   std::initializer_list<FaultKind> allowed);
-  // Effects at time t (non-decreasing between calls); logs faults that start or end. No allocation.
-  FaultEffects Evaluate(core::SimTime t);
-  const std::vector<FaultEvent>& log() const { return log_; }
+                   std::initializer_list<FaultKind> allowed, FaultScheduleState& s);
+  // Effects at time t (non-decreasing between calls); logs faults that start or end in `s`. No
+  // allocation.
+  FaultEffects Evaluate(core::SimTime t, FaultScheduleState& s) const;
+  std::size_t size() const { return faults_.size(); }
   bool empty() const { return faults_.empty(); }
-
-  // Checkpoints: the phase of every scheduled fault and the log (the faults themselves are
-  // parameters, scheduled again on the rebuilt device). Load reads into a schedule given the same
-  // faults; `who` names the device in its errors ("device 'g1'"). No allocation in Load either: the
-  // log keeps the capacity reserved by Add.
-  void Save(core::StateWriter& w) const;
-  void Load(core::StateReader& r, std::string_view who);
+  // Whether `s` fits this schedule (one phase in 0..2 per fault, at most two log entries per fault);
+  // `who` names the device in the refusal ("device 'g1'").
+  core::Status Check(const FaultScheduleState& s, std::string_view who) const;
 
  private:
   std::vector<Fault> faults_;
-  std::vector<std::uint8_t> phase_;  // 0 pending, 1 active, 2 ended
-  std::vector<FaultEvent> log_;
 };
+
+// Checkpoints of a schedule's state: the phases and the log (the faults themselves are parameters,
+// scheduled again on the rebuilt device). Load reads into `s` sized for the same faults (s.phase
+// has one element per fault); `who` names the device in its errors.
+void SaveFaultState(core::StateWriter& w, const FaultScheduleState& s);
+void LoadFaultState(core::StateReader& r, FaultScheduleState& s, std::string_view who);
 
 }  // namespace fast::devices

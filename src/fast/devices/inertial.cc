@@ -59,22 +59,6 @@ Vec3 MeasureTriad(const TriadErrors& e, TriadState& s, const RandomStream& rng, 
   return y;
 }
 
-void SaveTriadState(core::StateWriter& w, const TriadState& s) {
-  PutVec3(w, s.gm_bias);
-  PutVec3(w, s.rw_bias);
-  w.Put<std::uint8_t>(s.started ? 1 : 0);
-}
-
-void LoadTriadState(core::StateReader& r, TriadState& s) {
-  s.gm_bias = GetVec3(r);
-  s.rw_bias = GetVec3(r);
-  s.started = r.Get<std::uint8_t>() != 0;
-}
-
-// The samples go to checkpoints as their bytes: no padding in them.
-static_assert(sizeof(GyroSample) == 5 * 8 && sizeof(AccelerometerSample) == 5 * 8 &&
-              sizeof(ImuSample) == 8 * 8);
-
 // ---- Gyro ----
 
 TriadErrors GyroErrors(const GyroParams& p) {
@@ -114,29 +98,19 @@ constexpr std::initializer_list<FaultKind> kSensorFaults = {FaultKind::kSensorSt
                                                             FaultKind::kNoiseIncrease, FaultKind::kDropout};
 
 core::Status Gyro::ScheduleFault(const Fault& f) {
-  return faults_.Add("gyro", name(), f, kSensorFaults);
+  return AddFault("gyro", f, kSensorFaults);
 }
 
 bool Gyro::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
-  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
+  const FaultEffects fx = EvaluateFaults(core::kTick * tick);
   const Vec3 w_N =
       dynamics::NodeAngularVelocity(sys.model(), sys.workspace(), sys.state(), node_, dynamics::Frame::kNode);
-  const Vec3 y = MeasureTriad(errors_, state_, rng_, tick, rate().period().seconds(), 0, w_N, fx);
+  const Vec3 y = MeasureTriad(errors_, s_.triad, rng_, tick, rate().period().seconds(), 0, w_N, fx);
   if (fx.dropout) return false;  // the error processes run on; only the output is lost
-  sample_.tick = tick;
-  sample_.time = core::kTick * tick;
-  for (int i = 0; i < 3; ++i) sample_.rate_rad_s[i] = y[i];
+  s_.sample.tick = tick;
+  s_.sample.time = core::kTick * tick;
+  for (int i = 0; i < 3; ++i) s_.sample.rate_rad_s[i] = y[i];
   return true;
-}
-
-void Gyro::SaveState(core::StateWriter& w) const {
-  SaveTriadState(w, state_);
-  w.Put(sample_);
-}
-
-void Gyro::LoadState(core::StateReader& r) {
-  LoadTriadState(r, state_);
-  r.Get(sample_);
 }
 
 // ---- Accelerometer ----
@@ -185,28 +159,18 @@ Accelerometer::Accelerometer(const AccelerometerParams& p, int node)
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
 core::Status Accelerometer::ScheduleFault(const Fault& f) {
-  return faults_.Add("accelerometer", name(), f, kSensorFaults);
+  return AddFault("accelerometer", f, kSensorFaults);
 }
 
 bool Accelerometer::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
-  const FaultEffects fx = faults_.Evaluate(core::kTick * tick);
-  const Vec3 y = MeasureTriad(errors_, state_, rng_, tick, rate().period().seconds(), 0,
+  const FaultEffects fx = EvaluateFaults(core::kTick * tick);
+  const Vec3 y = MeasureTriad(errors_, s_.triad, rng_, tick, rate().period().seconds(), 0,
                               SpecificForceAtNode(sys, node_), fx);
   if (fx.dropout) return false;
-  sample_.tick = tick;
-  sample_.time = core::kTick * tick;
-  for (int i = 0; i < 3; ++i) sample_.specific_force_m_s2[i] = y[i];
+  s_.sample.tick = tick;
+  s_.sample.time = core::kTick * tick;
+  for (int i = 0; i < 3; ++i) s_.sample.specific_force_m_s2[i] = y[i];
   return true;
-}
-
-void Accelerometer::SaveState(core::StateWriter& w) const {
-  SaveTriadState(w, state_);
-  w.Put(sample_);
-}
-
-void Accelerometer::LoadState(core::StateReader& r) {
-  LoadTriadState(r, state_);
-  r.Get(sample_);
 }
 
 // ---- IMU ----
@@ -233,44 +197,35 @@ Imu::Imu(const ImuParams& p, int node)
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
 core::Status Imu::ScheduleFault(const Fault& f) {
-  return faults_.Add("imu", name(), f, kSensorFaults);
+  return AddFault("imu", f, kSensorFaults);
 }
 core::Status Imu::ScheduleAccelerometerFault(const Fault& f) {
   return accel_faults_.Add("imu", name(), f,
-                           {FaultKind::kSensorStuck, FaultKind::kBiasStep, FaultKind::kNoiseIncrease});
+                           {FaultKind::kSensorStuck, FaultKind::kBiasStep, FaultKind::kNoiseIncrease},
+                           s_.accelerometer_faults);
 }
 
 bool Imu::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
-  const FaultEffects gfx = faults_.Evaluate(core::kTick * tick);
-  const FaultEffects afx = accel_faults_.Evaluate(core::kTick * tick);
+  const FaultEffects gfx = EvaluateFaults(core::kTick * tick);
+  const FaultEffects afx = accel_faults_.Evaluate(core::kTick * tick, s_.accelerometer_faults);
   const double T = rate().period().seconds();
   const Vec3 w_N =
       dynamics::NodeAngularVelocity(sys.model(), sys.workspace(), sys.state(), node_, dynamics::Frame::kNode);
-  const Vec3 g = MeasureTriad(gyro_, state_.gyro, rng_, tick, T, 0, w_N, gfx);
+  const Vec3 g = MeasureTriad(gyro_, s_.gyro, rng_, tick, T, 0, w_N, gfx);
   const Vec3 a =
-      MeasureTriad(accel_, state_.accelerometer, rng_, tick, T, 8, SpecificForceAtNode(sys, node_), afx);
+      MeasureTriad(accel_, s_.accelerometer, rng_, tick, T, 8, SpecificForceAtNode(sys, node_), afx);
   if (gfx.dropout) return false;
-  sample_.tick = tick;
-  sample_.time = core::kTick * tick;
+  s_.sample.tick = tick;
+  s_.sample.time = core::kTick * tick;
   for (int i = 0; i < 3; ++i) {
-    sample_.rate_rad_s[i] = g[i];
-    sample_.specific_force_m_s2[i] = a[i];
+    s_.sample.rate_rad_s[i] = g[i];
+    s_.sample.specific_force_m_s2[i] = a[i];
   }
   return true;
 }
 
-void Imu::SaveState(core::StateWriter& w) const {
-  accel_faults_.Save(w);
-  SaveTriadState(w, state_.gyro);
-  SaveTriadState(w, state_.accelerometer);
-  w.Put(sample_);
-}
-
-void Imu::LoadState(core::StateReader& r) {
-  accel_faults_.Load(r, who());
-  LoadTriadState(r, state_.gyro);
-  LoadTriadState(r, state_.accelerometer);
-  r.Get(sample_);
+core::Status Imu::CheckKindState(const DeviceKindState& s) const {
+  return accel_faults_.Check(std::get<ImuState>(s).accelerometer_faults, who());
 }
 
 }  // namespace fast::devices

@@ -32,16 +32,8 @@ struct TriadErrors {
   double range = 0;                      // |y| <= range; 0: unlimited
 };
 
-// Discrete state of a triad (copyable; checkpoints with the run).
-struct TriadState {
-  Vec3 gm_bias = Vec3::Zero();
-  Vec3 rw_bias = Vec3::Zero();
-  bool started = false;  // gm_bias drawn from its stationary distribution
-};
-
-// Checkpoints of a triad's state.
-void SaveTriadState(core::StateWriter& w, const TriadState& s);
-void LoadTriadState(core::StateReader& r, TriadState& s);
+// A triad's discrete state is a TriadState (device_state.h); each kind's state and sample are there
+// too.
 
 // One reading; draws normals from blocks [block0, block0 + 7) of sample `tick` (the same draws
 // whatever the faults, so a fault changes nothing but its own effect).
@@ -64,11 +56,6 @@ struct GyroParams {
   double resolution_rad_s = 0;  // 0: not quantised
   double range_rad_s = 0;       // 0: unlimited
 };
-struct GyroSample {
-  std::int64_t tick = -1;              // tick of the sample (-1: none yet)
-  core::SimTime time;                  // tick * kTick
-  std::array<double, 3> rate_rad_s{};  // node axes
-};
 
 // Converts user units to the triad model (rad/s).
 TriadErrors GyroErrors(const GyroParams& p);
@@ -78,22 +65,19 @@ class Gyro final : public Device {
   static core::Result<std::shared_ptr<Gyro>> Create(const dynamics::Model& m, const GyroParams& p);
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;
-  const GyroSample& sample() const { return sample_; }
+  const GyroSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
-  const TriadState& state() const { return state_; }
-  void set_state(const TriadState& s) { state_ = s; }
 
  private:
   Gyro(const GyroParams& p, int node);
   std::string_view state_code() const override { return "GYRO"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<GyroState>(s); }
   TriadErrors errors_;
   RandomStream rng_;
-  TriadState state_;
-  GyroSample sample_;
+  GyroState s_;
 };
 
 // ---- Accelerometer ----
@@ -112,11 +96,6 @@ struct AccelerometerParams {
   double resolution_m_s2 = 0;
   double range_m_s2 = 0;
 };
-struct AccelerometerSample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  std::array<double, 3> specific_force_m_s2{};  // node axes
-};
 
 TriadErrors AccelerometerErrors(const AccelerometerParams& p);
 // Specific force at a node, node axes: inertial acceleration of its origin minus gravity there.
@@ -128,22 +107,19 @@ class Accelerometer final : public Device {
                                                              const AccelerometerParams& p);
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;
-  const AccelerometerSample& sample() const { return sample_; }
+  const AccelerometerSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
-  const TriadState& state() const { return state_; }
-  void set_state(const TriadState& s) { state_ = s; }
 
  private:
   Accelerometer(const AccelerometerParams& p, int node);
   std::string_view state_code() const override { return "ACCL"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<AccelerometerState>(s); }
   TriadErrors errors_;
   RandomStream rng_;
-  TriadState state_;
-  AccelerometerSample sample_;
+  AccelerometerState s_;
 };
 
 // ---- IMU: both triads on one node, one rate, one sample ----
@@ -155,15 +131,6 @@ struct ImuParams {
   GyroParams gyro;
   AccelerometerParams accelerometer;
 };
-struct ImuSample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  std::array<double, 3> rate_rad_s{};
-  std::array<double, 3> specific_force_m_s2{};
-};
-struct ImuState {
-  TriadState gyro, accelerometer;
-};
 
 class Imu final : public Device {
  public:
@@ -172,25 +139,23 @@ class Imu final : public Device {
   static core::Result<std::shared_ptr<Imu>> Create(const dynamics::Model& m, const ImuParams& p);
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   core::Status ScheduleFault(const Fault& f) override;
-  const ImuSample& sample() const { return sample_; }
+  const ImuSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
-  const ImuState& state() const { return state_; }
-  void set_state(const ImuState& s) { state_ = s; }
   core::Status ScheduleAccelerometerFault(const Fault& f);
-  const std::vector<FaultEvent>& accelerometer_fault_log() const { return accel_faults_.log(); }
+  const std::vector<FaultEvent>& accelerometer_fault_log() const { return s_.accelerometer_faults.log; }
 
  private:
   Imu(const ImuParams& p, int node);
   std::string_view state_code() const override { return "IMU"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  core::Status CheckKindState(const DeviceKindState& s) const override;
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<ImuState>(s); }
   TriadErrors gyro_, accel_;
   FaultSchedule accel_faults_;  // faults_ holds the gyro triad's and the dropouts
   RandomStream rng_;
-  ImuState state_;
-  ImuSample sample_;
+  ImuState s_;
 };
 
 }  // namespace fast::devices

@@ -147,7 +147,8 @@ TEST(Gyro, RateRandomWalkVarianceGrowsLinearly) {
     auto g = Gyro::Create(m, p);
     ASSERT_TRUE(g.ok());
     for (int k = 0; k < kSamples; ++k) (*g)->Sample(sys, std::int64_t{k} * 10);
-    for (int i = 0; i < 3; ++i) sum2 += std::pow((*g)->state().rw_bias[i], 2);
+    const Vec3 rw = std::get<GyroState>((*g)->state().kind).triad.rw_bias;
+    for (int i = 0; i < 3; ++i) sum2 += std::pow(rw[i], 2);
   }
   const double K = 10 * kDeg / (3600 * 60);
   const double var = sum2 / (3 * kGyros), expected = K * K * 10.0;
@@ -367,8 +368,8 @@ TEST(Imu, OneSeedIsBitIdenticalWhateverTheOrderAndTwoSeedsDiffer) {
 namespace fast::devices {
 namespace {
 
-// The discrete state is a plain copyable struct: restoring a checkpoint replays the samples bit
-// for bit (the random draws are addressed by tick, not consumed).
+// The state is a plain copyable struct: setting it back replays the samples bit for bit (the random
+// draws are addressed by tick, not consumed).
 TEST(Gyro, RestoredStateReplaysSamplesBitForBit) {
   const dynamics::Model m = Bus();
   integrate::MultibodySystem sys(m);
@@ -376,13 +377,13 @@ TEST(Gyro, RestoredStateReplaysSamplesBitForBit) {
   p.noise = {0.3, 20, 5, 3};
   auto g = *Gyro::Create(m, p);
   for (std::int64_t k = 0; k < 500; ++k) g->Sample(sys, k * 10);
-  const TriadState checkpoint = g->state();
+  const DeviceState checkpoint = g->state();
   std::vector<GyroSample> first, second;
   for (std::int64_t k = 500; k < 1000; ++k) {
     g->Sample(sys, k * 10);
     first.push_back(g->sample());
   }
-  g->set_state(checkpoint);
+  ASSERT_TRUE(g->set_state(checkpoint).ok());
   for (std::int64_t k = 500; k < 1000; ++k) {
     g->Sample(sys, k * 10);
     second.push_back(g->sample());

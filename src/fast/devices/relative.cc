@@ -90,13 +90,13 @@ RelativeSensor::RelativeSensor(const RelativeSensorParams& p, int node, int targ
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
 core::Status RelativeSensor::ScheduleFault(const Fault& f) {
-  return faults_.Add("relative sensor", name(), f,
-                     {FaultKind::kDropout, FaultKind::kNoiseIncrease, FaultKind::kBiasStep});
+  return AddFault("relative sensor", f,
+                  {FaultKind::kDropout, FaultKind::kNoiseIncrease, FaultKind::kBiasStep});
 }
 
 bool RelativeSensor::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   const core::SimTime t = core::kTick * tick;
-  const FaultEffects fx = faults_.Evaluate(t);
+  const FaultEffects fx = EvaluateFaults(t);
   if (fx.dropout) return false;
   RemoteNodeState target;
   if (p_.fixed_target) {
@@ -121,12 +121,12 @@ bool RelativeSensor::Sample(const integrate::MultibodySystem& sys, std::int64_t 
   const double sb = fx.noise_factor * p_.bearing_noise_rad;
   const Vec3 b = math::RotFromVector(sb * (z0[1] * e1 + z1[0] * e2)) * u;
   const double rm = range + fx.bias_step[0] + fx.noise_factor * p_.range_noise_m * z0[0];
-  sample_.tick = tick;
-  sample_.time = t;
-  sample_.range_m = rm;
+  s_.sample.tick = tick;
+  s_.sample.time = t;
+  s_.sample.range_m = rm;
   for (int i = 0; i < 3; ++i) {
-    sample_.bearing[i] = b[i];
-    sample_.position_m[i] = rm * b[i];
+    s_.sample.bearing[i] = b[i];
+    s_.sample.position_m[i] = rm * b[i];
   }
   return true;
 }
@@ -156,44 +156,25 @@ OpticalMetrology::OpticalMetrology(const OpticalMetrologyParams& p, int node, in
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
 core::Status OpticalMetrology::ScheduleFault(const Fault& f) {
-  return faults_.Add(
-      "optical metrology", name(), f,
+  return AddFault(
+      "optical metrology", f,
       {FaultKind::kDropout, FaultKind::kNoiseIncrease, FaultKind::kBiasStep, FaultKind::kSensorStuck});
 }
 
 bool OpticalMetrology::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   const core::SimTime t = core::kTick * tick;
-  const FaultEffects fx = faults_.Evaluate(t);
+  const FaultEffects fx = EvaluateFaults(t);
   if (fx.dropout) return false;
   RemoteNodeState target;
   if (!source_->Query(p_.target_spacecraft, target_node_, sys.time(), &target)) return false;  // as above
   const dynamics::Transform T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), node_);
   const double d = (target.T_WN.p - T_WN.p).dot(T_WN.R.col(2));
   const double w = rng_.Normals(static_cast<std::uint64_t>(tick), 0)[0];
-  sample_.tick = tick;
-  sample_.time = t;
-  sample_.path_m = fx.stuck ? fx.stuck_value[0]
-                            : d + 1e-9 * (p_.bias_nm + fx.noise_factor * p_.noise_nm * w) + fx.bias_step[0];
+  s_.sample.tick = tick;
+  s_.sample.time = t;
+  s_.sample.path_m = fx.stuck ? fx.stuck_value[0]
+                              : d + 1e-9 * (p_.bias_nm + fx.noise_factor * p_.noise_nm * w) + fx.bias_step[0];
   return true;
-}
-
-static_assert(sizeof(RelativeSensorSample) == 9 * 8 && sizeof(OpticalMetrologySample) == 3 * 8,
-              "samples go to checkpoints as their bytes: no padding");
-
-void RelativeSensor::SaveState(core::StateWriter& w) const {
-  w.Put(sample_);
-}
-
-void RelativeSensor::LoadState(core::StateReader& r) {
-  r.Get(sample_);
-}
-
-void OpticalMetrology::SaveState(core::StateWriter& w) const {
-  w.Put(sample_);
-}
-
-void OpticalMetrology::LoadState(core::StateReader& r) {
-  r.Get(sample_);
 }
 
 }  // namespace fast::devices

@@ -63,13 +63,6 @@ struct RelativeSensorParams {
   double fov_half_angle_deg = 180;  // cone about node +z, in (0, 180]
   double max_range_m = 0;           // 0: unlimited
 };
-struct RelativeSensorSample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  double range_m = 0;
-  std::array<double, 3> bearing{};     // unit vector, node axes
-  std::array<double, 3> position_m{};  // range * bearing, node axes
-};
 
 class RelativeSensor final : public Device {
  public:
@@ -79,7 +72,7 @@ class RelativeSensor final : public Device {
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   // kDropout, kNoiseIncrease (both noises), kBiasStep (value[0]: range bias, m).
   core::Status ScheduleFault(const Fault& f) override;
-  const RelativeSensorSample& sample() const { return sample_; }
+  const RelativeSensorSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
@@ -87,14 +80,14 @@ class RelativeSensor final : public Device {
  private:
   RelativeSensor(const RelativeSensorParams& p, int node, int target_node, RelativeStateSource* source);
   std::string_view state_code() const override { return "RELS"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<RelativeSensorState>(s); }
   RelativeSensorParams p_;
   int target_node_;
   double cos_fov_;
   RelativeStateSource* source_;
   RandomStream rng_;
-  RelativeSensorSample sample_;
+  RelativeSensorState s_;
 };
 
 // ---- Optical metrology ----
@@ -107,11 +100,6 @@ struct OpticalMetrologyParams {
   double noise_nm = 0;  // 1 sigma, >= 0
   double bias_nm = 0;
 };
-struct OpticalMetrologySample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  double path_m = 0;
-};
 
 class OpticalMetrology final : public Device {
  public:
@@ -121,7 +109,7 @@ class OpticalMetrology final : public Device {
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   // kDropout, kNoiseIncrease, kBiasStep (value[0], m), kSensorStuck (value[0], m).
   core::Status ScheduleFault(const Fault& f) override;
-  const OpticalMetrologySample& sample() const { return sample_; }
+  const OpticalMetrologySample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
@@ -129,13 +117,13 @@ class OpticalMetrology final : public Device {
  private:
   OpticalMetrology(const OpticalMetrologyParams& p, int node, int target_node, RelativeStateSource* source);
   std::string_view state_code() const override { return "OPTM"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<OpticalMetrologyState>(s); }
   OpticalMetrologyParams p_;
   int target_node_;
   RelativeStateSource* source_;
   RandomStream rng_;
-  OpticalMetrologySample sample_;
+  OpticalMetrologyState s_;
 };
 
 }  // namespace fast::devices

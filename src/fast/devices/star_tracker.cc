@@ -38,13 +38,12 @@ StarTracker::StarTracker(const StarTrackerParams& p, int node)
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
 core::Status StarTracker::ScheduleFault(const Fault& f) {
-  return faults_.Add("star tracker", name(), f,
-                     {FaultKind::kDropout, FaultKind::kNoiseIncrease, FaultKind::kBiasStep});
+  return AddFault("star tracker", f, {FaultKind::kDropout, FaultKind::kNoiseIncrease, FaultKind::kBiasStep});
 }
 
 bool StarTracker::Sample(const integrate::MultibodySystem& sys, std::int64_t tick) {
   const core::SimTime t = core::kTick * tick;
-  const FaultEffects fx = faults_.Evaluate(t);
+  const FaultEffects fx = EvaluateFaults(t);
   for (const OutageWindow& w : p_.outages)
     if (t >= w.start && t < w.end) return false;
   if (fx.dropout) return false;
@@ -54,20 +53,10 @@ bool StarTracker::Sample(const integrate::MultibodySystem& sys, std::int64_t tic
       bias_rad_ + fx.bias_step + fx.noise_factor * sigma_rad_.cwiseProduct(Vec3(z0[0], z0[1], z1[0]));
   const dynamics::Transform T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), node_);
   const math::Vec4 q = math::RotToQuat(T_WN.R * math::RotFromVector(err));
-  sample_.tick = tick;
-  sample_.time = t;
-  for (int i = 0; i < 4; ++i) sample_.q_WS[i] = q[i];
+  s_.sample.tick = tick;
+  s_.sample.time = t;
+  for (int i = 0; i < 4; ++i) s_.sample.q_WS[i] = q[i];
   return true;
-}
-
-static_assert(sizeof(StarTrackerSample) == 6 * 8, "samples go to checkpoints as their bytes: no padding");
-
-void StarTracker::SaveState(core::StateWriter& w) const {
-  w.Put(sample_);
-}
-
-void StarTracker::LoadState(core::StateReader& r) {
-  r.Get(sample_);
 }
 
 }  // namespace fast::devices

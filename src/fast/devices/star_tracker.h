@@ -24,12 +24,6 @@ struct StarTrackerParams {
   std::vector<OutageWindow> outages;        // each start < end
 };
 
-struct StarTrackerSample {
-  std::int64_t tick = -1;
-  core::SimTime time;
-  std::array<double, 4> q_WS{1, 0, 0, 0};  // [w, x, y, z] of R_WS (sensor axes in inertial), w >= 0
-};
-
 class StarTracker final : public Device {
  public:
   static core::Result<std::shared_ptr<StarTracker>> Create(const dynamics::Model& m,
@@ -37,7 +31,7 @@ class StarTracker final : public Device {
   bool Sample(const integrate::MultibodySystem& sys, std::int64_t tick) override;
   // kDropout, kNoiseIncrease (both noises * factor) and kBiasStep (value: rotation vector, rad).
   core::Status ScheduleFault(const Fault& f) override;
-  const StarTrackerSample& sample() const { return sample_; }
+  const StarTrackerSample& sample() const { return s_.sample; }
   int telemetry_width() const override;
   void TelemetryNames(std::vector<std::string>& names) const override;
   void Telemetry(double* out) const override;
@@ -45,12 +39,12 @@ class StarTracker final : public Device {
  private:
   StarTracker(const StarTrackerParams& p, int node);
   std::string_view state_code() const override { return "STRK"; }
-  void SaveState(core::StateWriter& w) const override;
-  void LoadState(core::StateReader& r) override;
+  DeviceKindState kind_state() const override { return s_; }
+  void TakeKindState(const DeviceKindState& s) override { s_ = std::get<StarTrackerState>(s); }
   StarTrackerParams p_;
   Vec3 sigma_rad_, bias_rad_;
   RandomStream rng_;
-  StarTrackerSample sample_;
+  StarTrackerState s_;
 };
 
 }  // namespace fast::devices

@@ -28,7 +28,7 @@ void Gyro::TelemetryNames(std::vector<std::string>& names) const {
   Triad(names, "rate", "rad_s");
 }
 void Gyro::Telemetry(double* out) const {
-  Put(out, sample_.rate_rad_s);
+  Put(out, s_.sample.rate_rad_s);
 }
 
 int Accelerometer::telemetry_width() const {
@@ -38,7 +38,7 @@ void Accelerometer::TelemetryNames(std::vector<std::string>& names) const {
   Triad(names, "sf", "m_s2");
 }
 void Accelerometer::Telemetry(double* out) const {
-  Put(out, sample_.specific_force_m_s2);
+  Put(out, s_.sample.specific_force_m_s2);
 }
 
 int Imu::telemetry_width() const {
@@ -49,7 +49,7 @@ void Imu::TelemetryNames(std::vector<std::string>& names) const {
   Triad(names, "sf", "m_s2");
 }
 void Imu::Telemetry(double* out) const {
-  Put(Put(out, sample_.rate_rad_s), sample_.specific_force_m_s2);
+  Put(Put(out, s_.sample.rate_rad_s), s_.sample.specific_force_m_s2);
 }
 
 int StarTracker::telemetry_width() const {
@@ -59,7 +59,7 @@ void StarTracker::TelemetryNames(std::vector<std::string>& names) const {
   for (const char* c : {"q_w", "q_x", "q_y", "q_z"}) names.emplace_back(c);
 }
 void StarTracker::Telemetry(double* out) const {
-  Put(out, sample_.q_WS);
+  Put(out, s_.sample.q_WS);
 }
 
 int RelativeSensor::telemetry_width() const {
@@ -70,8 +70,8 @@ void RelativeSensor::TelemetryNames(std::vector<std::string>& names) const {
   Triad(names, "bearing", "1");
 }
 void RelativeSensor::Telemetry(double* out) const {
-  *out++ = sample_.range_m;
-  Put(out, sample_.bearing);
+  *out++ = s_.sample.range_m;
+  Put(out, s_.sample.bearing);
 }
 
 int OpticalMetrology::telemetry_width() const {
@@ -81,7 +81,7 @@ void OpticalMetrology::TelemetryNames(std::vector<std::string>& names) const {
   names.emplace_back("path_m");
 }
 void OpticalMetrology::Telemetry(double* out) const {
-  *out = sample_.path_m;
+  *out = s_.sample.path_m;
 }
 
 int ReactionWheel::telemetry_width() const {
@@ -92,8 +92,8 @@ void ReactionWheel::TelemetryNames(std::vector<std::string>& names) const {
   names.emplace_back("torque_command_N_m");
 }
 void ReactionWheel::Telemetry(double* out) const {
-  out[0] = sample_.speed_rad_s;
-  out[1] = sample_.torque_command_N_m;
+  out[0] = s_.sample.speed_rad_s;
+  out[1] = s_.sample.torque_command_N_m;
 }
 
 int Thruster::telemetry_width() const {
@@ -104,8 +104,8 @@ void Thruster::TelemetryNames(std::vector<std::string>& names) const {
   names.emplace_back("propellant_kg");
 }
 void Thruster::Telemetry(double* out) const {
-  out[0] = sample_.duty;
-  out[1] = sample_.propellant_kg;
+  out[0] = s_.sample.duty;
+  out[1] = s_.sample.propellant_kg;
 }
 
 }  // namespace fast::devices

@@ -75,8 +75,9 @@ SampleView ViewOf(devices::Device& d) {
 // "fsw.<block>.<field>" columns.
 class FswTelemetry final : public devices::Device {
  public:
-  explicit FswTelemetry(std::vector<std::string> names)
-      : Device(Config(), 0), names_(std::move(names)), values_(names_.size(), 0.0) {}
+  explicit FswTelemetry(std::vector<std::string> names) : Device(Config(), 0), names_(std::move(names)) {
+    s_.values.assign(names_.size(), 0.0);
+  }
   static devices::DeviceConfig Config() {
     devices::DeviceConfig c;
     c.name = "fsw";
@@ -90,17 +91,22 @@ class FswTelemetry final : public devices::Device {
   void TelemetryNames(std::vector<std::string>& names) const override {
     names.insert(names.end(), names_.begin(), names_.end());
   }
-  void Telemetry(double* out) const override { std::copy(values_.begin(), values_.end(), out); }
-  std::vector<double>& values() { return values_; }
+  void Telemetry(double* out) const override { std::copy(s_.values.begin(), s_.values.end(), out); }
+  std::vector<double>& values() { return s_.values; }
 
  protected:
   std::string_view state_code() const override { return "FSWT"; }
-  void SaveState(core::StateWriter& w) const override { w.PutVector(values_); }
-  void LoadState(core::StateReader& r) override { r.GetSpan(std::span<double>(values_), who() + " values"); }
+  devices::DeviceKindState kind_state() const override { return s_; }
+  core::Status CheckKindState(const devices::DeviceKindState& s) const override {
+    const std::size_t n = std::get<devices::ValuesState>(s).values.size();
+    if (n == s_.values.size()) return {};
+    return core::Error{fmt::format("{}: {} values where it has {}", who(), n, s_.values.size())};
+  }
+  void TakeKindState(const devices::DeviceKindState& s) override { s_ = std::get<devices::ValuesState>(s); }
 
  private:
   std::vector<std::string> names_;
-  std::vector<double> values_;
+  devices::ValuesState s_;  // the last decoded value of each field
 };
 
 devices::Device* FindDevice(Spacecraft& sc, const std::string& name) {
