@@ -1,4 +1,4 @@
-fast_layer(integrate SOURCES fixed_step.cc cvode.cc multibody_system.cc
+fast_layer(integrate SOURCES integrator_state.cc fixed_step.cc cvode.cc multibody_system.cc
            DEPS FAST::dynamics SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsoldense
                 SUNDIALS::sunmatrixdense SUNDIALS::sunnonlinsolfixedpoint fmt::fmt)
 # Conservation.*: 100 simulated seconds at 1 ms (7 s here, 4 min under ASan): the dev stage only.

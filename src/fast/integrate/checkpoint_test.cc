@@ -177,6 +177,35 @@ INSTANTIATE_TEST_SUITE_P(Integrators, Resume,
                                            Case{"bdf_long_after", Options("cvode", "bdf"), 700}),
                          [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
 
+// The same through the plain data: B given A's SystemData and IntegratorState continues bit for bit,
+// its checkpoint bytes are A's, and the copies are independent of A.
+TEST_P(Resume, ACopyOfTheStateContinuesBitForBit) {
+  const Model m = Tree();
+  const Case& c = GetParam();
+  World a(m, c.options), b(m, c.options);
+  std::vector<double> before, ta, tb;
+  a.Run(0, c.checkpoint, before);
+  SystemData sd = a.sys.data();
+  IntegratorState is = a.integ->state();
+  *b.command = *a.command;
+  ASSERT_TRUE(b.sys.set_data(sd).ok());
+  ASSERT_TRUE(b.integ->set_state(is).ok());
+  StateWriter wa0, wb0;
+  a.Save(wa0);
+  b.Save(wb0);
+  EXPECT_EQ(wa0.bytes(), wb0.bytes());
+  sd.x[0] += 1;  // the copies are not the systems'
+  is.stats.steps = -5;
+  is.history.x_last.clear();
+  StateWriter wa1;
+  a.Save(wa1);
+  EXPECT_EQ(wa1.bytes(), wa0.bytes());
+  a.Run(c.checkpoint, 1000, ta);
+  b.Run(c.checkpoint, 1000, tb);
+  ExpectSameBits(ta, tb);
+  ExpectSameStats(*a.integ, *b.integ);
+}
+
 // The replay starts CVODE with CVodeInit where the uninterrupted run restarted it with CVodeReInit:
 // the two starts take the same steps. A restarts at tick 300 (an input change) after 300 ticks of
 // history; B is the same system at that instant with a new integrator.
@@ -277,6 +306,38 @@ TEST(CheckpointErrors, TruncatedOrForeignCheckpointsFailWithTheirMessage) {
     EXPECT_EQ(r.error(),
               fmt::format("system: x: {} elements where the model has {}", a.sys.size(), b.sys.size()));
   }
+}
+
+// Plain data that does not fit is refused, naming the part, and changes nothing.
+TEST(StateErrors, AStateThatDoesNotFitIsRefused) {
+  const Model m = Tree();
+  World a(m, Options("cvode", "adams")), rk4(m, Options("rk4")), bare(m, Options("cvode", "adams"), false);
+  std::vector<double> before;
+  a.Run(0, 300, before);
+  EXPECT_EQ(rk4.integ->set_state(a.integ->state()).message(), "integrator 'rk4': refused a state of 'cvode'");
+  IntegratorState is = a.integ->state();
+  ASSERT_TRUE(is.has_history);
+  is.history.start_x.pop_back();
+  EXPECT_EQ(bare.integ->set_state(is).message(),
+            fmt::format("cvode: a history of {} states started from {}", is.history.x_last.size(),
+                        is.history.x_last.size() - 1));
+  is = a.integ->state();
+  is.history.start_tout = is.history.start_t;
+  EXPECT_EQ(bare.integ->set_state(is).message(),
+            fmt::format("cvode: a history started at {} s, first to {} s, last to {} s", is.history.start_t,
+                        is.history.start_t, is.history.t_last));
+  EXPECT_EQ(bare.sys.set_data(a.sys.data()).message(),
+            "system: 1 continuous models in the state where it has 0");
+  SystemData sd = a.sys.data();
+  sd.inputs.tau.conservativeResize(sd.inputs.tau.size() + 1);
+  EXPECT_EQ(rk4.sys.set_data(sd).message(),
+            fmt::format("system: inputs.tau: {} elements where the model has {}", sd.inputs.tau.size(),
+                        sd.inputs.tau.size() - 1));
+  StateWriter w0, w1;
+  bare.Save(w0);
+  EXPECT_FALSE(bare.integ->set_state(IntegratorState{}).ok());
+  bare.Save(w1);
+  EXPECT_EQ(w0.bytes(), w1.bytes());
 }
 
 }  // namespace

@@ -82,54 +82,55 @@ class Cvode final : public Integrator {
   // its API, so a checkpoint records how it was made instead: after a start ((Re)Init) at (t0, x0)
   // the internal steps depend only on t0, x0, the right-hand side (whose inputs are constant until
   // the epoch changes, which restarts) and the first tout (the initial step estimate uses it);
-  // later touts only choose where to interpolate. Load keeps that record and the next Advance
+  // later touts only choose where to interpolate. set_state keeps that record and the next Advance
   // replays it on the restored system: a start at (t0, x0), CVode to the first tout, CVode to the
   // last tout, which leaves CVODE as the saved integrator was. The replay integrates again
   // everything since the last start (as long as that stretch of the run took to integrate).
-  void Save(core::StateWriter& w) const override {
-    w.Tag("CVOD", "");
-    w.Put(reinits_);
-    w.Put(steps_done_);
-    w.Put(rhs_done_);
-    const bool history = mem_ != nullptr || pending_;
-    w.Put<std::uint8_t>(history ? 1 : 0);
-    if (!history) return;
-    w.Put(epoch_);
-    w.Put(t_last_);
-    w.PutVector(x_last_);
-    w.Put(start_t_);
-    w.PutVector(start_x_);
-    w.Put(start_tout_);
+  IntegratorState state() const override {
+    IntegratorState s;
+    s.method = name();
+    s.stats.reinits = reinits_;
+    s.stats.steps = steps_done_;
+    s.stats.rhs_evals = rhs_done_;
+    s.has_history = mem_ != nullptr || pending_;
+    if (!s.has_history) return s;
     const auto [steps, rhs] = Current();
-    w.Put(steps);
-    w.Put(rhs);
+    s.history = {epoch_, t_last_, x_last_, start_t_, start_tout_, start_x_, steps, rhs};
+    return s;
   }
 
-  void Load(core::StateReader& r) override {
-    if (!r.Expect("CVOD", "")) return;
+  core::Status CheckState(const IntegratorState& s) const override {
+    if (auto st = CheckMethod(name(), s); !st.ok()) return st;
+    const CvodeHistory& h = s.history;
+    if (s.has_history && (h.x_last.empty() || h.start_x.size() != h.x_last.size()))
+      return core::Error{
+          fmt::format("cvode: a history of {} states started from {}", h.x_last.size(), h.start_x.size())};
+    if (s.has_history && !(h.start_tout > h.start_t && h.t_last >= h.start_tout))
+      return core::Error{fmt::format("cvode: a history started at {} s, first to {} s, last to {} s",
+                                     h.start_t, h.start_tout, h.t_last)};
+    return {};
+  }
+
+  core::Status set_state(const IntegratorState& s) override {
+    if (auto st = CheckState(s); !st.ok()) return st;
+    const CvodeHistory& h = s.history;
     Free();
     pending_ = false;
-    r.Get(reinits_);
-    r.Get(steps_done_);
-    r.Get(rhs_done_);
-    if (r.Get<std::uint8_t>() == 0) return;
-    r.Get(epoch_);
-    r.Get(t_last_);
-    r.GetVector(x_last_);
-    r.Get(start_t_);
-    r.GetVector(start_x_);
-    r.Get(start_tout_);
-    r.Get(pending_steps_);
-    r.Get(pending_rhs_);
-    if (!r.ok()) return;
-    if (x_last_.empty() || start_x_.size() != x_last_.size())
-      return r.Fail(
-          fmt::format("cvode: a history of {} states started from {}", x_last_.size(), start_x_.size()));
-    if (!(start_tout_ > start_t_ && t_last_ >= start_tout_))
-      return r.Fail(fmt::format("cvode: a history started at {} s, first to {} s, last to {} s", start_t_,
-                                start_tout_, t_last_));
+    reinits_ = s.stats.reinits;
+    steps_done_ = s.stats.steps;
+    rhs_done_ = s.stats.rhs_evals;
+    if (!s.has_history) return {};
+    epoch_ = h.epoch;
+    t_last_ = h.t_last;
+    x_last_ = h.x_last;
+    start_t_ = h.start_t;
+    start_x_ = h.start_x;
+    start_tout_ = h.start_tout;
+    pending_steps_ = h.steps;
+    pending_rhs_ = h.rhs_evals;
     n_ = static_cast<int>(x_last_.size());
     pending_ = true;
+    return {};
   }
 
  private:

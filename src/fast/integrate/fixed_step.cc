@@ -7,16 +7,17 @@
 namespace fast::integrate {
 namespace {
 
-void SaveStats(core::StateWriter& w, const IntegratorStats& s) {
-  w.Put(s.steps);
-  w.Put(s.rhs_evals);
-  w.Put(s.reinits);
+IntegratorState FixedStepState(const char* method, const IntegratorStats& stats) {
+  IntegratorState s;
+  s.method = method;
+  s.stats = stats;
+  return s;
 }
 
-void LoadStats(core::StateReader& r, IntegratorStats& s) {
-  r.Get(s.steps);
-  r.Get(s.rhs_evals);
-  r.Get(s.reinits);
+core::Status SetFixedStepState(const char* method, const IntegratorState& s, IntegratorStats& stats) {
+  if (auto st = CheckMethod(method, s); !st.ok()) return st;
+  stats = s.stats;
+  return {};
 }
 
 int Substeps(double dt, double max_step) {
@@ -42,13 +43,9 @@ class Euler final : public Integrator {
   }
   IntegratorStats stats() const override { return stats_; }
   // The stats are all it keeps (k_ is scratch).
-  void Save(core::StateWriter& w) const override {
-    w.Tag("EULR", "");
-    SaveStats(w, stats_);
-  }
-  void Load(core::StateReader& r) override {
-    if (r.Expect("EULR", "")) LoadStats(r, stats_);
-  }
+  IntegratorState state() const override { return FixedStepState(name(), stats_); }
+  core::Status CheckState(const IntegratorState& s) const override { return CheckMethod(name(), s); }
+  core::Status set_state(const IntegratorState& s) override { return SetFixedStepState(name(), s, stats_); }
 
  private:
   double max_step_;
@@ -84,13 +81,9 @@ class Rk4 final : public Integrator {
   }
   IntegratorStats stats() const override { return stats_; }
   // The stats are all it keeps (the stages are scratch).
-  void Save(core::StateWriter& w) const override {
-    w.Tag("RK4", "");
-    SaveStats(w, stats_);
-  }
-  void Load(core::StateReader& r) override {
-    if (r.Expect("RK4", "")) LoadStats(r, stats_);
-  }
+  IntegratorState state() const override { return FixedStepState(name(), stats_); }
+  core::Status CheckState(const IntegratorState& s) const override { return CheckMethod(name(), s); }
+  core::Status set_state(const IntegratorState& s) override { return SetFixedStepState(name(), s, stats_); }
 
  private:
   double max_step_;

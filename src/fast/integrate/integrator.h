@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "fast/core/archive.h"
 #include "fast/core/error.h"
@@ -39,6 +40,26 @@ struct IntegratorStats {
   long reinits = 0;    // cvode restarts (first start included)
 };
 
+// What CVODE keeps since its last start, as the record a replay rebuilds it from (cvode.cc: its
+// history cannot be set through its API).
+struct CvodeHistory {
+  std::uint64_t epoch = 0;  // the system's input epoch over it
+  double t_last = 0;        // where the last call ended, and the state there
+  std::vector<double> x_last;
+  double start_t = 0, start_tout = 0;  // the last start and its first tout
+  std::vector<double> start_x;
+  long steps = 0, rhs_evals = 0;  // CVODE's counts since the start
+};
+
+// The mutable state of an integrator, plain data. Euler and RK4 keep only their stats (their stages
+// are scratch); CVODE its counts and, once started, its history.
+struct IntegratorState {
+  std::string method;        // Integrator::name() of the integrator it is of
+  IntegratorStats stats;     // euler, rk4: stats(); cvode: reinits and the counts before the last start
+  bool has_history = false;  // cvode: started (or restored and not yet replayed)
+  CvodeHistory history;
+};
+
 class Integrator {
  public:
   virtual ~Integrator() = default;
@@ -46,12 +67,18 @@ class Integrator {
   // Advances x from time t by dt > 0 seconds.
   virtual core::Status Advance(OdeSystem& sys, double t, double dt, Eigen::Ref<Eigen::VectorXd> x) = 0;
   virtual IntegratorStats stats() const = 0;
-  // Checkpoints: what the integrator keeps between calls (its stats; CVODE the record of its
-  // history since its last start). Load reads into an integrator made with the same options; the
-  // next Advance, on the restored system at the saved time and state, gives bit for bit what the
-  // saved integrator's next Advance would have given.
-  virtual void Save(core::StateWriter& w) const = 0;
-  virtual void Load(core::StateReader& r) = 0;
+  // What the integrator keeps between calls (a copy), and setting it into an integrator made with
+  // the same options: the next Advance, on the restored system at the saved time and state, gives
+  // bit for bit what the source's next Advance would have given (CVODE replays its history there).
+  // Refused, changing nothing, for another method or an inconsistent history.
+  virtual IntegratorState state() const = 0;
+  // Whether set_state would take `s`.
+  virtual core::Status CheckState(const IntegratorState& s) const = 0;
+  virtual core::Status set_state(const IntegratorState& s) = 0;
+  // Checkpoints of state(): a tag of the method ("EULR", "RK4", "CVOD") and its members. Load reads
+  // into an integrator made with the same options; a state set_state refuses fails the reader.
+  void Save(core::StateWriter& w) const;
+  void Load(core::StateReader& r);
 };
 
 // Refuses an unknown method or bad tolerance with an error naming it.

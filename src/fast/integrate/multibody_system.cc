@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <string>
+#include <tuple>
 
 namespace fast::integrate {
 
@@ -137,13 +139,52 @@ void GetWrenches(core::StateReader& r, std::vector<dynamics::Vec6>& v, const cha
 
 }  // namespace
 
+SystemData MultibodySystem::data() const {
+  return {models_.size(), x_, time_, epoch_, cached_t_, inputs_};
+}
+
+namespace {
+// "system: x: 13 elements where the model has 14" (as StateReader::GetSpan words it).
+std::string SizeError(const char* what, std::size_t n, std::size_t model) {
+  return fmt::format("system: {}: {} elements where the model has {}", what, n, model);
+}
+}  // namespace
+
+core::Status MultibodySystem::CheckData(const SystemData& s) const {
+  if (s.models != models_.size())
+    return core::Error{
+        fmt::format("system: {} continuous models in the state where it has {}", s.models, models_.size())};
+  const auto sizes = [](const Eigen::VectorXd& v) { return static_cast<std::size_t>(v.size()); };
+  if (s.x.size() != x_.size()) return core::Error{SizeError("x", sizes(s.x), sizes(x_))};
+  if (s.inputs.tau.size() != inputs_.tau.size())
+    return core::Error{SizeError("inputs.tau", sizes(s.inputs.tau), sizes(inputs_.tau))};
+  if (s.inputs.udot_prescribed.size() != inputs_.udot_prescribed.size())
+    return core::Error{
+        SizeError("inputs.udot_prescribed", sizes(s.inputs.udot_prescribed), sizes(inputs_.udot_prescribed))};
+  for (auto [theirs, mine, what] : {std::tuple{&s.inputs.wrench_N, &inputs_.wrench_N, "inputs.wrench_N"},
+                                    std::tuple{&s.inputs.wrench_B, &inputs_.wrench_B, "inputs.wrench_B"},
+                                    std::tuple{&s.inputs.wrench_W, &inputs_.wrench_W, "inputs.wrench_W"}})
+    if (theirs->size() != mine->size())
+      return core::Error{SizeError(what, 6 * theirs->size(), 6 * mine->size())};
+  return {};
+}
+
+core::Status MultibodySystem::set_data(const SystemData& s) {
+  if (auto st = CheckData(s); !st.ok()) return st;
+  x_ = s.x;
+  time_ = s.time;
+  epoch_ = s.epoch;
+  inputs_ = s.inputs;
+  RefreshAt(s.cached_t);
+  return {};
+}
+
 void MultibodySystem::Save(core::StateWriter& w) const {
   w.Tag("MBSY", "");
   w.Put<std::uint64_t>(models_.size());
   w.PutSpan(std::span<const double>(x_.data(), static_cast<std::size_t>(x_.size())));
   w.Put(time_);
   w.Put(epoch_);
-  // The time of the cached derivative: set_time moves time_ without re-evaluating.
   w.Put(cached_t_);
   w.PutSpan(std::span<const double>(inputs_.tau.data(), static_cast<std::size_t>(inputs_.tau.size())));
   w.PutSpan(std::span<const double>(inputs_.udot_prescribed.data(),
@@ -160,21 +201,21 @@ void MultibodySystem::Load(core::StateReader& r) {
   if (r.ok() && n != models_.size())
     return r.Fail(
         fmt::format("system: {} continuous models in the checkpoint where it has {}", n, models_.size()));
-  r.GetSpan(std::span<double>(x_.data(), static_cast<std::size_t>(x_.size())), "system: x");
-  r.Get(time_);
-  r.Get(epoch_);
-  const auto cached_t = r.Get<double>();
-  r.GetSpan(std::span<double>(inputs_.tau.data(), static_cast<std::size_t>(inputs_.tau.size())),
-            "system: inputs.tau");
-  r.GetSpan(std::span<double>(inputs_.udot_prescribed.data(),
-                              static_cast<std::size_t>(inputs_.udot_prescribed.size())),
+  SystemData s = data();  // the sizes the model fixes
+  r.GetSpan(std::span<double>(s.x.data(), static_cast<std::size_t>(s.x.size())), "system: x");
+  r.Get(s.time);
+  r.Get(s.epoch);
+  r.Get(s.cached_t);
+  Loads& in = s.inputs;
+  r.GetSpan(std::span<double>(in.tau.data(), static_cast<std::size_t>(in.tau.size())), "system: inputs.tau");
+  r.GetSpan(std::span<double>(in.udot_prescribed.data(), static_cast<std::size_t>(in.udot_prescribed.size())),
             "system: inputs.udot_prescribed");
-  GetWrenches(r, inputs_.wrench_N, "system: inputs.wrench_N");
-  GetWrenches(r, inputs_.wrench_B, "system: inputs.wrench_B");
-  GetWrenches(r, inputs_.wrench_W, "system: inputs.wrench_W");
-  inputs_.has_node_wrenches = r.Get<std::uint8_t>() != 0;
+  GetWrenches(r, in.wrench_N, "system: inputs.wrench_N");
+  GetWrenches(r, in.wrench_B, "system: inputs.wrench_B");
+  GetWrenches(r, in.wrench_W, "system: inputs.wrench_W");
+  in.has_node_wrenches = r.Get<std::uint8_t>() != 0;
   if (!r.ok()) return;
-  RefreshAt(cached_t);
+  if (auto st = set_data(s); !st.ok()) r.Fail(st.message());
 }
 
 }  // namespace fast::integrate

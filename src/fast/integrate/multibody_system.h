@@ -42,6 +42,18 @@ class ContinuousModel {
   virtual void Derivatives(const ModelContext& ctx, std::span<double> xdot) const = 0;
 };
 
+// The mutable state of a MultibodySystem, plain data: x holds q, u and then every continuous
+// model's states in the order they were added (a wheel's momentum, a thruster's tank mass: the
+// devices' continuous states are here, not in the devices).
+struct SystemData {
+  std::uint64_t models = 0;  // continuous models added (a check: the same must be added)
+  Eigen::VectorXd x;
+  core::SimTime time;
+  std::uint64_t epoch = 0;  // input epoch
+  double cached_t = 0;      // time of the cached derivative (set_time moves time without re-evaluating)
+  dynamics::Loads inputs;
+};
+
 class MultibodySystem final : public OdeSystem {
  public:
   explicit MultibodySystem(const dynamics::Model& model);
@@ -78,11 +90,16 @@ class MultibodySystem final : public OdeSystem {
   std::uint64_t input_epoch() const override { return epoch_; }
   const Eigen::VectorXd& x() const { return x_; }
 
-  // Checkpoints: x (q, u and every continuous model's states), time, input epoch and inputs. Load
-  // reads into a system of the same model with the same continuous models added (another size
-  // fails the reader), then recomputes the derivative, kinematics and accelerations at the loaded
-  // state, as the saved system held them. The continuous models' own inputs (a wheel's applied
-  // torque, a valve) enter that derivative: load them first (devices::DeviceSet::Load).
+  // The mutable state (a copy), and setting it into a system of the same model with the same
+  // continuous models added (other sizes are refused, naming the part, and change nothing): then
+  // the derivative, kinematics and accelerations are recomputed at the state, as the source held
+  // them. The continuous models' own inputs (a wheel's applied torque, a valve) enter that
+  // derivative: set them first (devices::DeviceSet::set_state).
+  SystemData data() const;
+  core::Status CheckData(const SystemData& s) const;
+  core::Status set_data(const SystemData& s);
+  // Checkpoints of data(): x, time, input epoch, the cached derivative's time and the inputs. Load
+  // reads into a system built the same way; what set_data refuses fails the reader.
   void Save(core::StateWriter& w) const;
   void Load(core::StateReader& r);
 

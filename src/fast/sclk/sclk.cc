@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 namespace fast::sclk {
 namespace {
@@ -102,67 +103,75 @@ PpsDiscipline::PpsDiscipline(SimTime period, double max_rate_error)
     : period_(period), max_rate_error_(max_rate_error) {}
 
 void PpsDiscipline::Start(SimTime sclk0) {
-  anchor_true_ = {};
-  anchor_sclk_ = sclk0;
-  last_latch_ = sclk0;
-  last_pulse_ = 0;
-  num_ = den_ = 1;
+  s_.anchor_true = {};
+  s_.anchor_sclk = sclk0;
+  s_.last_latch = sclk0;
+  s_.last_pulse = 0;
+  s_.num = s_.den = 1;
 }
 
 void PpsDiscipline::OnPulse(std::int64_t m, SimTime sclk_latched) {
-  FAST_CHECK(m > last_pulse_, "PPS pulses must be numbered upwards");
-  const std::int64_t expected = period_.ns * (m - last_pulse_);
-  const std::int64_t advance = (sclk_latched - last_latch_).ns;
+  FAST_CHECK(m > s_.last_pulse, "PPS pulses must be numbered upwards");
+  const std::int64_t expected = period_.ns * (m - s_.last_pulse);
+  const std::int64_t advance = (sclk_latched - s_.last_latch).ns;
   const double rel = std::abs(static_cast<double>(advance - expected)) / static_cast<double>(expected);
   if (rel > max_rate_error_ || advance <= 0) {
-    ++steps_detected_;  // a clock step: keep the rate, re-anchor
+    ++s_.steps_detected;  // a clock step: keep the rate, re-anchor
   } else {
-    num_ = expected;
-    den_ = advance;
+    s_.num = expected;
+    s_.den = advance;
   }
-  anchor_true_ = period_ * m;
-  anchor_sclk_ = sclk_latched;
-  last_latch_ = sclk_latched;
-  last_pulse_ = m;
-  ++pulses_;
+  s_.anchor_true = period_ * m;
+  s_.anchor_sclk = sclk_latched;
+  s_.last_latch = sclk_latched;
+  s_.last_pulse = m;
+  ++s_.pulses;
 }
 
 SimTime PpsDiscipline::IntegratorTime(SimTime sclk) const {
-  return anchor_true_ + SimTime{MulDivFloor((sclk - anchor_sclk_).ns, num_, den_)};
+  return s_.anchor_true + SimTime{MulDivFloor((sclk - s_.anchor_sclk).ns, s_.num, s_.den)};
 }
 
 double PpsDiscipline::rate_estimate() const {
-  return static_cast<double>(den_) / static_cast<double>(num_);
+  return static_cast<double>(s_.den) / static_cast<double>(s_.num);
 }
 
 double PpsDiscipline::offset_estimate_s() const {
-  return (anchor_sclk_ - anchor_true_).seconds();
+  return (s_.anchor_sclk - s_.anchor_true).seconds();
+}
+
+core::Status PpsDiscipline::set_state(const PpsState& s) {
+  if (!(s.num > 0 && s.den > 0))
+    return core::Error{fmt::format("pps discipline: rate {} / {} is not a positive fraction", s.num, s.den)};
+  s_ = s;
+  return {};
 }
 
 void PpsDiscipline::Save(core::StateWriter& w) const {
   w.Tag("PPSD", "");
-  w.Put(anchor_true_);
-  w.Put(anchor_sclk_);
-  w.Put(num_);
-  w.Put(den_);
-  w.Put(last_latch_);
-  w.Put(last_pulse_);
-  w.Put(pulses_);
-  w.Put(steps_detected_);
+  w.Put(s_.anchor_true);
+  w.Put(s_.anchor_sclk);
+  w.Put(s_.num);
+  w.Put(s_.den);
+  w.Put(s_.last_latch);
+  w.Put(s_.last_pulse);
+  w.Put(s_.pulses);
+  w.Put(s_.steps_detected);
 }
 
 void PpsDiscipline::Load(core::StateReader& r) {
   if (!r.Expect("PPSD", "")) return;
-  r.Get(anchor_true_);
-  r.Get(anchor_sclk_);
-  r.Get(num_);
-  r.Get(den_);
-  r.Get(last_latch_);
-  r.Get(last_pulse_);
-  r.Get(pulses_);
-  r.Get(steps_detected_);
-  if (r.ok() && !(num_ > 0 && den_ > 0))
-    r.Fail(fmt::format("pps discipline: rate {} / {} is not a positive fraction", num_, den_));
+  PpsState s;
+  r.Get(s.anchor_true);
+  r.Get(s.anchor_sclk);
+  r.Get(s.num);
+  r.Get(s.den);
+  r.Get(s.last_latch);
+  r.Get(s.last_pulse);
+  r.Get(s.pulses);
+  r.Get(s.steps_detected);
+  if (!r.ok()) return;
+  if (auto st = set_state(s); !st.ok()) r.Fail(st.message());
 }
 
 }  // namespace fast::sclk

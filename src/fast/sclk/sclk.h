@@ -27,8 +27,9 @@ namespace fast::sclk {
 
 using core::SimTime;
 
-// An Sclk is immutable once created (its jitter is addressed by tick in a counter-based stream), so
-// it has no checkpoint state; PpsDiscipline has.
+// An Sclk is immutable once created (its register and tick times are pure functions of the tick, its
+// jitter is addressed by tick in a counter-based stream), so it has no mutable state: a spacecraft's
+// clock state is its tick count (the executive's) and its PpsDiscipline's PpsState.
 
 // A dialled-in clock jump (a fault): from true time `at` the register reads `delta` more.
 struct ClockStep {
@@ -92,6 +93,17 @@ class Sclk {
 //   integrator time(S) = m * period + (S - S_m) * period / (S_m - S_{m-1}).
 // A pulse interval whose SCLK advance differs from the period by more than max_rate_error (a clock
 // step, not drift) re-anchors without changing the rate estimate.
+// The mutable state of a PpsDiscipline, plain data (the period and threshold are parameters).
+struct PpsState {
+  SimTime anchor_true;              // integrator time at the anchor
+  SimTime anchor_sclk;              // SCLK at the anchor
+  std::int64_t num = 1, den = 1;    // true ns per SCLK ns = num / den
+  SimTime last_latch;               // SCLK latched at the last pulse (or the start)
+  std::int64_t last_pulse = -1;     // number of the last pulse (0: started, none yet)
+  std::int64_t pulses = 0;          // pulses taken
+  std::int64_t steps_detected = 0;  // pulse intervals taken for clock steps
+};
+
 class PpsDiscipline {
  public:
   PpsDiscipline() = default;
@@ -106,25 +118,23 @@ class PpsDiscipline {
   double rate_estimate() const;
   // The estimate of the SCLK offset from true time at the last pulse (S_m - m * period), seconds.
   double offset_estimate_s() const;
-  std::int64_t pulses() const { return pulses_; }
-  std::int64_t steps_detected() const { return steps_detected_; }
+  std::int64_t pulses() const { return s_.pulses; }
+  std::int64_t steps_detected() const { return s_.steps_detected; }
 
-  // Checkpoints: anchors, rate, last latch and pulse, counters (the period and threshold are
-  // parameters). Load reads into a discipline made with the same parameters; a rate that is not a
-  // positive fraction fails the reader.
+  // The mutable state (a copy) and setting it: a rate that is not a positive fraction is refused
+  // (nothing changes).
+  const PpsState& state() const { return s_; }
+  core::Status set_state(const PpsState& s);
+
+  // Checkpoints of state(): a tag, then its members in order. Load reads into a discipline made
+  // with the same parameters; a state set_state refuses fails the reader.
   void Save(core::StateWriter& w) const;
   void Load(core::StateReader& r);
 
  private:
   SimTime period_{core::SimTime::Seconds(1)};
   double max_rate_error_ = 1e-3;
-  SimTime anchor_true_;             // integrator time at the anchor
-  SimTime anchor_sclk_;             // SCLK at the anchor
-  std::int64_t num_ = 1, den_ = 1;  // true ns per SCLK ns = num / den
-  SimTime last_latch_;
-  std::int64_t last_pulse_ = -1;
-  std::int64_t pulses_ = 0;
-  std::int64_t steps_detected_ = 0;
+  PpsState s_;
 };
 
 }  // namespace fast::sclk

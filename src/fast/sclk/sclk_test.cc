@@ -239,5 +239,28 @@ TEST(PpsDiscipline, CorruptCheckpointsFailWithTheirMessage) {
   }
 }
 
+// The state as plain data: a discipline given another's PpsState maps every reading as it does,
+// the copy is independent of the source, and a rate that is not a positive fraction is refused.
+TEST(PpsDiscipline, ACopyOfTheStateContinuesAndABadRateIsRefused) {
+  const Sclk c = Make(-40, SimTime::Milliseconds(2), SimTime::Nanoseconds(500), {});
+  PpsDiscipline a(SimTime::Seconds(1)), b(SimTime::Seconds(1));
+  a.Start(c.Register(0));
+  for (std::int64_t m = 1; m <= 3; ++m) a.OnPulse(m, c.Fine(SimTime::Seconds(m)));
+  PpsState s = a.state();
+  ASSERT_TRUE(b.set_state(s).ok());
+  s.num = 7;  // a copy: the source is unchanged
+  EXPECT_NE(a.state().num, 7);
+  for (std::int64_t m = 4; m <= 6; ++m) {
+    for (PpsDiscipline* d : {&a, &b}) d->OnPulse(m, c.Fine(SimTime::Seconds(m)));
+    const SimTime sclk = c.Register(c.TickAt(SimTime::Seconds(m)) + 321);
+    EXPECT_EQ(a.IntegratorTime(sclk), b.IntegratorTime(sclk));
+  }
+  PpsState bad = a.state();
+  bad.den = -1;
+  EXPECT_EQ(b.set_state(bad).message(),
+            fmt::format("pps discipline: rate {} / -1 is not a positive fraction", bad.num));
+  EXPECT_EQ(b.state().den, a.state().den);
+}
+
 }  // namespace
 }  // namespace fast::sclk
