@@ -59,7 +59,31 @@ struct Wired {
   std::unique_ptr<Formation> f;
   std::vector<std::vector<std::uint64_t>> received;           // per spacecraft: (from, seq, sclk tag) hashes
   std::vector<std::shared_ptr<devices::RelativeSensor>> rel;  // per spacecraft (null if remote)
+  std::vector<std::vector<double>> reads;  // per spacecraft of a Pair: its 1 kHz sensor's range, every tick
   core::Status start;
+};
+
+// A 1 kHz optical-metrology pair: spacecraft 0 and 1 sense each other every tick (a relative sensor
+// each, divider 1) and their link is 1 ms each way (20 ms elsewhere), so they form one cluster with
+// 1 ms sub-windows (formation.h) while the rest keep the 20 ms window.
+struct Pair {
+  bool global_window = false;  // FormationOptions::global_window
+};
+
+// 1 ms between spacecraft 0 and 1, `delay` between all others.
+class PairLinks final : public LinkModel {
+ public:
+  explicit PairLinks(SimTime delay) : delay_(delay) {}
+  bool Route(Message& m) override {
+    m.deliver_true = m.sent_true + MinDelay(m.from, m.to);
+    return true;
+  }
+  SimTime MinDelay(std::uint32_t from, std::uint32_t to) const override {
+    return from + to == 1 ? SimTime::Milliseconds(1) : delay_;
+  }
+
+ private:
+  SimTime delay_;
 };
 
 // The formation split over processes: this process runs `local` (ascending ids), the rest are
@@ -73,15 +97,20 @@ struct Split {
 // Three (or n) spacecraft 10 m apart along x, each with an IMU, a star tracker, a relative sensor
 // on the next one, two thrusters and a flight-software stand-in that keeps the range at 10 m and
 // sends it on over a 20 ms link.
-inline Wired Build(int n, int threads, Timing timing, Split* split = nullptr) {
+inline Wired Build(int n, int threads, Timing timing, Split* split = nullptr, const Pair* pair = nullptr) {
   Wired w;
   FormationOptions fo;
   fo.threads = threads;
   if (split) fo.peer_timeout_ns = split->peer_timeout_ns;
+  if (pair) fo.global_window = pair->global_window;
   w.f = std::make_unique<Formation>(fo);
   w.received.resize(static_cast<std::size_t>(n));
   w.rel.resize(static_cast<std::size_t>(n));
-  w.f->SetLinks(std::make_unique<FixedDelayLinks>(SimTime::Milliseconds(20)));
+  w.reads.resize(static_cast<std::size_t>(n));
+  if (pair)
+    w.f->SetLinks(std::make_unique<PairLinks>(SimTime::Milliseconds(20)));
+  else
+    w.f->SetLinks(std::make_unique<FixedDelayLinks>(SimTime::Milliseconds(20)));
   const auto local = [&](int i) {
     return !split || std::find(split->local.begin(), split->local.end(), i) != split->local.end();
   };
@@ -113,9 +142,21 @@ inline Wired Build(int n, int threads, Timing timing, Split* split = nullptr) {
     rp.target_spacecraft = static_cast<std::uint32_t>((i + 1) % n);
     rp.target_node = "center";
     rp.range_noise_m = 0.01;
-    auto rel = sc.AddDevice(*devices::RelativeSensor::Create(Bus(), rp, &w.f->board()));
+    auto rel = sc.AddDevice(*devices::RelativeSensor::Create(Bus(), rp, w.f->board().For(id)));
     w.rel[static_cast<std::size_t>(i)] = rel;
-    w.f->AddCoupling(SimTime::Milliseconds(100));
+    w.f->AddCoupling(id, rp.target_spacecraft, SimTime::Milliseconds(100));
+    if (pair && i < 2) {
+      devices::RelativeSensorParams mp = rp;
+      mp.config = {"met", "py", 4, id, 7, {1, 0}};
+      mp.target_spacecraft = 1 - id;
+      mp.range_noise_m = 1e-6;
+      auto met = sc.AddDevice(*devices::RelativeSensor::Create(Bus(), mp, w.f->board().For(id)));
+      w.f->AddCoupling(id, mp.target_spacecraft, SimTime::Milliseconds(1));
+      auto& reads = w.reads[static_cast<std::size_t>(i)];
+      sc.On(Phase::kSensorsWritten, [met, &reads](TickContext& c) {
+        reads.push_back(met->sample().tick == c.tick ? met->sample().range_m : -1.0);
+      });
+    }
     std::vector<std::shared_ptr<devices::Thruster>> thr;
     for (int k = 0; k < 2; ++k) {
       devices::ThrusterParams tp;
@@ -166,6 +207,10 @@ inline void ExpectSame(const Wired& a, const Wired& b) {
     for (std::size_t r = 0; r < x.rows(); ++r)
       for (int c = 0; c < 4; ++c) ASSERT_EQ(x.times[r * 5 + c], y.times[r * 5 + c]);  // wall_ns aside
     EXPECT_EQ(a.received[static_cast<std::size_t>(i)], b.received[static_cast<std::size_t>(i)]) << i;
+    const auto& ra = a.reads[static_cast<std::size_t>(i)];
+    const auto& rb = b.reads[static_cast<std::size_t>(i)];
+    ASSERT_EQ(ra.size(), rb.size()) << i;
+    EXPECT_EQ(std::memcmp(ra.data(), rb.data(), ra.size() * sizeof(double)), 0) << i;
   }
 }
 

@@ -177,7 +177,8 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
   for (int i : sim->local_) {
     const auto& s = spec.spacecraft[static_cast<std::size_t>(i)];
     auto& sc = f.at(i);
-    auto devs = scenario::CreateDevices(s.devices, sc.system(), spec.seed, s.id, sc.devices(), &f.board());
+    auto devs =
+        scenario::CreateDevices(s.devices, sc.system(), spec.seed, s.id, sc.devices(), f.board().For(s.id));
     if (!devs.ok()) return core::Error{fmt::format("spacecraft '{}': {}", s.name, devs.error().message)};
     auto& created = sim->created_[static_cast<std::size_t>(i)];
     created = std::move(*devs);
@@ -187,10 +188,12 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
       if (auto* t = dynamic_cast<devices::Thruster*>(d.get()))
         sim->propellant0_[static_cast<std::size_t>(i)].push_back(t->Propellant(sc.system()));
   }
-  // Every spacecraft's couplings, remote ones too: each process then computes the same window.
+  // Every spacecraft's couplings (a relative sensor on another spacecraft), remote ones too: each
+  // process then computes the same window and clusters.
   for (const auto& s : spec.spacecraft)
     for (const auto& d : s.devices)
-      if (d.enabled && !d.target_spacecraft.empty()) f.AddCoupling(core::kTick * d.config.rate.divider);
+      if (const int target = spec.FindSpacecraft(d.target_spacecraft); d.enabled && target >= 0)
+        f.AddCoupling(s.id, static_cast<std::uint32_t>(target), core::kTick * d.config.rate.divider);
 
   // Flight software (its bridges add telemetry columns: before the spacecraft start).
   FswHostOptions ho = o.fsw;

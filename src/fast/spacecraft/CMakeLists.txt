@@ -4,6 +4,7 @@ fast_layer(spacecraft SOURCES spacecraft.cc formation.cc relative_board.cc worke
 # Executive.PpsKeeps...: 30 simulated minutes (13 s here, over 3 min under ASan): the dev stage only.
 fast_test(spacecraft_test SOURCES spacecraft_test.cc DEPS FAST::spacecraft LABELS concurrent
           SLOW_CASES "^Executive\\.PpsKeeps")
+fast_test(formation_test SOURCES formation_test.cc DEPS FAST::spacecraft LABELS concurrent)
 fast_test(isc_links_test SOURCES isc_links_test.cc DEPS FAST::spacecraft FAST::scenario LABELS concurrent)
 fast_test(worker_pool_test SOURCES worker_pool_test.cc DEPS FAST::spacecraft LABELS concurrent)
 fast_test(pacer_test SOURCES pacer_test.cc DEPS FAST::spacecraft LABELS concurrent)

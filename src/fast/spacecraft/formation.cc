@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <climits>
+#include <numeric>
 #include <thread>
 
 namespace fast::spacecraft {
@@ -59,62 +61,216 @@ core::Status Formation::Start() {
     auto s = sc_[static_cast<std::size_t>(i)]->Start();
     if (!s.ok()) return s;
   }
-  // The lookahead: the smallest coupling, a whole number of ticks, at least one.
-  SimTime w = o_.max_window;
-  for (SimTime c : couplings_) w = std::min(w, c);
-  if (links_)
-    for (std::size_t a = 0; a < sc_.size(); ++a)
-      for (std::size_t b = 0; b < sc_.size(); ++b)
-        if (a != b)
-          w = std::min(w, links_->MinDelay(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b)));
-  window_ = core::kTick * std::max<std::int64_t>(1, w.ns / core::kTick.ns);
   pending_.assign(sc_.size(), {});
   has_pending_ = std::vector<std::atomic<bool>>(sc_.size());
+  auto planned = Plan();
+  if (!planned.ok()) return planned;
+  for (int i : local_) board_.Publish(static_cast<std::uint32_t>(i));
   if (exchange_.split()) {
-    // Every process takes the smallest lookahead any of them allows: the window of one process.
-    auto s = exchange_.Hello(&window_);
+    auto s = PeerWindow(0, SimTime{});
     if (!s.ok()) return s;
   }
-  board_.set_max_extrapolation(window_ + core::kTick);
-  for (int i : local_) board_.Publish(static_cast<std::uint32_t>(i));
-  if (exchange_.split()) return PeerWindow(0, SimTime{});
+  board_.FreezeAll();
   return {};
 }
 
-void Formation::Exchange(int i, SimTime end) {
+core::Status Formation::Plan() {
+  const std::size_t n = sc_.size();
+  const auto ticks = [](SimTime p) { return std::max<std::int64_t>(1, p.ns / core::kTick.ns); };
+  std::vector<Coupling> all;
+  for (const Coupling& c : couplings_) {
+    if (c.a >= n || c.b >= n)
+      return core::Error{
+          fmt::format("formation: a coupling of spacecraft {} and {} (the formation has {})", c.a, c.b, n)};
+    if (c.a != c.b) all.push_back(c);
+  }
+  if (links_)
+    for (std::uint32_t a = 0; a < n; ++a)
+      for (std::uint32_t b = 0; b < n; ++b)
+        if (a != b) all.push_back({a, b, links_->MinDelay(a, b)});
+  // The clusters: components of the couplings below cluster_below (union-find, roots the smallest).
+  std::vector<std::size_t> root(n);
+  for (std::size_t i = 0; i < n; ++i) root[i] = i;
+  const auto find = [&root](std::size_t i) {
+    while (root[i] != i) i = root[i] = root[root[i]];
+    return i;
+  };
+  for (const Coupling& c : all)
+    if (c.period < o_.cluster_below) {
+      const std::size_t x = find(c.a), y = find(c.b);
+      root[std::max(x, y)] = std::min(x, y);
+    }
+  clusters_.clear();
+  cluster_of_.assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t r = find(i);
+    if (cluster_of_[r] < 0) {
+      cluster_of_[r] = static_cast<int>(clusters_.size());
+      clusters_.emplace_back();
+    }
+    cluster_of_[i] = cluster_of_[r];
+    Cluster& cl = clusters_[static_cast<std::size_t>(cluster_of_[i])];
+    cl.members.push_back(static_cast<int>(i));
+    if (sc_[i]) cl.local.push_back(static_cast<int>(i));
+  }
+  // The window: the smallest coupling between clusters; the sub-windows: the smallest within each.
+  std::int64_t w = ticks(o_.max_window);
+  std::vector<std::int64_t> sub(clusters_.size(), INT64_MAX);
+  for (const Coupling& c : all) {
+    const int x = cluster_of_[c.a], y = cluster_of_[c.b];
+    if (x != y)
+      w = std::min(w, ticks(c.period));
+    else
+      sub[static_cast<std::size_t>(x)] = std::min(sub[static_cast<std::size_t>(x)], ticks(c.period));
+  }
+  std::int64_t step = w;
+  if (exchange_.split()) {
+    for (const Cluster& cl : clusters_)
+      if (!cl.local.empty() && cl.local.size() < cl.members.size()) spans_ = true;
+    // A cluster across processes: this process proposes the global schedule. Every process takes
+    // the smallest step and window any of them sends, so all exchange at the same boundaries.
+    std::int64_t shortest = w;
+    for (std::int64_t l : sub) shortest = std::min(shortest, l);
+    SimTime st = core::kTick * (spans_ ? shortest : w), win = core::kTick * w;
+    auto s = exchange_.Hello(&st, &win);
+    if (!s.ok()) return s;
+    w = win.ns / core::kTick.ns;
+    step = std::min(w, st.ns / core::kTick.ns);
+  }
+  // Each sub-window divides the window, and the global step divides every sub-window.
+  window_ = core::kTick * w;
+  std::int64_t g = o_.global_window ? 0 : step;
+  for (std::size_t c = 0; c < clusters_.size(); ++c) {
+    std::int64_t l = std::min(w, sub[c]);
+    while (w % l != 0) --l;
+    clusters_[c].sub = core::kTick * l;
+    g = std::gcd(g, l);
+  }
+  step_ = core::kTick * g;
+  global_ = o_.global_window || step < w;
+  tasks_.clear();
+  std::vector<SimTime> subs(n);
+  for (std::size_t c = 0; c < clusters_.size(); ++c) {
+    if (!clusters_[c].local.empty()) tasks_.push_back(static_cast<int>(c));
+    for (int i : clusters_[c].members) subs[static_cast<std::size_t>(i)] = clusters_[c].sub;
+  }
+  board_.SetClusters(cluster_of_, subs, window_);
+  return {};
+}
+
+std::string Formation::Schedule() const {
+  const auto ms = [](SimTime t) { return fmt::format("{:g} ms", static_cast<double>(t.ns) * 1e-6); };
+  std::string out = "lockstep window " + ms(window_);
+  for (const Cluster& cl : clusters_) {
+    if (cl.members.size() < 2) continue;
+    std::string names;
+    for (int i : cl.members) names += (names.empty() ? "" : ", ") + names_[static_cast<std::size_t>(i)];
+    out += fmt::format("; cluster {{{}}}: {} sub-windows", names, ms(cl.sub));
+  }
+  if (global_)
+    out += fmt::format("; every spacecraft exchanges every {} ({})", ms(step_),
+                       o_.global_window ? "global_window" : "a cluster spans processes");
+  return out;
+}
+
+void Formation::Hand(const Message& m, SimTime at) {
+  Spacecraft* dst = sc_[m.to].get();
+  if (!dst) {  // run by a peer: into its packet for this exchange, unless it is gone
+    if (!exchange_.Post(m)) {
+      ++xs_.dropped;
+      return;
+    }
+    ++xs_.remote_sent;
+  }
+  ++xs_.routed;
+  if (m.deliver_true < at) ++xs_.late;  // due in a window already run: the lookahead was too long
+  if (dst) dst->Receive(m);
+}
+
+void Formation::Route(int i, SimTime at, bool locked) {
   Spacecraft& sc = *sc_[static_cast<std::size_t>(i)];
+  if (sc.outbox().empty()) return;
+  std::unique_lock lock(route_mu_, std::defer_lock);
+  if (locked) lock.lock();
+  Cluster& cl = clusters_[static_cast<std::size_t>(cluster_of(i))];
   for (Message& m : sc.outbox()) {
     if (m.to >= sc_.size() || m.to == sc.id() || !links_ || !links_->Route(m)) {
       ++xs_.dropped;
       continue;
     }
-    Spacecraft* dst = sc_[m.to].get();
-    if (!dst) {  // run by a peer: into its packet for this window, unless it is gone
-      if (!exchange_.Post(m)) {
-        ++xs_.dropped;
-        continue;
-      }
-      ++xs_.routed;
-      ++xs_.remote_sent;
-      if (m.deliver_true < end) ++xs_.late;
-      continue;
-    }
-    ++xs_.routed;
-    if (m.deliver_true < end) ++xs_.late;  // due in a window already run: the lookahead was too long
-    dst->Receive(m);
+    if (cluster_of_[m.to] == cluster_of(i))
+      Hand(m, at);
+    else
+      cl.held.push_back(m);
   }
   sc.outbox().clear();
-  board_.Publish(sc.id());
 }
 
 // ---- lockstep ----
 
-core::Status Formation::Advance(int k, SimTime end) {
-  Spacecraft& sc = *sc_[static_cast<std::size_t>(local_[static_cast<std::size_t>(k)])];
+core::Status Formation::Advance(int i, SimTime end) {
+  Spacecraft& sc = *sc_[static_cast<std::size_t>(i)];
   while (sc.next_true_time() < end) {
     auto s = sc.Tick(0);
     if (!s.ok()) return s;
   }
+  return {};
+}
+
+core::Status Formation::RunCluster(int c, SimTime begin, SimTime end) {
+  Cluster& cl = clusters_[static_cast<std::size_t>(c)];
+  for (SimTime t = begin; t < end;) {
+    const SimTime next = std::min(end, t + cl.sub);
+    for (int i : cl.local) {
+      auto s = Advance(i, next);
+      if (!s.ok()) return s;
+    }
+    if (next < end) {  // the window end is the formation's exchange
+      for (int i : cl.local) Route(i, next, true);
+      for (int i : cl.local) board_.Publish(static_cast<std::uint32_t>(i));
+    }
+    t = next;
+  }
+  return {};
+}
+
+core::Status Formation::RunGlobal(SimTime begin, SimTime end) {
+  for (SimTime t = begin; t < end;) {
+    const SimTime next = std::min(end, t + step_);
+    auto s = pool_.Run(static_cast<int>(local_.size()),
+                       [this, next](int k) { return Advance(local_[static_cast<std::size_t>(k)], next); });
+    if (!s.ok()) return s;
+    if (next < end) {
+      // The clusters whose sub-window ends here exchange, as their tasks would.
+      const auto due = [&](int i) { return (next - begin).ns % sub_window(i).ns == 0; };
+      for (int i : local_)
+        if (due(i)) Route(i, next, false);
+      for (int i : local_)
+        if (due(i)) board_.Publish(static_cast<std::uint32_t>(i));
+      ++xs_.windows;
+      if (exchange_.split()) {
+        s = PeerWindow(xs_.windows, next);
+        if (!s.ok()) return s;
+      }
+    }
+    t = next;
+  }
+  return {};
+}
+
+core::Status Formation::EndWindow(SimTime end) {
+  for (int i : local_) Route(i, end, false);
+  for (Cluster& cl : clusters_) {
+    for (const Message& m : cl.held) Hand(m, end);
+    cl.held.clear();
+  }
+  for (int i : local_) board_.Publish(static_cast<std::uint32_t>(i));
+  ++xs_.windows;
+  if (exchange_.split()) {
+    auto s = PeerWindow(xs_.windows, end);
+    if (!s.ok()) return s;
+  }
+  board_.FreezeAll();
   return {};
 }
 
@@ -127,17 +283,16 @@ core::Status Formation::RunLockstep(SimTime until) {
                                      names_[static_cast<std::size_t>(i)]),
                          "clock.source"};
   while (now_ < until) {
-    const SimTime end = std::min(until, now_ + window_);
-    // Every local spacecraft through the window, in any order on any thread: each touches only its
-    // own state (and reads the board, published before the window).
-    auto s = pool_.Run(static_cast<int>(local_.size()), [this, end](int k) { return Advance(k, end); });
+    const SimTime begin = now_, end = std::min(until, now_ + window_);
+    // Every cluster through the window, in any order on any thread: each touches only its members'
+    // state (and reads the board's far versions, frozen before the window, and its own near ones).
+    auto s = global_ ? RunGlobal(begin, end)
+                     : pool_.Run(static_cast<int>(tasks_.size()), [this, begin, end](int k) {
+                         return RunCluster(tasks_[static_cast<std::size_t>(k)], begin, end);
+                       });
     if (!s.ok()) return s;
-    for (int i : local_) Exchange(i, end);
-    ++xs_.windows;
-    if (exchange_.split()) {
-      s = PeerWindow(xs_.windows, end);
-      if (!s.ok()) return s;
-    }
+    s = EndWindow(end);
+    if (!s.ok()) return s;
     now_ = end;
   }
   return {};
@@ -247,7 +402,12 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report,
   std::vector<std::string> fifo_msg(static_cast<std::size_t>(workers));
   std::vector<char> fifo_ok(static_cast<std::size_t>(workers), 0);
   std::atomic<bool> stopped{false};
-  const std::int64_t window_ticks = window_.ns / core::kTick.ns;
+  // Each spacecraft publishes its board slot once per sub-window of its cluster (real time reads
+  // the latest version: no window boundary freezes the far ones).
+  std::vector<std::int64_t> publish_ticks(sc_.size());
+  for (std::size_t i = 0; i < sc_.size(); ++i)
+    publish_ticks[i] = sub_window(static_cast<int>(i)).ns / core::kTick.ns;
+  board_.set_latest(true);
   auto worker = [&](int w) {
     if (o_.fifo)
       fifo_ok[static_cast<std::size_t>(w)] =
@@ -275,7 +435,7 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report,
         stopped = true;
         return;
       }
-      const bool publish = sc.next_tick() % window_ticks == 0;
+      const bool publish = sc.next_tick() % publish_ticks[static_cast<std::size_t>(pick)] == 0;
       if (!sc.outbox().empty() || publish) {
         remote.clear();
         {
@@ -311,6 +471,7 @@ core::Status Formation::RunRealtime(SimTime until, RealtimeReport* report,
   std::vector<std::thread> threads;
   for (int w = 0; w < workers; ++w) threads.emplace_back(worker, w);
   for (auto& t : threads) t.join();
+  board_.set_latest(false);
   // The run covers [start, until): it ends when `until` is due, not when the last tick's work did.
   if (!stopped.load()) (void)Pacer(o_.spin_ns).WaitUntil(wall0 + until.ns);
   if (split) {

@@ -19,6 +19,26 @@
 // Within a window the worker pool takes spacecraft in any order; exchanges happen on one thread in
 // spacecraft order; so thread count and scheduling do not change results.
 //
+// Coupling clusters (a per-tick coupling confined to the pair that needs it). A coupling is a pair
+// (a, b) and a period: a relative sensor of a on b (AddCoupling) or the link a -> b (its MinDelay).
+// The rule, fixed by the couplings and options alone (never by threads or processes):
+//   - a coupling shorter than cluster_below (2 ms: a per-tick coupling) joins a and b; the
+//     clusters are the connected components (a spacecraft joined to none is a cluster of its own),
+//     numbered by their smallest id;
+//   - the formation window W is the smallest coupling between two clusters (at most max_window);
+//   - a cluster's sub-window is the smallest coupling among its members, rounded down to a whole
+//     number of ticks that divides W (at most W: a cluster of one runs whole windows).
+// A cluster is one task on the worker pool: its members run sub-window by sub-window in id order
+// and exchange among themselves at each sub-window boundary on that thread (their outboxes routed,
+// messages to a cluster mate into its inbox, their board slots published: the near version).
+// Messages to other clusters wait for the window end, where everything is exchanged as before and
+// every board slot's far version is frozen. A relative sensor sees its cluster mates' near
+// versions and everyone else's far one (relative_board.h), so the results do not depend on how the
+// windows are scheduled: FormationOptions::global_window (every spacecraft exchanges at the
+// shortest sub-window, on the pool, as when the whole formation took the shortest coupling) gives
+// the same bits, only slower. Without couplings below cluster_below every cluster has one member,
+// W is the smallest coupling and nothing differs from a formation without clusters.
+//
 // Real time: each worker thread paces its spacecraft by CLOCK_MONOTONIC (a TickPacer each). Global
 // timing: every spacecraft ticks at wall start + n ms (one time signal). Local timing: each
 // spacecraft ticks when its own SCLK does (wall start + Sclk::TickTime(n)). Exchanges go through
@@ -30,7 +50,10 @@
 // name, model: enough for relative sensors here to resolve their nodes). At Start and at each
 // window boundary the WindowExchange swaps one packet with every other process (window_exchange.h
 // has the protocol); the window is the smallest lookahead over every process, so a split run gives
-// bit-identical results.
+// bit-identical results. Clusters within one process keep their sub-windows there, and the
+// processes exchange once per formation window; a cluster that spans processes makes every process
+// exchange at the shortest sub-window for that run (global_schedule(), Schedule() says why), as
+// global_window does: the same results, one exchange with every peer per sub-window.
 #pragma once
 
 #include <atomic>
@@ -83,6 +106,11 @@ const char* ModeName(Mode m);
 struct FormationOptions {
   int threads = 1;                                  // worker threads, >= 1
   SimTime max_window = SimTime::Milliseconds(100);  // lockstep lookahead cap
+  // Couplings shorter than this join their two spacecraft in one cluster (see the top of this file).
+  SimTime cluster_below = SimTime::Milliseconds(2);
+  // Every spacecraft exchanges at the shortest sub-window (the schedule without clusters); the same
+  // results, for comparison.
+  bool global_window = false;
   // Split formations: a peer that sends nothing for this long (wall clock) while it is awaited is
   // reported and treated as gone.
   std::int64_t peer_timeout_ns = 10'000'000'000;
@@ -140,13 +168,26 @@ class Formation {
   bool gone(int i) const { return exchange_.gone(i); }
   RelativeBoard& board() { return board_; }
   void SetLinks(std::unique_ptr<LinkModel> links) { links_ = std::move(links); }
-  // A coupling that needs an exchange at least this often (a relative-sensing period).
-  void AddCoupling(SimTime period) { couplings_.push_back(period); }
+  // Spacecraft a needs the state of b at least this often (a relative sensor of a on b): the pair
+  // exchanges at least once per period. Before Start; ids of the whole formation, remote ones too.
+  void AddCoupling(std::uint32_t a, std::uint32_t b, SimTime period) { couplings_.push_back({a, b, period}); }
 
-  // Starts every spacecraft (their states set) and fixes the window. Split: exchanges the hello and
-  // window 0 with every peer (blocks until each has started).
+  // Starts every spacecraft (their states set) and fixes the window and the clusters. Split:
+  // exchanges the hello and window 0 with every peer (blocks until each has started).
   core::Status Start();
+  // The formation window W (after Start).
   SimTime window() const { return window_; }
+  // The cluster of spacecraft i (0..clusters()-1) and its sub-window.
+  int cluster_of(int i) const { return cluster_of_[static_cast<std::size_t>(i)]; }
+  int clusters() const { return static_cast<int>(clusters_.size()); }
+  SimTime sub_window(int i) const { return clusters_[static_cast<std::size_t>(cluster_of(i))].sub; }
+  // Every spacecraft exchanges at step() (global_window, or a cluster spanning processes) rather
+  // than clusters at their sub-windows and the formation at window().
+  bool global_schedule() const { return global_; }
+  SimTime step() const { return global_ ? step_ : window_; }
+  // One line: the window, the clusters of more than one spacecraft with their sub-windows, and the
+  // global schedule and its reason when it is on.
+  std::string Schedule() const;
   // Lockstep to true time `until` (every tick with true time < until).
   core::Status RunLockstep(SimTime until);
   // Real time to `until`, paced from the wall origin (FormationOptions::wall_origin). `stop`, asked
@@ -175,9 +216,28 @@ class Formation {
   std::int64_t wall_origin_ns() const { return wall_origin_ns_; }
 
  private:
-  void Exchange(int i, SimTime end);  // route i's outbox (window ending at `end`), publish i's board slot
-  core::Status Advance(int k, SimTime end);  // lockstep: local spacecraft k through the window
-  core::Status PeerWindow(std::int64_t window, SimTime end);  // split: the exchange, then delivery
+  struct Coupling {
+    std::uint32_t a, b;
+    SimTime period;
+  };
+  struct Cluster {
+    std::vector<int> members;  // ids, ascending
+    std::vector<int> local;    // those run here
+    SimTime sub;
+    std::vector<Message> held;  // routed to other clusters, handed over at the window end
+  };
+  core::Status Plan();  // the clusters, the window and the sub-windows (Start)
+  // Routes i's outbox at `at`: messages to a cluster mate are handed over, the others held.
+  // `locked`: from a cluster's task (the links and the counts under route_mu_).
+  void Route(int i, SimTime at, bool locked);
+  void Hand(const Message& m, SimTime at);  // into its inbox, or its process's packet
+  // The exchange at the window end `end`: every outbox and held message, every near slot, the
+  // peers, then the far slots.
+  core::Status EndWindow(SimTime end);
+  core::Status Advance(int i, SimTime end);                    // lockstep: local spacecraft i to `end`
+  core::Status RunCluster(int c, SimTime begin, SimTime end);  // one cluster's task for a window
+  core::Status RunGlobal(SimTime begin, SimTime end);          // the window at step_, on the pool
+  core::Status PeerWindow(std::int64_t window, SimTime end);   // split: the exchange, then delivery
   void Deliver(int i);  // real time: move pending messages into i's inbox
 
   FormationOptions o_;
@@ -186,8 +246,15 @@ class Formation {
   std::vector<std::string> names_;
   RelativeBoard board_;
   std::unique_ptr<LinkModel> links_;
-  std::vector<SimTime> couplings_;
+  std::vector<Coupling> couplings_;
+  std::vector<Cluster> clusters_;
+  std::vector<int> cluster_of_;  // by id
+  std::vector<int> tasks_;       // clusters with a local member
   SimTime window_;
+  SimTime step_;         // the global schedule's exchange step
+  bool global_ = false;  // this run exchanges every step_ (forced, or a cluster spans processes)
+  bool spans_ = false;   // split: some cluster spans processes (here or at a peer)
+  std::mutex route_mu_;  // the LinkModel and the exchange counts, routed from cluster tasks
   SimTime now_;
   std::int64_t wall_origin_ns_ = 0;
   bool started_ = false;

@@ -45,6 +45,7 @@ void EncodeWindowPayload(const WindowPacket& p, std::vector<std::byte>& out) {
   e.Put(p.end.ns);
   e.Put(p.formation_size);
   e.Put(p.lookahead.ns);
+  e.Put(p.long_window.ns);
   e.Put(p.local);
   e.Put(p.local_names);
   e.PutUnsigned(static_cast<std::uint32_t>(p.requests.size()));
@@ -72,7 +73,7 @@ core::Status DecodeWindowPayload(std::span<const std::byte> payload, WindowPacke
                                    p.window, what, d.remaining())};
   };
   std::uint32_t n = 0;
-  d(p.window, p.end.ns, p.formation_size, p.lookahead.ns, p.local, p.local_names);
+  d(p.window, p.end.ns, p.formation_size, p.lookahead.ns, p.long_window.ns, p.local, p.local_names);
   if (!Count(d, 8, &n)) return bad_count("node requests");
   p.requests.resize(n);
   for (NodeRequest& r : p.requests) d(r.spacecraft, r.node);

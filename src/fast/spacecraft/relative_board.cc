@@ -13,6 +13,7 @@ void RelativeBoard::Add(std::uint32_t id, const integrate::MultibodySystem* sys)
   s->sys = sys;
   s->model = &sys->model();
   slots_.push_back(std::move(s));
+  readers_.push_back(std::make_unique<Reader>(*this, id));
 }
 
 void RelativeBoard::AddRemote(std::uint32_t id, const dynamics::Model* model) {
@@ -21,6 +22,31 @@ void RelativeBoard::AddRemote(std::uint32_t id, const dynamics::Model* model) {
   s->sys = nullptr;
   s->model = model;
   slots_.push_back(std::move(s));
+  readers_.push_back(std::make_unique<Reader>(*this, id));
+}
+
+devices::RelativeStateSource* RelativeBoard::For(std::uint32_t reader) {
+  for (std::size_t k = 0; k < slots_.size(); ++k)
+    if (slots_[k]->id == reader) return readers_[k].get();
+  FAST_CHECK(false, "RelativeBoard::For a spacecraft not on the board");
+  return nullptr;
+}
+
+void RelativeBoard::SetClusters(std::vector<int> cluster_of, const std::vector<SimTime>& sub_windows,
+                                SimTime window) {
+  for (const auto& s : slots_) {
+    std::lock_guard lock(s->mu);
+    if (s->id < cluster_of.size()) s->cluster = cluster_of[s->id];
+    if (s->id < sub_windows.size()) s->near_limit = sub_windows[s->id] + core::kTick;
+  }
+  far_limit_ = window + core::kTick;
+}
+
+void RelativeBoard::FreezeAll() {
+  for (const auto& s : slots_) {
+    std::lock_guard lock(s->mu);
+    s->far = s->near;
+  }
 }
 
 RelativeBoard::Slot* RelativeBoard::Find(std::uint32_t id) const {
@@ -45,14 +71,15 @@ void RelativeBoard::Publish(std::uint32_t id) {
   std::lock_guard lock(s->mu);
   if (s->nodes.empty()) return;
   const auto& sys = *s->sys;
-  if (s->states.size() < static_cast<std::size_t>(sys.model().nodes().size()))
-    s->states.resize(static_cast<std::size_t>(sys.model().nodes().size()));
+  auto& states = s->near.states;
+  if (states.size() < static_cast<std::size_t>(sys.model().nodes().size()))
+    states.resize(static_cast<std::size_t>(sys.model().nodes().size()));
   for (int k : s->nodes) {
-    auto& st = s->states[static_cast<std::size_t>(k)];
+    auto& st = states[static_cast<std::size_t>(k)];
     st.T_WN = dynamics::NodePose(sys.model(), sys.workspace(), sys.state(), k);
     st.v_W = dynamics::NodeVelocity(sys.model(), sys.workspace(), sys.state(), k, dynamics::Frame::kInertial);
   }
-  s->time = sys.time();
+  s->near.time = sys.time();
   ++published_;
 }
 
@@ -63,13 +90,15 @@ void RelativeBoard::Save(core::StateWriter& w) const {
     std::lock_guard lock(s->mu);
     w.Put(s->id);
     w.Put<std::uint8_t>(s->gone ? 1 : 0);
-    w.Put(s->time);
     w.PutVector(s->nodes);
-    w.Put<std::uint64_t>(s->states.size());
-    for (const auto& st : s->states) {
-      w.PutDoubles(st.T_WN.R.data(), 9);
-      w.PutDoubles(st.T_WN.p.data(), 3);
-      w.PutDoubles(st.v_W.data(), 3);
+    for (const Version* v : {&s->near, &s->far}) {
+      w.Put(v->time);
+      w.Put<std::uint64_t>(v->states.size());
+      for (const auto& st : v->states) {
+        w.PutDoubles(st.T_WN.R.data(), 9);
+        w.PutDoubles(st.T_WN.p.data(), 3);
+        w.PutDoubles(st.v_W.data(), 3);
+      }
     }
   }
 }
@@ -88,7 +117,6 @@ void RelativeBoard::Load(core::StateReader& r) {
       return;
     }
     s->gone = r.Get<std::uint8_t>() != 0;
-    r.Get(s->time);
     std::vector<int> nodes;
     r.GetVector(nodes);
     // Split formations add nodes that peers asked for at Start; the order is resolution order.
@@ -96,31 +124,48 @@ void RelativeBoard::Load(core::StateReader& r) {
       r.Fail(fmt::format("relative board: spacecraft {} resolves other nodes than when saved", s->id));
       return;
     }
-    const auto n = r.Get<std::uint64_t>();
-    if (!r.ok() || n > s->model->nodes().size()) {
-      r.Fail(fmt::format("relative board: spacecraft {}: {} node states for {} nodes", s->id, n,
-                         s->model->nodes().size()));
-      return;
-    }
-    s->states.resize(static_cast<std::size_t>(n));
-    for (auto& st : s->states) {
-      r.GetDoubles(st.T_WN.R.data(), 9);
-      r.GetDoubles(st.T_WN.p.data(), 3);
-      r.GetDoubles(st.v_W.data(), 3);
+    for (Version* v : {&s->near, &s->far}) {
+      r.Get(v->time);
+      const auto n = r.Get<std::uint64_t>();
+      if (!r.ok() || n > s->model->nodes().size()) {
+        r.Fail(fmt::format("relative board: spacecraft {}: {} node states for {} nodes", s->id, n,
+                           s->model->nodes().size()));
+        return;
+      }
+      v->states.resize(static_cast<std::size_t>(n));
+      for (auto& st : v->states) {
+        r.GetDoubles(st.T_WN.R.data(), 9);
+        r.GetDoubles(st.T_WN.p.data(), 3);
+        r.GetDoubles(st.v_W.data(), 3);
+      }
     }
   }
 }
 
 bool RelativeBoard::Query(std::uint32_t spacecraft, int node, core::SimTime t,
                           devices::RemoteNodeState* out) {
+  return QueryAs(-1, spacecraft, node, t, out);
+}
+
+bool RelativeBoard::Reader::Query(std::uint32_t spacecraft, int node, SimTime t,
+                                  devices::RemoteNodeState* out) {
+  // The reader's cluster is set before the run and never changes during it.
+  return board_.QueryAs(board_.Find(id_)->cluster, spacecraft, node, t, out);
+}
+
+bool RelativeBoard::QueryAs(int reader_cluster, std::uint32_t spacecraft, int node, SimTime t,
+                            devices::RemoteNodeState* out) {
   ++queries_;
   Slot* s = Find(spacecraft);
   if (!s) return false;
   std::lock_guard lock(s->mu);
-  if (s->gone || s->time.ns < 0 || static_cast<std::size_t>(node) >= s->states.size()) return false;
-  const SimTime gap = t - s->time;
-  if (std::abs(gap.ns) > max_extrapolation_.ns) return false;
-  *out = s->states[static_cast<std::size_t>(node)];
+  const bool near =
+      latest_.load(std::memory_order_relaxed) || (reader_cluster >= 0 && reader_cluster == s->cluster);
+  const Version& v = near ? s->near : s->far;
+  if (s->gone || v.time.ns < 0 || static_cast<std::size_t>(node) >= v.states.size()) return false;
+  const SimTime gap = t - v.time;
+  if (std::abs(gap.ns) > (near ? s->near_limit : far_limit_).ns) return false;
+  *out = v.states[static_cast<std::size_t>(node)];
   out->T_WN.p += out->v_W * gap.seconds();
   return true;
 }
@@ -143,9 +188,9 @@ bool RelativeBoard::Read(std::uint32_t id, int k, devices::RemoteNodeState* out,
   Slot* s = Find(id);
   if (!s) return false;
   std::lock_guard lock(s->mu);
-  if (s->time.ns < 0 || k < 0 || static_cast<std::size_t>(k) >= s->states.size()) return false;
-  *out = s->states[static_cast<std::size_t>(k)];
-  *time = s->time;
+  if (s->near.time.ns < 0 || k < 0 || static_cast<std::size_t>(k) >= s->near.states.size()) return false;
+  *out = s->near.states[static_cast<std::size_t>(k)];
+  *time = s->near.time;
   return true;
 }
 
@@ -153,9 +198,10 @@ bool RelativeBoard::Apply(std::uint32_t id, int k, SimTime time, const devices::
   Slot* s = Find(id);
   if (!s || k < 0 || k >= static_cast<int>(s->model->nodes().size())) return false;
   std::lock_guard lock(s->mu);
-  if (s->states.size() < s->model->nodes().size()) s->states.resize(s->model->nodes().size());
-  s->states[static_cast<std::size_t>(k)] = state;
-  s->time = time;
+  auto& near = s->near;
+  if (near.states.size() < s->model->nodes().size()) near.states.resize(s->model->nodes().size());
+  near.states[static_cast<std::size_t>(k)] = state;
+  near.time = time;
   return true;
 }
 

@@ -274,7 +274,7 @@ TEST(Lockstep, RelativeSensorsOnADriftingClockLoseNoSample) {
   rp.target_spacecraft = 1;
   rp.target_node = "center";
   rel = f.at(0).AddDevice(*devices::RelativeSensor::Create(Bus(), rp, &f.board()));
-  f.AddCoupling(SimTime::Milliseconds(100));
+  f.AddCoupling(0, 1, SimTime::Milliseconds(100));
   std::int64_t due = 0, got = 0;
   f.at(0).On(Phase::kSensorsWritten, [&](TickContext& c) {
     if (c.tick % 100 != 0) return;

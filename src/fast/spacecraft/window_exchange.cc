@@ -14,6 +14,7 @@ void WindowPacket::Clear() {
   end = SimTime{};
   formation_size = 0;
   lookahead = SimTime{};
+  long_window = SimTime{};
   local.clear();
   local_names.clear();
   requests.clear();
@@ -152,7 +153,7 @@ bool WindowExchange::Await(int p, std::int64_t window, SimTime end, std::int64_t
   }
 }
 
-core::Status WindowExchange::Hello(SimTime* lookahead) {
+core::Status WindowExchange::Hello(SimTime* step, SimTime* window) {
   const int n = link_->peers();
   const std::size_t size = names_.size();
   peers_.assign(static_cast<std::size_t>(n), Peer{});
@@ -162,7 +163,8 @@ core::Status WindowExchange::Hello(SimTime* lookahead) {
   WindowPacket hello;
   hello.window = WindowPacket::kHello;
   hello.formation_size = static_cast<std::uint32_t>(size);
-  hello.lookahead = *lookahead;
+  hello.lookahead = *step;
+  hello.long_window = *window;
   for (std::size_t i = 0; i < size; ++i)
     if (local(i)) {
       hello.local.push_back(static_cast<std::uint32_t>(i));
@@ -222,13 +224,14 @@ core::Status WindowExchange::Hello(SimTime* lookahead) {
       board_.Request(r.spacecraft, r.node);
       peer.wants.push_back(r);
     }
-    *lookahead = std::min(*lookahead, in_.lookahead);
+    *step = std::min(*step, in_.lookahead);
+    *window = std::min(*window, std::max(in_.lookahead, in_.long_window));
   }
   for (std::size_t i = 0; i < size; ++i)
     if (!local(i) && owner_[i] < 0)
       return core::Error{
           fmt::format("lockstep start: no process runs spacecraft {} '{}' (remote here)", i, names_[i])};
-  *lookahead = core::kTick * std::max<std::int64_t>(1, lookahead->ns / core::kTick.ns);
+  for (SimTime* t : {step, window}) *t = core::kTick * std::max<std::int64_t>(1, t->ns / core::kTick.ns);
   return {};
 }
 

@@ -5,9 +5,13 @@
 // the messages the LinkModel (run at the sender) routed to the receiver's spacecraft and the node
 // states the receiver's relative sensors asked for. The window is the same lookahead as in one
 // process (the smallest over every process's couplings), so a split run gives bit-identical
-// results. The protocol, in order:
-//   Start:  hello (formation size, the sender's lookahead, which spacecraft it runs and their names,
-//           the remote nodes its sensors resolved), then window 0 (the first node states);
+// results. With coupling clusters (formation.h) the processes exchange once per formation window
+// when every cluster lies within one process, and at the shortest sub-window (the step) otherwise:
+// each proposes a step in its hello and all take the smallest, so they agree. The protocol, in
+// order:
+//   Start:  hello (formation size, the sender's step and formation window, which spacecraft it runs
+//           and their names, the remote nodes its sensors resolved), then window 0 (the first node
+//           states);
 //   window k = 1, 2, ...: every process runs its spacecraft to the window end, routes their outboxes,
 //           sends each peer its packet for k, waits for every peer's packet for k, applies them (by
 //           sender spacecraft id, then sequence) and starts window k + 1;
@@ -76,7 +80,10 @@ struct WindowPacket {
   SimTime end;                                   // true time the window ended (both ends must agree)
   // kHello only
   std::uint32_t formation_size = 0;
-  SimTime lookahead;                     // the window the sender's couplings allow
+  SimTime lookahead;    // the exchange step the sender proposes: its window, or its shortest
+                        // sub-window when one of its clusters spans processes
+  SimTime long_window;  // the formation window the sender's couplings allow (not above lookahead:
+                        // taken as lookahead)
   std::vector<std::uint32_t> local;      // spacecraft the sender runs
   std::vector<std::string> local_names;  // their names
   std::vector<NodeRequest> requests;     // nodes of others the sender's sensors resolved
@@ -140,8 +147,10 @@ class WindowExchange {
   // nodes (-1: run by another process).
   void Begin(std::vector<std::string> names, std::vector<int> local_nodes);
   // Split: the hello with every peer (blocks until each has sent its own): who runs what, the nodes
-  // each wants of ours. *lookahead becomes the smallest any process allows, in whole ticks.
-  core::Status Hello(SimTime* lookahead);
+  // each wants of ours. *step (the exchange step this process proposes) and *window (its formation
+  // window) become the smallest any process sends, in whole ticks: every process then exchanges at
+  // the same step and freezes the far board at the same window boundaries.
+  core::Status Hello(SimTime* step, SimTime* window);
   // Puts a message routed to a remote spacecraft into the packet for its process; false if that
   // process is lost (the message is dropped).
   bool Post(const Message& m);

@@ -46,6 +46,8 @@ struct ChildArgs {
   Timing timing = Timing::kGlobal;
   double seconds = 20, chunk = 0.5, stall_at = -1;
   std::int64_t peer_timeout_ms = 10000;
+  bool pair = false;   // the 1 kHz pair of spacecraft 0 and 1 (testing::Pair)
+  bool block = false;  // process p runs a contiguous block of spacecraft, not every p-th
 };
 
 // Telemetry of the local spacecraft, for the parent to compare: per spacecraft its id, then the
@@ -78,14 +80,17 @@ int ChildMain(const ChildArgs& a) {
   }
   std::printf("link %s\n", (*link)->Describe().c_str());
   Split split;
-  for (int i = a.process; i < a.n; i += a.processes) split.local.push_back(i);
+  for (int i = 0; i < a.n; ++i)
+    if ((a.block ? i * a.processes / a.n : i % a.processes) == a.process) split.local.push_back(i);
   split.link = std::move(link).value();
   split.peer_timeout_ns = a.peer_timeout_ms * 1'000'000;
-  Wired w = Build(a.n, 1, a.timing, &split);
+  const testing::Pair pair;
+  Wired w = Build(a.n, 1, a.timing, &split, a.pair ? &pair : nullptr);
   if (!w.start.ok()) {
     std::printf("error %s\n", w.start.message().c_str());
     return 3;
   }
+  std::printf("schedule %s\n", w.f->Schedule().c_str());
   w.f->OnPeerLost([](const PeerReport& r) {
     std::printf("lost %s\nlost_at_ns %lld\n", r.message.c_str(), static_cast<long long>(MonotonicNs()));
     std::fflush(stdout);
@@ -176,6 +181,10 @@ class Child {
                                      fmt::format("{}", a.stall_at),
                                      "--peer-timeout-ms",
                                      std::to_string(a.peer_timeout_ms),
+                                     "--pair",
+                                     a.pair ? "1" : "0",
+                                     "--block",
+                                     a.block ? "1" : "0",
                                      "--out",
                                      a.out};
     std::vector<char*> argv;
@@ -327,6 +336,55 @@ TEST(Xproc, ThreeProcessesGiveTheTelemetryOfOneBitForBit) {
         "processes %.3f s (%.0fx real time, %.0f windows/s)\n",
         TimingName(timing), seconds, one_wall, seconds / one_wall, worst_wall, seconds / worst_wall,
         1000 / worst_wall);
+  }
+}
+
+// A 1 kHz pair (spacecraft 0 and 1, one cluster) among four spacecraft on two processes. Kept in
+// one process, the processes exchange once per 20 ms window and the pair runs 1 ms sub-windows
+// there; split across the processes, every process exchanges every 1 ms for the run and says so.
+// Either way the telemetry is that of one process with per-pair windows.
+TEST(Xproc, APairInOneProcessKeepsTheLongWindowAPairAcrossProcessesExchangesEveryTick) {
+  auto server = StartServer();
+  const int n = 4;
+  const double seconds = 4;
+  const testing::Pair pair;
+  Wired one = Build(n, 1, Timing::kLocal, nullptr, &pair);
+  ASSERT_TRUE(one.f->RunLockstep(SimTime::FromSeconds(seconds)).ok());
+  for (bool block : {true, false}) {
+    SCOPED_TRACE(block ? "the pair in one process" : "the pair across processes");
+    TempDir dir;
+    std::vector<std::unique_ptr<Child>> kids;
+    for (int p = 0; p < 2; ++p) {
+      ChildArgs a;
+      a.server = server->address();
+      a.run = fmt::format("pair{}", block ? "block" : "mod");
+      a.process = p;
+      a.processes = 2;
+      a.n = n;
+      a.timing = Timing::kLocal;
+      a.seconds = seconds;
+      a.pair = true;
+      a.block = block;
+      a.out = dir / fmt::format("telemetry{}", p);
+      kids.push_back(std::make_unique<Child>(a, dir / fmt::format("stdout{}", p)));
+    }
+    for (int p = 0; p < 2; ++p) {
+      Child& c = *kids[static_cast<std::size_t>(p)];
+      ASSERT_EQ(c.Wait(), 0) << c.Dump();
+      EXPECT_EQ(c.Line("finished"), "finished ok") << c.Dump();
+      const std::string stats = c.Line("stats");
+      if (block) {
+        EXPECT_EQ(c.Line("schedule"), "schedule lockstep window 20 ms; cluster {sc0, sc1}: 1 ms sub-windows");
+        EXPECT_EQ(Stat(stats, "windows"), 200) << stats;
+      } else {
+        EXPECT_EQ(c.Line("schedule"),
+                  "schedule lockstep window 20 ms; cluster {sc0, sc1}: 1 ms sub-windows; every spacecraft "
+                  "exchanges every 1 ms (a cluster spans processes)");
+        EXPECT_EQ(Stat(stats, "windows"), 4000) << stats;
+      }
+      EXPECT_EQ(Stat(stats, "late"), 0) << stats;
+      EXPECT_EQ(ExpectSameAsChild(one, dir / fmt::format("telemetry{}", p)), 2);
+    }
   }
 }
 
@@ -613,6 +671,10 @@ int main(int argc, char** argv) {
         a.peer_timeout_ms = std::stoll(v);
       else if (k == "--out")
         a.out = v;
+      else if (k == "--pair")
+        a.pair = v == "1";
+      else if (k == "--block")
+        a.block = v == "1";
     }
     return fast::spacecraft::ChildMain(a);
   }
