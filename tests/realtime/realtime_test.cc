@@ -21,6 +21,7 @@
 #include <string>
 
 #include "fast_cli.h"
+#include "network_namespace.h"
 
 namespace {
 
@@ -155,8 +156,6 @@ TEST(RealtimeProcesses, SpacecraftStartedByHandRunInRealTimeFromTheServersPps) {
   }
 }
 
-}  // namespace
-
 // fct.yaml with robot3's SCLK on this host's CLOCK_REALTIME and +50 ppm dialled in (robot1 and
 // robot2 keep their synthetic oscillators), written beside the run with absolute vehicle paths.
 fs::path HostClockScenario(const fs::path& dir) {
@@ -234,3 +233,53 @@ TEST(RealtimeProcesses, AClockOnItsHostTicksAtItsDialledRateAndReportsTheHostsNt
   EXPECT_LT(worst_us, 30.0);
   RecordProperty("worst_us", std::to_string(worst_us));
 }
+
+// Three hosts as the paper's testbed had them, here three network namespaces joined by a bridge:
+// the head node (`fast server --pps-run`) on host 0 with robot1, robot2 on host 1, robot3 on host 2;
+// the pulses and the ISC messages cross between them over DDS.
+TEST(RealtimeProcesses, ThreeHostsInNetworkNamespacesRunInRealTimeOverDds) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces (ip netns add)";
+  fast::testing::NamespaceHosts hosts(3);
+  ASSERT_TRUE(hosts.ok()) << "could not make three network namespaces and their bridge: " << hosts.why();
+  const fs::path out = Dir("hosts");
+  const std::string fast = FAST_EXECUTABLE;
+  const std::string server = hosts.address(0) + ":7400";
+  std::string script = "set -u; ip netns exec " + hosts.name(0) + " \"" + fast + "\" server --listen " +
+                       server + " --pps-period-ms 0 --pps-run hosts --pps-consumers 3 & s=$!; pids=();";
+  const char* names[3] = {"robot1", "robot2", "robot3"};
+  for (int k = 0; k < 3; ++k)
+    script += " ip netns exec " + hosts.name(k) + " \"" + fast + "\" spacecraft " + kFct + " --name " +
+              names[k] + " --server " + server + " --run hosts --mode realtime --duration 10 --out " +
+              out.string() + " > " + out.string() + "." + names[k] + ".log 2>&1 & pids+=($!);";
+  script += " st=0; for p in \"${pids[@]}\"; do wait $p || st=1; done; kill $s; wait $s; exit $st";
+  const fs::path sh = out.string() + ".sh";
+  std::ofstream(sh) << script << "\n";
+  const Ran r = Fast("merge " + out.string(), out.string() + ".merge.log",
+                     "bash " + sh.string() + " > " + out.string() + ".log 2>&1 &&");
+  ASSERT_EQ(r.code, 0) << Slurp(out.string() + ".log") << Slurp(out.string() + ".robot1.log")
+                       << Slurp(out.string() + ".robot2.log") << Slurp(out.string() + ".robot3.log") << r.log;
+  for (const char* name : names) {
+    const std::string log = Slurp(out.string() + "." + name + ".log");
+    EXPECT_NE(log.find("over dds"), std::string::npos) << name << ":\n" << log;
+  }
+  const YAML::Node s = YAML::LoadFile((out / "summary.json").string());
+  EXPECT_EQ(s["mode"].as<std::string>(), "realtime");
+  for (const auto& sc : s["spacecraft"]) {
+    const std::string name = sc["name"].as<std::string>();
+    EXPECT_FALSE(sc["lost"].as<bool>()) << name;
+    EXPECT_GT(sc["ticks"].as<std::int64_t>(), 9900) << name;
+    const YAML::Node rt = sc["realtime"];
+    EXPECT_EQ(rt["wakes"].as<std::int64_t>(), sc["ticks"].as<std::int64_t>()) << name;
+    ASSERT_TRUE(rt["pps"].IsMap()) << name;
+    EXPECT_GE(rt["pps"]["received"].as<std::int64_t>(), 9) << name;
+    EXPECT_EQ(rt["pps"]["lost"].as<std::int64_t>(), 0) << name;
+    EXPECT_GT(rt["pps"]["latency_p50_us"].as<double>(), 0) << name;
+    // ISC from the other hosts, with its transport latency measured.
+    EXPECT_GT(rt["isc"]["received"].as<std::int64_t>(), 0) << name;
+    EXPECT_GT(rt["isc"]["latency_p50_us"].as<double>(), 0) << name;
+  }
+  RecordProperty("robot2_pps_latency_p50_us",
+                 s["spacecraft"][1]["realtime"]["pps"]["latency_p50_us"].as<std::string>());
+}
+
+}  // namespace

@@ -3,7 +3,7 @@
 // log but for the wall-clock figures); a killed spacecraft process is reported and the others
 // finish; Ctrl-C stops every process; nothing is left running and no shared-memory object of the
 // run is left after any of them. The last test runs the server and two spacecraft processes in two
-// network namespaces joined by a veth pair (dds between them); it needs root.
+// network namespaces joined by a bridge (dds between them); it needs root.
 #include "fast/run/processes.h"
 
 #include <arpa/inet.h>
@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "fast/run/run.h"
+#include "network_namespace.h"
 
 extern char** environ;
 
@@ -367,63 +368,13 @@ TEST(Processes, ALaunchScriptForThisHostGivesTheEmbeddedRunDirectory) {
 
 // ---- several hosts: network namespaces ----
 
-class Namespaces {
- public:
-  Namespaces() {
-    const std::string id = std::to_string(::getpid() % 100000);
-    a_ = "fpa" + id;
-    b_ = "fpb" + id;
-    const std::string script =
-        "set -e\n"
-        "ip netns add " +
-        a_ + "\nip netns add " + b_ +
-        "\n"
-        "ip -n " +
-        a_ + " link set lo up\nip -n " + b_ +
-        " link set lo up\n"
-        "ip -n " +
-        a_ + " link add veth0 type veth peer name veth1 netns " + b_ +
-        "\n"
-        "ip -n " +
-        a_ +
-        " addr add 10.78.0.1/24 dev veth0\n"
-        "ip -n " +
-        b_ +
-        " addr add 10.78.0.2/24 dev veth1\n"
-        "ip -n " +
-        a_ + " link set veth0 up\nip -n " + b_ +
-        " link set veth1 up\n"
-        "ip -n " +
-        a_ +
-        " route add 224.0.0.0/4 dev veth0\n"
-        "ip -n " +
-        b_ + " route add 224.0.0.0/4 dev veth1\n";
-    std::ofstream(script_ = fs::temp_directory_path() / ("fast_netns_" + id + ".sh")) << script;
-    ok_ = std::system(("bash " + script_.string() + " >" + script_.string() + ".log 2>&1").c_str()) == 0;
-  }
-  ~Namespaces() {
-    for (const auto& n : {a_, b_}) (void)std::system(("ip netns del " + n + " 2>/dev/null").c_str());
-    fs::remove(script_);
-    fs::remove(script_.string() + ".log");
-  }
-  bool ok() const { return ok_; }
-  std::string why() const { return Slurp(script_.string() + ".log"); }
-  const std::string& a() const { return a_; }
-  const std::string& b() const { return b_; }
-
- private:
-  std::string a_, b_;
-  fs::path script_;
-  bool ok_ = false;
-};
-
 TEST(Processes, TwoHostsInNetworkNamespacesOverDdsGiveTheEmbeddedDigest) {
 #if defined(__SANITIZE_THREAD__)
   GTEST_SKIP() << "libddsc is not built with ThreadSanitizer; its internal atomics read as races";
 #endif
   if (::geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces (ip netns add)";
   if (std::system("ip netns list >/dev/null 2>&1") != 0) GTEST_SKIP() << "no ip command with netns support";
-  Namespaces ns;
+  fast::testing::NamespaceHosts ns(2);
   if (!ns.ok())
     GTEST_SKIP() << "could not create the network namespaces and the veth pair (not permitted here?): "
                  << ns.why();
@@ -433,14 +384,14 @@ TEST(Processes, TwoHostsInNetworkNamespacesOverDdsGiveTheEmbeddedDigest) {
   auto embedded = fast::run::Run(spec, eo);
   ASSERT_TRUE(embedded.ok()) << embedded.error().message;
 
-  // Host A (10.78.0.1): the HYDRA server and robot1; host B (10.78.0.2): robot2. One directory on
-  // the shared file system stands for the copies a user gathers from the hosts.
+  // Host 0: the HYDRA server and robot1; host 1: robot2. One directory on the shared file system
+  // stands for the copies a user gathers from the hosts.
   const fs::path out = Dir("hosts");
   fs::create_directories(out);
-  const std::string server = "10.78.0.1:7400";
-  Proc srv(
-      {"ip", "netns", "exec", ns.a(), FAST_EXECUTABLE, "server", "--listen", server, "--pps-period-ms", "0"},
-      out.string() + ".server.log");
+  const std::string server = ns.address(0) + ":7400";
+  Proc srv({"ip", "netns", "exec", ns.name(0), FAST_EXECUTABLE, "server", "--listen", server,
+            "--pps-period-ms", "0"},
+           out.string() + ".server.log");
   bool ready = false;
   for (int i = 0; i < 500 && !ready; ++i) {
     ready = Slurp(out.string() + ".server.log").find("ready") != std::string::npos;
@@ -454,8 +405,8 @@ TEST(Processes, TwoHostsInNetworkNamespacesOverDdsGiveTheEmbeddedDigest) {
                                  out.string(), "--run", "hosts"},
         out.string() + "." + name + ".log");
   };
-  auto a = spacecraft(ns.a(), "robot1");
-  auto b = spacecraft(ns.b(), "robot2");
+  auto a = spacecraft(ns.name(0), "robot1");
+  auto b = spacecraft(ns.name(1), "robot2");
   const int ca = a->Wait(50000), cb = b->Wait(50000);
   ASSERT_EQ(ca, 0) << a->Log();
   ASSERT_EQ(cb, 0) << b->Log();
