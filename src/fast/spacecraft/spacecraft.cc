@@ -198,18 +198,82 @@ bool Spacecraft::Send(std::uint32_t to, const void* data, std::size_t size) {
   return true;
 }
 
+SpacecraftData Spacecraft::data() const {
+  FAST_CHECK(started_, "Spacecraft::data before Start");
+  SpacecraftData d;
+  d.tick = tick_;
+  d.next_true = next_true_;
+  d.next_pulse = next_pulse_;
+  d.seq = seq_;
+  d.interrupts = interrupts_;
+  d.delivered = delivered_;
+  d.outbox = outbox_;
+  d.inbox = inbox_;
+  d.pps_errors = pps_errors_;
+  {
+    std::lock_guard lock(pulse_mu_);
+    d.pulses_pending = arrived_;
+  }
+  d.devices = devices_.state();
+  d.system = sys_.data();
+  d.integrator = integrator_->state();
+  d.pps = pps_.state();
+  return d;
+}
+
+core::Status Spacecraft::CheckTick(std::int64_t tick, SimTime next_true) const {
+  if (next_true == TrueTimeOf(tick)) return {};
+  return core::Error{
+      fmt::format("spacecraft '{}': tick {} is not at true time {} ns", o_.name, tick, next_true.ns)};
+}
+
+void Spacecraft::SetExecutive(const SpacecraftData& d) {
+  tick_ = d.tick;
+  next_true_ = d.next_true;
+  next_pulse_ = d.next_pulse;
+  seq_ = d.seq;
+  interrupts_ = d.interrupts;
+  delivered_ = d.delivered;
+  outbox_ = d.outbox;  // copy-assigned: the queues keep the capacity Start reserved
+  inbox_ = d.inbox;
+}
+
+core::Status Spacecraft::set_data(const SpacecraftData& d) {
+  const auto refuse = [&](const core::Status& st) {
+    return core::Error{fmt::format("spacecraft '{}': {}", o_.name, st.message())};
+  };
+  if (!started_) return core::Error{fmt::format("spacecraft '{}': set_data before Start", o_.name)};
+  if (auto st = CheckTick(d.tick, d.next_true); !st.ok()) return st;
+  if (auto st = devices_.CheckState(d.devices); !st.ok()) return refuse(st);
+  if (auto st = sys_.CheckData(d.system); !st.ok()) return refuse(st);
+  if (auto st = integrator_->CheckState(d.integrator); !st.ok()) return refuse(st);
+  if (!(d.pps.num > 0 && d.pps.den > 0)) return refuse(pps_.set_state(d.pps));
+  // Devices first: the system's derivative at set_data depends on the actuators' inputs.
+  for (const core::Status& st : {devices_.set_state(d.devices), sys_.set_data(d.system),
+                                 integrator_->set_state(d.integrator), pps_.set_state(d.pps)})
+    FAST_CHECK(st.ok(), "a checked spacecraft state was refused");
+  SetExecutive(d);
+  pps_errors_ = d.pps_errors;
+  std::lock_guard lock(pulse_mu_);
+  arrived_ = d.pulses_pending;
+  has_arrived_.store(!arrived_.empty(), std::memory_order_release);
+  return {};
+}
+
 void Spacecraft::Save(core::StateWriter& w) const {
   FAST_CHECK(started_, "Spacecraft::Save before Start");
+  const SpacecraftData d = data();
   w.Tag("SCFT", o_.name);
-  w.Put(tick_);
-  w.Put(next_true_);
-  w.Put(next_pulse_);
-  w.Put(seq_);
-  w.Put(interrupts_);
-  w.Put(delivered_);
-  w.PutVector(outbox_);
-  w.PutVector(inbox_);  // heap order kept: the same pops follow
-  devices_.Save(w);     // first: the system's derivative at Load depends on the actuators' inputs
+  w.Put(d.tick);
+  w.Put(d.next_true);
+  w.Put(d.next_pulse);
+  w.Put(d.seq);
+  w.Put(d.interrupts);
+  w.Put(d.delivered);
+  w.PutVector(d.outbox);
+  w.PutVector(d.inbox);  // heap order kept: the same pops follow
+  // Each part writes its own state struct (the same as d's members).
+  devices_.Save(w);  // first: the system's derivative at Load depends on the actuators' inputs
   sys_.Save(w);
   integrator_->Save(w);
   pps_.Save(w);
@@ -218,20 +282,23 @@ void Spacecraft::Save(core::StateWriter& w) const {
 void Spacecraft::Load(core::StateReader& r) {
   FAST_CHECK(started_, "Spacecraft::Load before Start");
   if (!r.Expect("SCFT", o_.name)) return;
-  r.Get(tick_);
-  r.Get(next_true_);
-  r.Get(next_pulse_);
-  r.Get(seq_);
-  r.Get(interrupts_);
-  r.Get(delivered_);
-  r.GetVector(outbox_);
-  r.GetVector(inbox_);
+  SpacecraftData d;
+  r.Get(d.tick);
+  r.Get(d.next_true);
+  r.Get(d.next_pulse);
+  r.Get(d.seq);
+  r.Get(d.interrupts);
+  r.Get(d.delivered);
+  r.GetVector(d.outbox);
+  r.GetVector(d.inbox);
+  // Each part reads into its own state struct and sets it (refusing, unchanged, what does not fit).
   devices_.Load(r);
   sys_.Load(r);
   integrator_->Load(r);
   pps_.Load(r);
-  if (r.ok() && next_true_ != TrueTimeOf(tick_))
-    r.Fail(fmt::format("spacecraft '{}': tick {} is not at true time {} ns", o_.name, tick_, next_true_.ns));
+  if (!r.ok()) return;
+  if (auto st = CheckTick(d.tick, d.next_true); !st.ok()) return r.Fail(st.message());
+  SetExecutive(d);
 }
 
 void Spacecraft::PulseArrived(std::int64_t m, SimTime arrival) {

@@ -86,6 +86,37 @@ struct SpacecraftOptions {
   integrate::IntegratorOptions integrator;
 };
 
+// A pulse of the head node that reached the spacecraft (Spacecraft::PulseArrived) and waits to be
+// latched by a tick.
+struct ExternalPulse {
+  std::int64_t m;
+  SimTime at;
+};
+
+// All of a spacecraft's mutable state between ticks, as plain copyable data (its model, options,
+// callbacks and telemetry columns are fixed; telemetry rows are outputs, kept by the run).
+// Spacecraft::data() copies it out, set_data() puts it into a spacecraft built and started the same
+// way. The SCLK has none of its own (sclk::Sclk is a pure function of the tick); the devices'
+// continuous states (wheel momentum, tank mass) are in system.x.
+struct SpacecraftData {
+  // The executive.
+  std::int64_t tick = 0;                 // the next tick
+  SimTime next_true;                     // its true time
+  std::int64_t next_pulse = 1;           // the next PPS pulse to latch
+  std::uint64_t seq = 0;                 // messages sent
+  std::int64_t interrupts = 0;           // RTIs run
+  std::int64_t delivered = 0;            // messages delivered
+  std::vector<Message> outbox;           // sent, not yet taken by the formation
+  std::vector<Message> inbox;            // routed, not yet delivered: a min-heap on (deliver_true, from, seq)
+  std::vector<std::int64_t> pps_errors;  // external PPS: the error at each pulse latched
+  std::vector<ExternalPulse> pulses_pending;  // external PPS: arrived, not latched yet
+  // The parts.
+  std::vector<devices::DeviceState> devices;  // in the order they were added
+  integrate::SystemData system;
+  integrate::IntegratorState integrator;
+  sclk::PpsState pps;
+};
+
 class Spacecraft;
 
 // What callbacks see of the tick they run in.
@@ -184,10 +215,17 @@ class Spacecraft {
   // pulse's true time m * period, ns, in order.
   const std::vector<std::int64_t>& pps_errors() const { return pps_errors_; }
 
-  // The spacecraft's mutable state between ticks (after Start): the executive's counters and
-  // queues, the multibody system, the integrator, every device, the PPS discipline. Telemetry rows
-  // are outputs, kept by the run (not here). Load reads it into a spacecraft built and started from
-  // the same model and options; the next Tick then continues as the saved one would have.
+  // The spacecraft's mutable state between ticks (after Start), a copy. May allocate; Tick does not.
+  SpacecraftData data() const;
+  // Sets it into a spacecraft built and started from the same model and options; the next Tick then
+  // continues as the source's would have. Refused, changing nothing, for data of a spacecraft built
+  // otherwise (another number or kind of devices, other state sizes, another integrator) or whose
+  // tick is not at its true time, naming the spacecraft and what differs.
+  core::Status set_data(const SpacecraftData& d);
+  // Checkpoints of data(): a tag, the executive's counters and queues, then the devices, the system,
+  // the integrator and the PPS discipline, each in its own byte form. The external-PPS members
+  // (pps_errors, pulses_pending) are not written: checkpoints are taken in lockstep, where there are
+  // none. Load reads into a spacecraft built and started as the saved one was.
   void Save(core::StateWriter& w) const;
   void Load(core::StateReader& r);
 
@@ -198,6 +236,10 @@ class Spacecraft {
   SimTime IntegratorTarget(std::int64_t n) const;
   void Record(const TickContext& ctx, std::int64_t wall_ns);
   void LatchArrived(SimTime now);
+  // Refuses a tick whose true time is not `next_true`.
+  core::Status CheckTick(std::int64_t tick, SimTime next_true) const;
+  // Takes the executive's counters and queues of `d` (not the external-PPS members).
+  void SetExecutive(const SpacecraftData& d);
 
   SpacecraftOptions o_;
   integrate::MultibodySystem sys_;
@@ -220,11 +262,8 @@ class Spacecraft {
   std::int64_t interrupts_ = 0;
   std::int64_t delivered_ = 0;
   // External pulses: (m, arrival) handed over by another thread.
-  struct Arrival {
-    std::int64_t m;
-    SimTime at;
-  };
-  std::mutex pulse_mu_;
+  using Arrival = ExternalPulse;
+  mutable std::mutex pulse_mu_;
   std::vector<Arrival> arrived_, latching_;
   std::atomic<bool> has_arrived_{false};
   std::vector<std::int64_t> pps_errors_;
