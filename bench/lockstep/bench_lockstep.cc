@@ -1,6 +1,9 @@
 // Lockstep speed: real-time factor of 1, 3, 10 and 100 rigid spacecraft (IMU, star tracker,
 // 12 thrusters each, 1 kHz ticks, RK4), on the machine's worker threads with the lookahead window,
-// against the same run on one thread and with a barrier on every tick (window = 1 tick). Medians of
+// against the same run on one thread and with a barrier on every tick (window = 1 tick). Then 10
+// of them with and without a 1 kHz optical-metrology pair (spacecraft 0 and 1 measuring each other
+// every tick: one cluster with 1 ms sub-windows, formation.h), each with per-pair windows and with
+// FormationOptions::global_window (everyone exchanging every tick), in the same run. Medians of
 // --repeats runs.
 //   bench_lockstep [--json PATH] [--repeats N] [--scale X]   (X scales the simulated durations)
 // Across processes: the same formation split over P processes (spacecraft i in process i % P), one
@@ -21,6 +24,8 @@
 #include <vector>
 
 #include "common/rigid_formation.h"
+#include "common/runs.h"
+#include "fast/devices/relative.h"
 #include "fast/hydra/server.h"
 #include "fast/spacecraft/hydra_peers.h"
 
@@ -144,10 +149,49 @@ double RunOnce(int n, int threads, SimTime window, SimTime duration) {
   return duration.seconds() / wall;
 }
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
+// 10 rigid spacecraft, optionally with the 1 kHz metrology pair; the real-time factor, the window
+// and the exchange step.
+struct PairRun {
+  double rtf = 0;
+  SimTime window, step;
+};
+PairRun RunPair(int n, int threads, bool pair, bool global, SimTime duration) {
+  fast::spacecraft::FormationOptions fo;
+  fo.threads = threads;
+  fo.global_window = global;
+  fast::spacecraft::Formation f(fo);
+  for (int i = 0; i < n; ++i)
+    FAST_CHECK(fast::bench::AddRigidSpacecraft(f, static_cast<std::uint32_t>(i),
+                                               fast::spacecraft::Timing::kGlobal, 1)
+                   .ok(),
+               "bench spacecraft");
+  if (pair) {
+    for (std::uint32_t id = 0; id < 2; ++id) {
+      fast::devices::OpticalMetrologyParams mp;
+      mp.config = {"metrology", "st", 30, id, 1, {1, 0}};
+      mp.target_spacecraft = 1 - id;
+      mp.target_node = "st";
+      mp.noise_nm = 5;
+      auto m = fast::devices::OpticalMetrology::Create(fast::bench::RigidBus(), mp, f.board().For(id));
+      FAST_CHECK(m.ok(), "bench metrology");
+      f.at(static_cast<int>(id)).AddDevice(*m);
+      f.AddCoupling(id, 1 - id, SimTime::Milliseconds(1));
+    }
+  }
+  FAST_CHECK(f.Start().ok(), "start");
+  const std::int64_t t0 = fast::spacecraft::MonotonicNs();
+  FAST_CHECK(f.RunLockstep(duration).ok(), "run");
+  const double wall = static_cast<double>(fast::spacecraft::MonotonicNs() - t0) * 1e-9;
+  return {duration.seconds() / wall, f.window(), f.step()};
 }
+
+double LoadAverage() {
+  double l = -1;
+  std::ifstream("/proc/loadavg") >> l;
+  return l;
+}
+
+using fast::bench::Median;
 
 }  // namespace
 
@@ -252,6 +296,39 @@ int main(int argc, char** argv) {
   const Row& big = rows.back();
   std::cout << fmt::format("target: 100 spacecraft >= 10x real time: {} ({:.1f}x)\n",
                            big.rtf >= 10 ? "met" : "MISSED", big.rtf);
+  // The metrology pair: per-pair windows against the global window, interleaved in each repeat.
+  struct PairRow {
+    bool pair, per_pair;
+    double rtf;
+    SimTime window, step;
+    double load;
+  };
+  std::vector<PairRow> pair_rows;
+  const int pair_n = 10;
+  const SimTime pair_dur = SimTime::FromSeconds(scale * 10.0);
+  std::cout << fmt::format("\n{} spacecraft, 1 kHz optical-metrology pair (0, 1); medians of {} runs\n",
+                           pair_n, repeats);
+  std::cout << fmt::format("{:>8} {:>9} {:>10} {:>8} {:>10} {:>16} {:>6}\n", "pair_hz", "per_pair",
+                           "window_ms", "step_ms", "RTF", "ns/sc-tick", "load");
+  for (bool pair : {false, true}) {
+    std::vector<double> per, glob;
+    PairRun a, b;
+    for (int r = 0; r < repeats; ++r) {
+      a = RunPair(pair_n, threads, pair, false, pair_dur);
+      b = RunPair(pair_n, threads, pair, true, pair_dur);
+      per.push_back(a.rtf);
+      glob.push_back(b.rtf);
+    }
+    const double load = LoadAverage();
+    pair_rows.push_back({pair, true, Median(per), a.window, a.step, load});
+    pair_rows.push_back({pair, false, Median(glob), b.window, b.step, load});
+  }
+  for (const PairRow& r : pair_rows)
+    std::cout << fmt::format("{:>8} {:>9} {:>10} {:>8} {:>10.1f} {:>16.0f} {:>6.2f}\n", r.pair ? 1000 : 0,
+                             r.per_pair ? "yes" : "no", r.window.ns / 1'000'000, r.step.ns / 1'000'000, r.rtf,
+                             1e6 / (r.rtf * pair_n), r.load);
+  std::cout << fmt::format("per-pair / global window with the pair: {:.2f}x\n",
+                           pair_rows[2].rtf / pair_rows[3].rtf);
   if (!json.empty()) {
     std::ofstream f(json);
     f << "[\n";
@@ -261,8 +338,21 @@ int main(int argc, char** argv) {
           "  {{\"spacecraft\": {}, \"realtime_factor\": {:.3f}, \"threads\": {}, "
           "\"realtime_factor_one_thread\": {:.3f}, "
           "\"realtime_factor_tick_barrier\": {:.3f}, \"us_per_spacecraft_tick_one_thread\": {:.3f}}}{}\n",
-          r.n, r.rtf, threads, r.rtf_one_thread, r.rtf_tick_barrier, r.us_per_sc_tick,
-          i + 1 < rows.size() ? "," : "");
+          r.n, r.rtf, threads, r.rtf_one_thread, r.rtf_tick_barrier, r.us_per_sc_tick, ",");
+    }
+    for (std::size_t i = 0; i < pair_rows.size(); ++i) {
+      const PairRow& r = pair_rows[i];
+      // The ratio of this row's schedule to the other one of its pair setting, same run.
+      const PairRow& other = pair_rows[i ^ 1];
+      f << fmt::format(
+          "  {{\"name\": \"{}\", \"spacecraft\": {}, \"pair_hz\": {}, \"per_pair\": {}, \"window_ms\": {}, "
+          "\"step_ms\": {}, \"threads\": {}, \"realtime_factor\": {:.3f}, \"ns_per_spacecraft_tick\": "
+          "{:.1f}, "
+          "\"ratio_to_other_schedule\": {:.3f}, \"median_of\": {}, \"seconds\": {}, \"load_average\": "
+          "{:.2f}}}{}\n",
+          r.pair ? "metrology_pair" : "no_pair", pair_n, r.pair ? 1000 : 0, r.per_pair ? "true" : "false",
+          r.window.ns / 1'000'000, r.step.ns / 1'000'000, threads, r.rtf, 1e9 / (r.rtf * pair_n * 1000),
+          r.rtf / other.rtf, repeats, pair_dur.seconds(), r.load, i + 1 < pair_rows.size() ? "," : "");
     }
     f << "]\n";
     if (!f) {
