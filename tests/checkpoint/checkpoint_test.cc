@@ -334,7 +334,7 @@ TEST_F(Refusals, AnotherFormatVersion) {
                       s[8] = 9;
                       FixHeaderCrc(s);
                     }),
-            "format version 9, this build reads version 1");
+            "format version 9, this build reads version 2");
 }
 
 TEST_F(Refusals, ACorruptHeader) {

@@ -449,6 +449,211 @@ TEST(IscLimits, RateLimitIsASlidingWindowAndExact) {
   }
 }
 
+// ---- data rate ----
+
+LinkParams Radio(std::int64_t rate_bps, SimTime delay, std::int64_t queue_bytes = 0, int overhead = 0) {
+  LinkParams p;
+  p.delay = delay;
+  p.data_rate_bps = rate_bps;
+  p.queue_bytes = queue_bytes;
+  p.frame_overhead_bytes = overhead;
+  return p;
+}
+
+// Saves `from` and loads it into `into`, which reads every byte.
+template <typename T>
+void Transfer(const T& from, T& into) {
+  core::StateWriter w;
+  from.Save(w);
+  core::StateReader r(w.bytes());
+  into.Load(r);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r.remaining(), 0u);
+}
+
+// ceil(k * bits * 1e9 / rate): the end of k back-to-back messages of `bits` each, in ns.
+std::int64_t AirNs(std::int64_t k, std::int64_t bits, std::int64_t rate) {
+  return (k * bits * 1'000'000'000 + rate - 1) / rate;
+}
+
+TEST(IscDataRate, ABurstLeavesTheTransmitterOneAirTimeApart) {
+  // TPF-I's UHF link: 2.0 Mbps; 100-byte messages are 400 us on the air.
+  const SimTime sent = SimTime::Seconds(1), delay = SimTime::Milliseconds(20);
+  Link l = Make(Radio(2'000'000, delay));
+  for (std::uint64_t k = 0; k < 25; ++k) {
+    const Decision d = l.Route(k, sent, 100, nullptr);
+    ASSERT_EQ(d.fate, Fate::kDelivered);
+    ASSERT_EQ(d.deliver.ns, (sent + delay).ns + static_cast<std::int64_t>(k + 1) * 400'000) << k;
+    ASSERT_EQ(d.transmitted.ns, sent.ns + static_cast<std::int64_t>(k + 1) * 400'000) << k;
+    ASSERT_FALSE(d.held);
+  }
+  EXPECT_EQ(l.stats().latency_min.ns, (delay + SimTime::Microseconds(400)).ns);
+  EXPECT_EQ(l.stats().latency_max.ns, (delay + SimTime::Microseconds(25 * 400)).ns);
+  // A rate that does not divide: 802.11g's 54 Mbps with 34 bytes of framing, 100-byte messages
+  // (1072 bits, 19851.85 ns). The transmitter's clock is exact: message k ends at
+  // ceil((k + 1) * 1072e9 / 54e6), not (k + 1) ceil(...).
+  Link g = Make(Radio(54'000'000, delay, 0, 34));
+  for (std::uint64_t k = 0; k < 1000; ++k)
+    ASSERT_EQ(g.Route(k, sent, 100, nullptr).deliver.ns,
+              (sent + delay).ns + AirNs(static_cast<std::int64_t>(k) + 1, 1072, 54'000'000))
+        << k;
+  EXPECT_EQ(AirNs(1000, 1072, 54'000'000), 19'851'852);  // 1000 x 19851.85 ns, not 1000 x 19852
+}
+
+TEST(IscDataRate, AnIdleTransmitterStartsAtTheSendAndABusyOneWhenItFrees) {
+  const SimTime delay = SimTime::Milliseconds(5);
+  Link l = Make(Radio(54'000'000, delay));
+  std::uint64_t seq = 0;
+  for (int k = 0; k < 3; ++k) l.Route(seq++, SimTime::Seconds(1), 100, nullptr);  // ends at 1 s + 44444.4 ns
+  // Sent while the third is on the air: starts at its exact end.
+  const SimTime busy = SimTime::Seconds(1) + SimTime{30'000};
+  EXPECT_EQ(l.Route(seq++, busy, 100, nullptr).transmitted.ns,
+            SimTime::Seconds(1).ns + AirNs(4, 800, 54'000'000));
+  // After an idle gap the spacing starts again at the send, remainder and all.
+  const SimTime idle = SimTime::Seconds(2);
+  for (std::int64_t k = 0; k < 3; ++k) {
+    const Decision d = l.Route(seq++, idle, 100, nullptr);
+    EXPECT_EQ(d.transmitted.ns, idle.ns + AirNs(k + 1, 800, 54'000'000)) << k;
+    EXPECT_EQ(d.deliver.ns, d.transmitted.ns + delay.ns) << k;
+  }
+  // Freed exactly at the send (2 Mbps, 100 bytes: 400 us): starts there.
+  Link m = Make(Radio(2'000'000, {}));
+  EXPECT_EQ(m.Route(0, {}, 100, nullptr).transmitted.ns, 400'000);
+  EXPECT_EQ(m.Route(1, SimTime{400'000}, 100, nullptr).transmitted.ns, 800'000);
+  EXPECT_EQ(m.Route(2, SimTime{900'000}, 100, nullptr).transmitted.ns, 1'300'000);
+  // An empty message is sent as one byte: 4 us at 2 Mbps.
+  EXPECT_EQ(m.Route(3, SimTime::Seconds(1), 0, nullptr).transmitted.ns, SimTime::Seconds(1).ns + 4'000);
+}
+
+TEST(IscDataRate, TheQueueDropsExactlyWhatDoesNotFit) {
+  // 2 Mbps, 100-byte messages (400 us each), a 350-byte queue: of 10 sent at once, 3 fit.
+  Link l = Make(Radio(2'000'000, SimTime::Milliseconds(20), 350));
+  std::uint64_t seq = 0;
+  std::vector<Fate> fates;
+  for (int k = 0; k < 10; ++k) fates.push_back(l.Route(seq++, {}, 100, nullptr).fate);
+  std::vector<Fate> want(10, Fate::kQueue);
+  want[0] = want[1] = want[2] = Fate::kDelivered;
+  EXPECT_EQ(fates, want);
+  EXPECT_EQ(l.stats().dropped_queue, 7);
+  EXPECT_EQ(l.stats().dropped(), 7);
+  EXPECT_EQ(l.state().queued_bytes, 300);
+  // At 400 us the first has left the air: 200 bytes + 100 fit; at 500 us 300 + 100 do not; at
+  // 800 us the second has left: 200 + 150 fit exactly, 200 + 151 do not.
+  EXPECT_EQ(l.Route(seq++, SimTime{400'000}, 100, nullptr).transmitted.ns, 1'600'000);
+  EXPECT_EQ(l.Route(seq++, SimTime{500'000}, 100, nullptr).fate, Fate::kQueue);
+  EXPECT_EQ(l.Route(seq++, SimTime{799'999}, 100, nullptr).fate, Fate::kQueue);
+  EXPECT_EQ(l.Route(seq++, SimTime{800'000}, 151, nullptr).fate, Fate::kQueue);         // 200 + 151 > 350
+  EXPECT_EQ(l.Route(seq++, SimTime{800'000}, 150, nullptr).transmitted.ns, 2'200'000);  // 350 fit
+  EXPECT_EQ(l.stats().dropped_queue, 10);
+  // A queue-dropped message uses no rate slot and never reached the air; a message larger than the
+  // queue is dropped even when the transmitter is idle.
+  EXPECT_EQ(l.Route(seq++, SimTime::Seconds(1), 351, nullptr).fate, Fate::kQueue);
+  EXPECT_EQ(l.Route(seq++, SimTime::Seconds(1), 350, nullptr).transmitted.ns,
+            SimTime::Seconds(1).ns + 1'400'000);
+  EXPECT_EQ(l.stats().dropped_queue, 11);
+  EXPECT_EQ(l.stats().delivered, 6);
+  EXPECT_EQ(l.stats().sent, 17);
+
+  // Loss after the queue: lost messages were on the air and still delay the next ones.
+  LinkParams p = Radio(2'000'000, {}, 1000);
+  p.dropouts = {{SimTime{0}, SimTime{1}}};
+  Link w = Make(p);
+  EXPECT_EQ(w.Route(0, {}, 100, nullptr).fate, Fate::kWindow);
+  EXPECT_EQ(w.Route(1, SimTime{1}, 100, nullptr).transmitted.ns, 800'000);
+  EXPECT_EQ(w.state().queued_bytes, 200);
+  // The rate limiter acts before the queue: a rate-dropped message takes no queue space.
+  p = Radio(2'000'000, {}, 100);
+  p.max_rate_hz = 1;
+  Link r = Make(p);
+  EXPECT_EQ(r.Route(0, {}, 100, nullptr).fate, Fate::kDelivered);
+  EXPECT_EQ(r.Route(1, {}, 100, nullptr).fate, Fate::kRate);
+  EXPECT_EQ(r.stats().dropped_queue, 0);
+}
+
+TEST(IscDataRate, AQueueRingGrowsPastItsFirstSizeInOrder) {
+  // 1-byte messages at 8 bps (1 s each), a 1000-byte queue: the ring starts at 256 and doubles.
+  Link l = Make(Radio(8, {}, 1000));
+  for (std::uint64_t k = 0; k < 1200; ++k) {
+    const Decision d = l.Route(k, {}, 1, nullptr);
+    ASSERT_EQ(d.fate, k < 1000 ? Fate::kDelivered : Fate::kQueue) << k;
+    if (k < 1000) {
+      ASSERT_EQ(d.transmitted.ns, SimTime::Seconds(static_cast<std::int64_t>(k) + 1).ns) << k;
+    }
+  }
+  EXPECT_EQ(l.state().queue_count, 1000u);
+  // At 600.5 s, 600 have left: 600 fit again, and they queue behind the 1000th (ends 1000 s).
+  for (std::uint64_t k = 0; k < 601; ++k) {
+    const Decision d = l.Route(1200 + k, SimTime::FromSeconds(600.5), 1, nullptr);
+    ASSERT_EQ(d.fate, k < 600 ? Fate::kDelivered : Fate::kQueue) << k;
+    if (k < 600) {
+      ASSERT_EQ(d.transmitted.ns, SimTime::Seconds(1001 + static_cast<std::int64_t>(k)).ns) << k;
+    }
+  }
+}
+
+TEST(IscDataRate, MinDelayBoundsEveryMessageOfARandomMix) {
+  std::uint64_t x = 20240917;
+  auto next = [&x] {  // splitmix64
+    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  auto pick = [&](std::int64_t n) {
+    return static_cast<std::int64_t>(next() % static_cast<std::uint64_t>(n));
+  };
+  std::int64_t delivered = 0, tight = 0;
+  for (int link = 0; link < 200; ++link) {
+    LinkParams p;
+    const std::int64_t rates[] = {1200, 9600, 2'000'000, 11'000'000, 54'000'000, 1'000'000'007};
+    p.data_rate_bps = rates[pick(6)];
+    p.frame_overhead_bytes = static_cast<int>(pick(3) == 0 ? 0 : pick(80));
+    p.queue_bytes = pick(2) == 0 ? 0 : 1 + pick(4000);
+    p.delay = SimTime{pick(3) == 0 ? 0 : pick(30'000'000)};
+    p.jitter_shape = pick(2) == 0 ? JitterShape::kGaussian : JitterShape::kUniform;
+    p.jitter = SimTime{pick(2) == 0 ? 0 : pick(5'000'000)};
+    p.allow_reorder = pick(2) == 0;
+    p.drop_probability = 0.05;
+    Link l = Make(p, static_cast<std::uint64_t>(link));
+    const SimTime bound = l.MinDelay();
+    SimTime t{};
+    for (std::uint64_t k = 0; k < 500; ++k) {
+      if (pick(3) != 0) t += SimTime{pick(4) == 0 ? pick(1'000'000'000) : pick(2'000'000)};  // else a burst
+      const Decision d = l.Route(k, t, static_cast<std::size_t>(pick(5) == 0 ? pick(2) : pick(513)), nullptr);
+      if (d.fate != Fate::kDelivered) continue;
+      ++delivered;
+      ASSERT_GE((d.deliver - t).ns, bound.ns) << "link " << link << " message " << k;
+      tight += (d.deliver - t) == bound;
+    }
+  }
+  EXPECT_GT(delivered, 30000);
+  EXPECT_GT(tight, 0);  // reached: an idle 1-byte (or empty) message with the smallest jitter
+  // The bound itself: delay - jitter bound + the air time of 1 byte + overhead, rounded up.
+  LinkParams p = Radio(54'000'000, SimTime::Milliseconds(5), 0, 34);
+  p.jitter = SimTime::Microseconds(500);  // bound 2 ms
+  EXPECT_EQ(Make(p).MinDelay().ns, 3'000'000 + AirNs(1, 8 * 35, 54'000'000));
+  EXPECT_EQ(AirNs(1, 8 * 35, 54'000'000), 5186);  // 5185.19 ns, up
+}
+
+// An unlimited rate (the default) gives the decisions the link gave before it had a data rate: the
+// digest of the checkpoint test's traffic, recorded from the model without one.
+std::uint64_t Digest(const std::vector<Decision>& ds) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](std::int64_t v) {
+    for (int i = 0; i < 8; ++i)
+      h = (h ^ ((static_cast<std::uint64_t>(v) >> (8 * i)) & 0xff)) * 1099511628211ull;
+  };
+  for (const Decision& d : ds) {
+    mix(static_cast<std::int64_t>(d.fate));
+    mix(d.deliver.ns);
+    mix(d.light_time.ns);
+    mix(d.burst.ns);
+    mix(d.jitter.ns);
+    mix(d.held + 2 * d.bad + 4 * d.late);
+  }
+  return h;
+}
+
 // ---- determinism ----
 
 LinkParams Busy() {
@@ -574,6 +779,37 @@ TEST(IscNetwork, BadParametersAreRefusedNamingTheKey) {
   p.delay_bursts = {{SimTime::Seconds(1), SimTime::Seconds(2), SimTime{5}},
                     {SimTime::Seconds(2), SimTime::Seconds(1), SimTime{5}}};
   EXPECT_EQ(err(p), "isc link 0 -> 1: delay_bursts[1] ends before it starts (1000000000 ns < 2000000000 ns)");
+  p = {};
+  p.data_rate_bps = -1;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: data_rate_bps must be in [0, 1e12] (got -1)");
+  p.data_rate_bps = 2'000'000'000'000;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: data_rate_bps must be in [0, 1e12] (got 2000000000000)");
+  p.data_rate_bps = 2'000'000;
+  p.frame_overhead_bytes = -3;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: frame_overhead_bytes must be in [0, 65536] (got -3)");
+  p.frame_overhead_bytes = 65537;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: frame_overhead_bytes must be in [0, 65536] (got 65537)");
+  p.frame_overhead_bytes = 34;
+  p.queue_bytes = -1;
+  EXPECT_EQ(err(p), "isc link 0 -> 1: queue_bytes must be >= 0 (got -1)");
+  p.queue_bytes = 4096;
+  EXPECT_EQ(err(p), "ok");
+  p.data_rate_bps = 0;
+  EXPECT_EQ(
+      err(p),
+      "isc link 0 -> 1: frame_overhead_bytes needs a data_rate_bps (without one nothing is on the air or "
+      "waits)");
+  p.frame_overhead_bytes = 0;
+  EXPECT_EQ(
+      err(p),
+      "isc link 0 -> 1: queue_bytes needs a data_rate_bps (without one nothing is on the air or waits)");
+  p = {};
+  p.data_rate_bps = 1;
+  p.max_bytes = 200'000;
+  EXPECT_EQ(
+      err(p),
+      "isc link 0 -> 1: data_rate_bps 1 is too low: a message of max_bytes (200000) would be on the air for "
+      "1.6e+06 s (at most 1e6 s)");
 }
 
 // ---- checkpoints ----
@@ -587,8 +823,10 @@ struct Moving final : PositionSource {
 
 // Three spacecraft: 0 -> 1 busy (loss, bursts, rate limit, dropout, delay burst, light time, late),
 // 1 -> 0 FIFO with jitter wider than the delay and a rate limit below the traffic, 0 -> 2
-// reordering with light time; no links 1 -> 2, 2 -> 0, 2 -> 1.
-void AddLinks(Network& n, double rate_0_1 = 300) {
+// reordering with light time and a data rate; no links 1 -> 2, 2 -> 0, 2 -> 1.
+// 0 -> 2 has a data rate below its traffic and a bounded queue (0: neither).
+void AddLinks(Network& n, double rate_0_1 = 300, std::int64_t data_rate_0_2 = 200'003,
+              std::int64_t queue_0_2 = 2000) {
   LinkParams p = Busy();
   p.max_rate_hz = rate_0_1;
   p.dropouts = {{SimTime::FromSeconds(2.0), SimTime::FromSeconds(2.3)}};
@@ -607,6 +845,8 @@ void AddLinks(Network& n, double rate_0_1 = 300) {
   p.allow_reorder = true;
   p.light_time = true;
   p.min_range_m = 1e5;
+  p.data_rate_bps = data_rate_0_2;
+  p.queue_bytes = data_rate_0_2 > 0 ? queue_0_2 : 0;
   ASSERT_TRUE(n.Add(0, 2, p).ok());
 }
 
@@ -626,10 +866,68 @@ bool Identical(const std::vector<Decision>& a, const std::vector<Decision>& b) {
   for (std::size_t i = 0; i < a.size(); ++i) {
     const Decision &x = a[i], &y = b[i];
     if (x.fate != y.fate || x.deliver != y.deliver || x.light_time != y.light_time || x.burst != y.burst ||
-        x.jitter != y.jitter || x.held != y.held || x.bad != y.bad || x.late != y.late)
+        x.jitter != y.jitter || x.held != y.held || x.bad != y.bad || x.late != y.late ||
+        x.transmitted != y.transmitted)
       return false;
   }
   return true;
+}
+
+TEST(IscDataRate, AnUnlimitedRateDecidesAsALinkWithoutOne) {
+  Moving pos;
+  Network n(3, 77);
+  AddLinks(n, 300, 0);
+  n.set_positions(&pos);
+  std::vector<Decision> d;
+  Traffic(n, 0, 5000, d);
+  // Recorded from the link model before it had a data rate, on the same traffic.
+  EXPECT_EQ(Digest(d), 0xd4208bd5f72f0d92ull);
+  EXPECT_EQ(n.Total().delivered, 7301);
+  EXPECT_EQ(n.Total().dropped(), 7699);
+  EXPECT_EQ(n.Total().held, 1091);
+  EXPECT_EQ(n.Total().dropped_queue, 0);
+  for (std::size_t i = 0; i < d.size(); i += 6) {  // message k of sender 0 to 1 is sent at k ms
+    if (d[i].fate == Fate::kDelivered) {
+      ASSERT_EQ(d[i].transmitted.ns, core::kTick.ns * static_cast<std::int64_t>(i / 6));
+    }
+  }
+}
+
+// A link saved in the middle of a burst (transmitter busy, queue full, remainder off a whole ns)
+// and loaded into a new one continues with the same decisions; the state's bytes agree after.
+TEST(IscDataRate, ALinkSavedMidBurstContinuesIdentically) {
+  LinkParams p = Radio(54'000'007, SimTime::Milliseconds(5), 3000, 34);
+  p.jitter = SimTime::Microseconds(200);
+  p.drop_probability = 0.1;
+  Link a = Make(p), b = Make(p);
+  std::uint64_t seq = 0;
+  auto burst = [&seq](Link& l, SimTime t, int n, std::vector<Decision>& out) {
+    for (int k = 0; k < n; ++k)
+      out.push_back(l.Route(seq++, t, static_cast<std::size_t>(60 + 37 * k % 400), nullptr));
+  };
+  std::vector<Decision> before, da, db;
+  burst(a, SimTime::Seconds(1), 40, before);
+  ASSERT_GT(a.stats().dropped_queue, 0);
+  ASSERT_GT(a.state().queue_count, 1u);
+  ASSERT_GT(a.state().tx_free_rem, 0);
+  ASSERT_NO_FATAL_FAILURE(Transfer(a, b));
+  const std::uint64_t resume = seq;
+  // The state's bytes after a burst while the first is still on the air (the transmitter carries
+  // its remainder on), then after a burst when it is idle again.
+  std::vector<std::vector<std::uint8_t>> bytes[2];
+  for (Link* l : {&a, &b}) {
+    seq = resume;
+    auto& out = l == &a ? da : db;
+    for (SimTime t : {SimTime::Seconds(1) + SimTime::Microseconds(150), SimTime::Seconds(2)}) {
+      burst(*l, t, 30, out);
+      core::StateWriter after;
+      l->Save(after);
+      bytes[l == &a ? 0 : 1].push_back(after.bytes());
+    }
+  }
+  EXPECT_TRUE(Identical(da, db));
+  EXPECT_EQ(0, std::memcmp(&a.stats(), &b.stats(), sizeof(LinkStats)));
+  EXPECT_EQ(bytes[0], bytes[1]);
 }
 
 // A network saved at 2.5 s (inside a burst window's aftermath, rate limiters full) and loaded into
@@ -645,12 +943,11 @@ TEST(IscCheckpoint, AResumedNetworkRoutesBitForBit) {
   Traffic(a, 0, 2500, before);
   ASSERT_GT(a.Find(0, 1)->stats().dropped_rate, 0);
   ASSERT_GT(a.Find(1, 0)->stats().held, 0);
-  core::StateWriter w;
-  a.Save(w);
-  core::StateReader r(w.bytes());
-  b.Load(r);
-  ASSERT_TRUE(r.ok()) << r.error();
-  EXPECT_EQ(r.remaining(), 0u);
+  // 0 -> 2 mid-burst: its queue full, its transmitter busy beyond the save, off a whole ns.
+  ASSERT_GT(a.Find(0, 2)->stats().dropped_queue, 0);
+  ASSERT_GT(a.Find(0, 2)->state().queue_count, 1u);
+  ASSERT_GT(a.Find(0, 2)->state().tx_free, core::kTick * 2500);
+  ASSERT_NO_FATAL_FAILURE(Transfer(a, b));
   Traffic(a, 2500, 5000, da);
   Traffic(b, 2500, 5000, db);
   EXPECT_TRUE(Identical(da, db));
@@ -696,6 +993,26 @@ TEST(IscCheckpoint, CorruptCheckpointsFailWithTheirMessage) {
     core::StateReader r(w.bytes());
     b.Load(r);
     EXPECT_EQ(r.error(), "isc link 0->1: rate limiter: 300 elements where the model has 200");
+  }
+  {
+    // 0 -> 2's queue holds more than a smaller queue can; without a data rate, its transmitter
+    // state is refused too.
+    const LinkState& q = a.Find(0, 2)->state();
+    ASSERT_GT(q.queued_bytes, 100);
+    Network b(3, 77);
+    AddLinks(b, 300, 200'003, 100);
+    core::StateReader r(w.bytes());
+    b.Load(r);
+    EXPECT_EQ(r.error(),
+              fmt::format("isc link 0->2: a transmit queue of {} bytes where the link holds at most 100",
+                          q.queued_bytes));
+    ASSERT_GT(q.tx_free_rem, 0);
+    Network c(3, 77);
+    AddLinks(c, 300, 0);
+    core::StateReader rc(w.bytes());
+    c.Load(rc);
+    EXPECT_EQ(rc.error(),
+              fmt::format("isc link 0->2: transmitter remainder {} out of [0, 0)", q.tx_free_rem));
   }
   {
     // The links added in another order: the first link's tag (after the network's tag, 12 bytes,

@@ -18,6 +18,17 @@ constexpr std::uint32_t kStreamTag = 0x15C00000u;
 // Stream blocks of one message: 0 loss and chain, 1 burst loss and uniform jitter, 2.. Gaussian.
 constexpr std::uint32_t kFirstNormalBlock = 2;
 constexpr int kNormalBlocks = 32;  // 64 candidates; every one is rejected with p < 2^-64
+constexpr std::int64_t kMaxDataRateBps = 1'000'000'000'000;
+constexpr int kMaxFrameOverhead = 65536;
+constexpr std::size_t kFirstQueueRing = 256;  // entries; the ring doubles beyond
+constexpr double kMaxAirTimeS = 1e6;          // of a max_bytes message: keeps the ns arithmetic in range
+
+__extension__ typedef __int128 i128;  // exact products of bits and 1e9 ns
+
+// Bits on the air for a message of `bytes` (a frame carries at least one byte).
+std::int64_t AirBits(std::int64_t bytes, int overhead) {
+  return 8 * (std::max<std::int64_t>(bytes, 1) + overhead);
+}
 
 bool Probability(double p) {
   return p >= 0 && p <= 1;  // false for NaN
@@ -60,6 +71,7 @@ void LinkStats::Add(const LinkStats& o) {
   dropped_burst += o.dropped_burst;
   dropped_size += o.dropped_size;
   dropped_rate += o.dropped_rate;
+  dropped_queue += o.dropped_queue;
   late += o.late;
   held += o.held;
   light_time_unknown += o.light_time_unknown;
@@ -105,6 +117,24 @@ core::Result<Link> Link::Create(const LinkParams& p, const LinkKey& key) {
   if (!(p.max_rate_hz >= 0 && p.max_rate_hz <= 1e5))
     return bad(fmt::format("max_rate_hz must be in [0, 1e5] (got {})", p.max_rate_hz));
   if (p.late_after.ns < 0) return bad(fmt::format("late_after must be >= 0 (got {} ns)", p.late_after.ns));
+  if (p.data_rate_bps < 0 || p.data_rate_bps > kMaxDataRateBps)
+    return bad(fmt::format("data_rate_bps must be in [0, 1e12] (got {})", p.data_rate_bps));
+  if (p.frame_overhead_bytes < 0 || p.frame_overhead_bytes > kMaxFrameOverhead)
+    return bad(fmt::format("frame_overhead_bytes must be in [0, {}] (got {})", kMaxFrameOverhead,
+                           p.frame_overhead_bytes));
+  if (p.queue_bytes < 0) return bad(fmt::format("queue_bytes must be >= 0 (got {})", p.queue_bytes));
+  if (p.data_rate_bps == 0 && (p.frame_overhead_bytes > 0 || p.queue_bytes > 0))
+    return bad(fmt::format("{} needs a data_rate_bps (without one nothing is on the air or waits)",
+                           p.frame_overhead_bytes > 0 ? "frame_overhead_bytes" : "queue_bytes"));
+  if (p.data_rate_bps > 0) {
+    const double air_s = static_cast<double>(AirBits(p.max_bytes, p.frame_overhead_bytes)) /
+                         static_cast<double>(p.data_rate_bps);
+    if (air_s > kMaxAirTimeS)
+      return bad(
+          fmt::format("data_rate_bps {} is too low: a message of max_bytes ({}) would be on the air for "
+                      "{:.3g} s (at most 1e6 s)",
+                      p.data_rate_bps, p.max_bytes, air_s));
+  }
   return Link(p, key);
 }
 
@@ -117,6 +147,8 @@ Link::Link(const LinkParams& p, const LinkKey& key) : p_(p), key_(key) {
     rate_w_ = SimTime{std::llround(static_cast<double>(rate_k_) * 1e9 / p_.max_rate_hz)};
     s_.recent.assign(static_cast<std::size_t>(rate_k_), SimTime{});
   }
+  if (p_.queue_bytes > 0)
+    s_.queue.resize(std::min(static_cast<std::size_t>(p_.queue_bytes), kFirstQueueRing));
 }
 
 void Link::set_state(const LinkState& s) {
@@ -124,7 +156,8 @@ void Link::set_state(const LinkState& s) {
   s_ = s;
 }
 
-static_assert(sizeof(LinkStats) == 14 * 8, "link stats go to checkpoints as their bytes: no padding");
+static_assert(sizeof(LinkStats) == 15 * 8, "link stats go to checkpoints as their bytes: no padding");
+static_assert(sizeof(Queued) == 16, "queued messages go to checkpoints as their bytes: no padding");
 
 void Link::Save(core::StateWriter& w) const {
   w.Tag("LINK", fmt::format("{}->{}", key_.from, key_.to));
@@ -135,6 +168,11 @@ void Link::Save(core::StateWriter& w) const {
   w.PutVector(s_.recent);
   w.Put<std::uint64_t>(s_.recent_next);
   w.Put<std::uint64_t>(s_.recent_count);
+  w.Put(s_.tx_free);
+  w.Put(s_.tx_free_rem);
+  std::vector<Queued> queue(s_.queue_count);  // oldest first
+  for (std::size_t i = 0; i < s_.queue_count; ++i) queue[i] = s_.queue[(s_.queue_head + i) % s_.queue.size()];
+  w.PutVector(queue);
   w.Put(s_.stats);
 }
 
@@ -147,20 +185,49 @@ void Link::Load(core::StateReader& r) {
   r.Get(s_.last_deliver);
   r.GetSpan(std::span<SimTime>(s_.recent), fmt::format("isc link {}: rate limiter", name));
   const auto next = r.Get<std::uint64_t>(), count = r.Get<std::uint64_t>();
+  const auto tx_free = r.Get<SimTime>();
+  const auto tx_free_rem = r.Get<std::int64_t>();
+  std::vector<Queued> queue;
+  r.GetVector(queue);
   r.Get(s_.stats);
   if (!r.ok()) return;
   if (count > s_.recent.size() || (s_.recent.empty() ? next != 0 : next >= s_.recent.size()))
     return r.Fail(fmt::format("isc link {}: rate limiter at {} of {} in a ring of {}", name, next, count,
                               s_.recent.size()));
+  if (tx_free_rem < 0 || (tx_free_rem > 0 && tx_free_rem >= p_.data_rate_bps))
+    return r.Fail(fmt::format("isc link {}: transmitter remainder {} out of [0, {})", name, tx_free_rem,
+                              p_.data_rate_bps));
+  std::int64_t bytes = 0;
+  for (std::size_t i = 0; i < queue.size(); ++i) {
+    if (queue[i].bytes < 1 || (i > 0 && queue[i].end < queue[i - 1].end))
+      return r.Fail(fmt::format("isc link {}: transmit queue entry {} is not a message in order", name, i));
+    bytes += queue[i].bytes;
+  }
+  if (!queue.empty() && bytes > p_.queue_bytes)
+    return r.Fail(fmt::format("isc link {}: a transmit queue of {} bytes where the link holds at most {}",
+                              name, bytes, p_.queue_bytes));
   s_.recent_next = static_cast<std::size_t>(next);
   s_.recent_count = static_cast<std::size_t>(count);
+  s_.tx_free = tx_free;
+  s_.tx_free_rem = tx_free_rem;
+  s_.queue_head = 0;
+  s_.queue_count = queue.size();
+  s_.queued_bytes = bytes;
+  if (queue.size() < s_.queue.size()) queue.resize(s_.queue.size());
+  s_.queue = std::move(queue);
 }
 
 SimTime Link::MinDelay() const {
   SimTime d{p_.delay.ns - lower_ns_};
   if (p_.light_time)
     d += SimTime{static_cast<std::int64_t>(std::floor(p_.min_range_m / kSpeedOfLight_m_s * 1e9))};
-  return d;
+  return d + AirTime(1);
+}
+
+SimTime Link::AirTime(std::int64_t bytes) const {
+  if (p_.data_rate_bps == 0) return {};
+  const i128 n = static_cast<i128>(AirBits(bytes, p_.frame_overhead_bytes)) * 1'000'000'000;
+  return SimTime{static_cast<std::int64_t>((n + p_.data_rate_bps - 1) / p_.data_rate_bps)};
 }
 
 std::array<double, 2> Link::Uniforms(std::uint64_t seq, std::uint32_t block) const {
@@ -208,6 +275,45 @@ void Link::RateAccept(SimTime sent) {
   s_.recent_count = std::min(s_.recent_count + 1, static_cast<std::size_t>(rate_k_));
 }
 
+bool Link::QueueAllows(SimTime sent, std::int64_t bytes) {
+  if (p_.queue_bytes == 0) return true;
+  // Messages whose transmission has ended by the send leave the queue.
+  while (s_.queue_count > 0 && s_.queue[s_.queue_head].end <= sent) {
+    s_.queued_bytes -= s_.queue[s_.queue_head].bytes;
+    s_.queue_head = (s_.queue_head + 1) % s_.queue.size();
+    --s_.queue_count;
+  }
+  return s_.queued_bytes + std::max<std::int64_t>(bytes, 1) <= p_.queue_bytes;
+}
+
+SimTime Link::Transmit(SimTime sent, std::int64_t bytes) {
+  if (p_.data_rate_bps == 0) return sent;
+  // Idle at the send (free at or before it): the transmission starts there, on a whole ns.
+  if (sent > s_.tx_free || (sent == s_.tx_free && s_.tx_free_rem == 0)) {
+    s_.tx_free = sent;
+    s_.tx_free_rem = 0;
+  }
+  const i128 n = static_cast<i128>(s_.tx_free_rem) +
+                 static_cast<i128>(AirBits(bytes, p_.frame_overhead_bytes)) * 1'000'000'000;
+  s_.tx_free += SimTime{static_cast<std::int64_t>(n / p_.data_rate_bps)};
+  s_.tx_free_rem = static_cast<std::int64_t>(n % p_.data_rate_bps);
+  const SimTime end = s_.tx_free + SimTime{s_.tx_free_rem > 0 ? 1 : 0};
+  if (p_.queue_bytes > 0) {
+    if (s_.queue_count == s_.queue.size()) {  // full ring: double it, oldest first
+      std::vector<Queued> grown(2 * s_.queue.size());
+      for (std::size_t i = 0; i < s_.queue_count; ++i)
+        grown[i] = s_.queue[(s_.queue_head + i) % s_.queue.size()];
+      s_.queue = std::move(grown);
+      s_.queue_head = 0;
+    }
+    const std::int64_t b = std::max<std::int64_t>(bytes, 1);
+    s_.queue[(s_.queue_head + s_.queue_count) % s_.queue.size()] = {end, b};
+    ++s_.queue_count;
+    s_.queued_bytes += b;
+  }
+  return end;
+}
+
 bool Link::InWindow(SimTime sent) const {
   for (const Window& w : p_.dropouts)
     if (sent >= w.from && sent < w.to) return true;
@@ -240,7 +346,10 @@ Decision Link::Route(std::uint64_t seq, SimTime sent, std::size_t bytes, Positio
   };
   if (bytes > static_cast<std::size_t>(p_.max_bytes)) return drop(Fate::kSize, st.dropped_size);
   if (!RateAllows(sent)) return drop(Fate::kRate, st.dropped_rate);
+  const auto message_bytes = static_cast<std::int64_t>(bytes);
+  if (!QueueAllows(sent, message_bytes)) return drop(Fate::kQueue, st.dropped_queue);
   RateAccept(sent);
+  d.transmitted = Transmit(sent, message_bytes);  // on the air whether or not it arrives
   if (InWindow(sent)) return drop(Fate::kWindow, st.dropped_window);
   if (u0[0] < p_.drop_probability) return drop(Fate::kRandom, st.dropped_random);
   if (Uniforms(seq, 1)[0] < (s_.bad ? ge.loss_bad : ge.loss_good))
@@ -258,7 +367,7 @@ Decision Link::Route(std::uint64_t seq, SimTime sent, std::size_t bytes, Positio
   }
   d.jitter = DrawJitter(seq);
   d.burst = BurstDelay(sent);
-  d.deliver = sent + p_.delay + d.burst + d.light_time + d.jitter;
+  d.deliver = d.transmitted + p_.delay + d.burst + d.light_time + d.jitter;
   if (!p_.allow_reorder && d.deliver < s_.last_deliver) {
     d.deliver = s_.last_deliver;
     d.held = true;

@@ -7,20 +7,42 @@
 //   1. size: a message larger than max_bytes is refused by the sender's radio (kSize);
 //   2. rate: the radio sends at most K messages in any sliding window W (K = max(1, floor(rate)),
 //      W = K / rate: a sliding second for a whole-number rate); others are dropped (kRate);
-//   3. window: a message sent (true time) inside a dropout window [from, to) is lost (kWindow);
-//   4. random: independent loss with probability drop_probability (kRandom);
-//   5. burst: Gilbert-Elliott loss: loss_good or loss_bad in the chain's state (kBurst);
-//   6. delivered at sent + delay + burst delay + light time (range / c at send time) + jitter, and
-//      never before an earlier delivered message of the link (FIFO) unless allow_reorder. The burst
-//      delay is the extra of every delay burst whose [from, to) holds the send time (overlapping
-//      bursts add): a congested or re-routed link, e.g. +100 ms for a few seconds.
+//   3. queue (with a data rate): the radio's transmit queue holds the bytes of the messages waiting
+//      or on the air; a message whose bytes with those ahead of it exceed queue_bytes is dropped at
+//      the send (kQueue) and uses no rate slot;
+//   4. window: a message sent (true time) inside a dropout window [from, to) is lost (kWindow);
+//   5. random: independent loss with probability drop_probability (kRandom);
+//   6. burst: Gilbert-Elliott loss: loss_good or loss_bad in the chain's state (kBurst);
+//   7. delivered at transmitted + delay + burst delay + light time (range / c at send time) +
+//      jitter, and never before an earlier delivered message of the link (FIFO) unless
+//      allow_reorder. The burst delay is the extra of every delay burst whose [from, to) holds the
+//      send time (overlapping bursts add): a congested or re-routed link, e.g. +100 ms for a few
+//      seconds. `transmitted` is the send time without a data rate.
+// Messages lost at 4-6 were on the air: they occupied the transmitter as delivered ones do.
+//
+// Data rate (data_rate_bps R > 0; 0 leaves the link as if transmission took no time): the link has
+// one transmitter, which sends its messages one after another in the order presented. A message of
+// B bytes is on the air for 8 * (max(B, 1) + frame_overhead_bytes) / R seconds (a frame carries at
+// least one byte); it starts at its send or when the transmitter frees, whichever is later, and
+// `transmitted` is its end. The transmitter's clock is kept exactly, in ns and a remainder in
+// 1 / R ns, so a burst of equal messages ends at sent + ceil(k * 8 (B + overhead) * 1e9 / R) ns
+// after k of them, without a rounding per message; `transmitted` is that end rounded up to the ns
+// (a message has not arrived before its last bit left). The queue counts message bytes (max(B, 1),
+// not the overhead) from the send to the end of the message's transmission; sends are presented in
+// time order, as a sender's are. queue_bytes 0: unbounded (a backlog only delays). Dropout windows,
+// delay bursts and light time are taken at the send time, as without a data rate.
+//
+// MinDelay adds the air time of the smallest message (1 byte + overhead, rounded up to the ns): a
+// message starts no earlier than its send and is no shorter, so every delivery is at least that
+// much later, and the lockstep lookahead it bounds stays safe.
 //
 // Determinism: every draw is a pure function of (run seed, from, to, the sender's sequence number,
 // draw index), from a counter-based Philox stream (devices/random.h): not of a shared generator's
 // call order, thread count or process split. The only state is what a real link has: the burst
 // chain (advanced once per message presented on the link, whatever its fate, in sequence order:
 // a link has one sender, so this order is fixed), the FIFO's last delivery time and the rate
-// limiter's recent send times. Messages must be presented in increasing sequence number.
+// limiter's recent send times, and the transmitter's busy time and queue. Messages must be
+// presented in increasing sequence number.
 //
 // Jitter is bounded: Gaussian with sigma `jitter` drawn again (next stream block) until it falls in
 // [-min(b, delay), b], b = jitter_truncation_sigma * sigma (4 by default), or uniform on the same
@@ -91,6 +113,9 @@ struct LinkParams {
   int max_bytes = 512;                   // larger messages are refused, >= 1
   double max_rate_hz = 0;                // messages per second; 0: unlimited; <= 1e5
   SimTime late_after;                    // a delivered message slower than this is late; 0: none
+  std::int64_t data_rate_bps = 0;        // transmitter bit rate; 0: unlimited (no air time); <= 1e12
+  int frame_overhead_bytes = 0;          // on the air with every message (framing), [0, 65536]
+  std::int64_t queue_bytes = 0;          // transmit queue limit in message bytes; 0: unbounded
 
   // The jitter bound b in ns.
   SimTime JitterBound() const;
@@ -98,7 +123,8 @@ struct LinkParams {
 
 // What happened to a message.
 // kNoLink: the pair has no link (Network only).
-enum class Fate : std::uint8_t { kDelivered, kWindow, kRandom, kBurst, kSize, kRate, kNoLink };
+// kQueue: the transmit queue was full (data rate).
+enum class Fate : std::uint8_t { kDelivered, kWindow, kRandom, kBurst, kSize, kRate, kNoLink, kQueue };
 
 struct LinkStats {
   std::int64_t sent = 0;                // messages presented to the link
@@ -108,6 +134,7 @@ struct LinkStats {
   std::int64_t dropped_burst = 0;       // Gilbert-Elliott loss
   std::int64_t dropped_size = 0;        // larger than max_bytes
   std::int64_t dropped_rate = 0;        // beyond max_rate_hz (rate-limited)
+  std::int64_t dropped_queue = 0;       // the transmit queue was full (queue_bytes)
   std::int64_t late = 0;                // delivered, latency > late_after
   std::int64_t held = 0;                // delivered later than drawn, behind an earlier message (FIFO)
   std::int64_t light_time_unknown = 0;  // no position: the light-time lower bound was used
@@ -115,7 +142,7 @@ struct LinkStats {
   double latency_sum_ns = 0, latency_sum_sq_ns2 = 0;  // of delivered messages
 
   std::int64_t dropped() const {
-    return dropped_window + dropped_random + dropped_burst + dropped_size + dropped_rate;
+    return dropped_window + dropped_random + dropped_burst + dropped_size + dropped_rate + dropped_queue;
   }
   double latency_mean_s() const;
   double latency_rms_about_mean_s() const;  // the latency's standard deviation
@@ -125,12 +152,13 @@ struct LinkStats {
 // One message's decision.
 struct Decision {
   Fate fate = Fate::kDelivered;
-  SimTime deliver;     // true delivery time (kDelivered)
-  SimTime light_time;  // its light-time part
-  SimTime burst;       // its delay-burst part
-  SimTime jitter;      // the jitter drawn
-  bool held = false;   // moved later by FIFO
-  bool bad = false;    // the burst chain's state for this message
+  SimTime deliver;      // true delivery time (kDelivered)
+  SimTime transmitted;  // the end of its transmission (its send time without a data rate)
+  SimTime light_time;   // its light-time part
+  SimTime burst;        // its delay-burst part
+  SimTime jitter;       // the jitter drawn
+  bool held = false;    // moved later by FIFO
+  bool bad = false;     // the burst chain's state for this message
   bool late = false;
 };
 
@@ -148,6 +176,13 @@ struct LinkKey {
   std::uint32_t from = 0, to = 0;  // spacecraft ids < 65536, from != to
 };
 
+// A message in the transmit queue: its bytes (max(B, 1)) until its transmission ends (ns, rounded
+// up).
+struct Queued {
+  SimTime end;
+  std::int64_t bytes = 0;
+};
+
 // The link's state: copyable (checkpoint, restore, Monte Carlo clones).
 struct LinkState {
   bool bad = false;                                                // burst chain
@@ -156,6 +191,13 @@ struct LinkState {
   SimTime last_deliver{std::numeric_limits<std::int64_t>::min()};  // FIFO
   std::vector<SimTime> recent;  // rate limiter: the last K accepted send times (a ring)
   std::size_t recent_next = 0, recent_count = 0;
+  // Transmitter (data rate): free from tx_free + tx_free_rem / data_rate_bps ns, exactly.
+  SimTime tx_free{std::numeric_limits<std::int64_t>::min()};
+  std::int64_t tx_free_rem = 0;  // [0, data_rate_bps)
+  // Bounded queue: a ring of the messages not yet transmitted, oldest first, and their bytes.
+  std::vector<Queued> queue;
+  std::size_t queue_head = 0, queue_count = 0;
+  std::int64_t queued_bytes = 0;
   LinkStats stats;
 };
 
@@ -168,19 +210,22 @@ class Link {
   const LinkParams& params() const { return p_; }
   const LinkKey& key() const { return key_; }
   // The smallest latency the link can give: delay - min(b, delay) + floor(min_range / c) if
-  // light_time. Every delivery is at least this long after its send.
+  // light_time + the air time of a 1-byte message with a data rate. Every delivery is at least
+  // this long after its send.
   SimTime MinDelay() const;
 
   // Decides one message. `seq` (the sender's sequence number) must exceed the previous one on this
   // link; `sent` is the true time of sending; `positions` serves light time (may be null if the
-  // link has no light time). Allocates nothing.
+  // link has no light time). Allocates nothing, except when a bounded queue holds more messages
+  // than its ring has held before (it starts at min(queue_bytes, 256) and doubles).
   Decision Route(std::uint64_t seq, SimTime sent, std::size_t bytes, PositionSource* positions);
 
   const LinkStats& stats() const { return s_.stats; }
   const LinkState& state() const { return s_; }
   void set_state(const LinkState& s);
   // Checkpoints: the LinkState, tagged with the link's ends ("0->1"). Load reads into a link made
-  // with the same parameters (the rate limiter's ring has the size they give it).
+  // with the same parameters (the rate limiter's ring has the size they give it; a queue must fit
+  // queue_bytes).
   void Save(core::StateWriter& w) const;
   void Load(core::StateReader& r);
 
@@ -195,6 +240,9 @@ class Link {
   void RateAccept(SimTime sent);
   bool InWindow(SimTime sent) const;
   SimTime BurstDelay(SimTime sent) const;
+  SimTime AirTime(std::int64_t bytes) const;
+  bool QueueAllows(SimTime sent, std::int64_t bytes);
+  SimTime Transmit(SimTime sent, std::int64_t bytes);
 
   LinkParams p_;
   LinkKey key_;

@@ -42,7 +42,8 @@
 namespace fast::run {
 
 inline constexpr char kCheckpointMagic[8] = {'F', 'A', 'S', 'T', 'C', 'K', 'P', 'T'};
-inline constexpr std::uint32_t kCheckpointVersion = 1;
+// Bumped whenever a part's byte layout changes (2: the ISC links' transmitter and transmit queue).
+inline constexpr std::uint32_t kCheckpointVersion = 2;
 inline constexpr std::uint32_t kByteOrderMark = 0x01020304;
 
 struct CheckpointHeader {

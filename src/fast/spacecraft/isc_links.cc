@@ -25,10 +25,10 @@ std::string IscLinks::Report(const std::vector<std::string>& names) const {
       if (!l) continue;
       const isc::LinkStats& s = l->stats();
       out += fmt::format(
-          "{} -> {}: sent {} delivered {} dropped {} (window {}, random {}, burst {}, size {}, rate {}) "
-          "late {} held {}",
+          "{} -> {}: sent {} delivered {} dropped {} (window {}, random {}, burst {}, size {}, rate {}, "
+          "queue {}) late {} held {}",
           name(a), name(b), s.sent, s.delivered, s.dropped(), s.dropped_window, s.dropped_random,
-          s.dropped_burst, s.dropped_size, s.dropped_rate, s.late, s.held);
+          s.dropped_burst, s.dropped_size, s.dropped_rate, s.dropped_queue, s.late, s.held);
       if (s.delivered > 0)
         out += fmt::format(" latency mean {:.6f} s sd {:.6f} s min {:.6f} s max {:.6f} s", s.latency_mean_s(),
                            s.latency_rms_about_mean_s(), s.latency_min.seconds(), s.latency_max.seconds());

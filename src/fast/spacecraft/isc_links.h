@@ -3,9 +3,10 @@
 // Message::deliver_true; a drop (or a pair without a link) returns false. The time tag,
 // Message::sent_sclk (the sender's SCLK register, set by the executive), travels untouched.
 // MinDelay is the link's smallest possible latency (delay minus the jitter bound, plus the
-// light-time lower bound), so the Formation's lookahead window never lets a message arrive in a
-// window already run. Route runs at the sender (in lockstep on the exchange thread, in spacecraft
-// order; in real time under the formation's lock), so each link sees its messages in sequence order.
+// light-time lower bound and, with a data rate, the air time of a 1-byte message), so the
+// Formation's lookahead window never lets a message arrive in a window already run. Route runs at the sender
+// (in lockstep on the exchange thread, in spacecraft order; in real time under the formation's lock), so each
+// link sees its messages in sequence order.
 #pragma once
 
 #include <memory>

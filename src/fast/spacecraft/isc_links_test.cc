@@ -43,8 +43,10 @@ struct IscRun {
 };
 
 // Three spacecraft; each sends to both others every other tick until 2.9 s; the links are those of
-// the issue: jitter, light time, windows, loss of both kinds, a rate limit.
-IscRun Build(int threads, std::uint64_t seed) {
+// the issue: jitter, light time, windows, loss of both kinds, a rate limit. With `radio`, links with
+// a data rate instead: 0 <-> 1 TPF-I's 2.0 Mbps UHF link (20 ms, 1 ms jitter), the others a
+// 9600 bps link with 34 bytes of framing and a 200-byte queue, far below the traffic.
+IscRun Build(int threads, std::uint64_t seed, bool radio = false) {
   IscRun r;
   r.f = std::make_unique<Formation>(FormationOptions{.threads = threads});
   r.received.resize(3);
@@ -67,16 +69,35 @@ IscRun Build(int threads, std::uint64_t seed) {
   auto positions = BoardPositions::Create(r.f->board(), {"center", "center", "center"});
   EXPECT_TRUE(positions.ok()) << positions.error().message;
   isc::Network net(3, seed);
+  if (radio) {
+    isc::LinkParams uhf;
+    uhf.delay = SimTime::Milliseconds(20);
+    uhf.jitter = SimTime::Milliseconds(1);
+    uhf.data_rate_bps = 2'000'000;
+    isc::LinkParams slow;
+    slow.delay = SimTime::Milliseconds(10);
+    slow.drop_probability = 0.05;
+    slow.data_rate_bps = 9600;
+    slow.frame_overhead_bytes = 34;
+    slow.queue_bytes = 200;
+    for (auto [a, b] : {std::pair{0u, 1u}, {1u, 0u}}) EXPECT_TRUE(net.Add(a, b, uhf).ok());
+    for (auto [a, b] : {std::pair{0u, 2u}, {2u, 0u}, {1u, 2u}, {2u, 1u}})
+      EXPECT_TRUE(net.Add(a, b, slow).ok());
+  }
   isc::LinkParams exact;  // 0 -> 1: fixed delay and light time only
   exact.delay = SimTime::Milliseconds(20);
   exact.light_time = true;
   exact.min_range_m = 25000;
-  EXPECT_TRUE(net.Add(0, 1, exact).ok());
+  if (!radio) {
+    EXPECT_TRUE(net.Add(0, 1, exact).ok());
+  }
   isc::LinkParams bursty;  // 1 -> 0
   bursty.delay = SimTime::Milliseconds(15);
   bursty.jitter = SimTime::Milliseconds(1);  // bound 4 ms: MinDelay 11 ms, the window
   bursty.gilbert_elliott = {.p_good_bad = 0.05, .p_bad_good = 0.3, .loss_good = 0, .loss_bad = 0.9};
-  EXPECT_TRUE(net.Add(1, 0, bursty).ok());
+  if (!radio) {
+    EXPECT_TRUE(net.Add(1, 0, bursty).ok());
+  }
   isc::LinkParams lossy;  // the others
   lossy.delay = SimTime::Milliseconds(25);
   lossy.jitter = SimTime::Milliseconds(2);
@@ -85,7 +106,9 @@ IscRun Build(int threads, std::uint64_t seed) {
   lossy.dropouts = {{SimTime::Seconds(1), SimTime::FromSeconds(1.5)}};
   lossy.max_rate_hz = 300;
   for (auto [a, b] : {std::pair{0u, 2u}, {2u, 0u}, {1u, 2u}, {2u, 1u}})
-    EXPECT_TRUE(net.Add(a, b, lossy).ok());
+    if (!radio) {
+      EXPECT_TRUE(net.Add(a, b, lossy).ok());
+    }
   net.set_positions(positions->get());
   auto links = std::make_unique<IscLinks>(std::move(net));
   r.links = links.get();
@@ -176,6 +199,49 @@ TEST(IscLinks, FormationInLockstepIsBitIdenticalOnOneAndTwoThreads) {
             << m.seq;
       }
     }
+}
+
+TEST(IscLinks, DataRateLinksInLockstepAreBitIdenticalOnOneAndTwoThreads) {
+  IscRun one = Build(1, 11, true), two = Build(2, 11, true);
+  for (IscRun* r : {&one, &two}) ASSERT_TRUE(r->f->RunLockstep(SimTime::Seconds(3)).ok());
+  // MinDelay adds the air time of a 1-byte message: 2 Mbps, 8 bits: 4 us; 9600 bps, 35 bytes:
+  // 29.1667 ms, up to the ns. The window is the smallest, 20 - 4 + 0.004 ms, in whole ticks.
+  EXPECT_EQ(one.links->MinDelay(0, 1).ns, 16'004'000);
+  EXPECT_EQ(one.links->MinDelay(0, 2).ns, 10'000'000 + 29'166'667);
+  EXPECT_EQ(one.f->window().ns, SimTime::Milliseconds(16).ns);
+  EXPECT_EQ(one.f->exchange_stats().late, 0);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(one.received[static_cast<std::size_t>(i)], two.received[static_cast<std::size_t>(i)]) << i;
+  for (std::uint32_t a = 0; a < 3; ++a)
+    for (std::uint32_t b = 0; b < 3; ++b) {
+      if (a == b) continue;
+      const isc::LinkStats s1 = one.links->stats(a, b), s2 = two.links->stats(a, b);
+      EXPECT_EQ(0, std::memcmp(&s1, &s2, sizeof s1)) << a << " -> " << b;
+      EXPECT_EQ(s1.sent, 1450);
+      const bool uhf = a + b == 1;
+      // 16-byte messages every 2 ms: 64 us each at 2 Mbps (no backlog, latency 20 ms + 64 us +
+      // jitter); at 9600 bps 41.7 ms each with framing, so the 200-byte queue holds 12 and the rest
+      // are dropped at the send.
+      EXPECT_EQ(s1.dropped_queue > 0, !uhf) << a << " -> " << b;
+      if (uhf) {
+        EXPECT_GE(s1.latency_min.ns, 20'000'000 + 64'000 - 4'000'000);
+        EXPECT_EQ(s1.delivered, 1450);
+      } else {
+        // One message per 41.667 ms leaves the air: 2.9 s / 41.667 ms and the 12 queued pass.
+        EXPECT_NEAR(static_cast<double>(s1.sent - s1.dropped_queue), 2.9 / (400.0 / 9600) + 12, 2);
+      }
+    }
+  std::printf("[measured] %s", one.links->Report({"sc0", "sc1", "sc2"}).c_str());
+  for (int b = 0; b < 3; ++b) {
+    std::int64_t last_deliver[3] = {0, 0, 0};  // per sender: FIFO
+    for (const Received& m : one.received[static_cast<std::size_t>(b)]) {
+      ASSERT_GE(m.true_time, m.deliver_true);
+      ASSERT_LT(m.true_time - m.deliver_true, core::kTick.ns);
+      ASSERT_GE(m.deliver_true - m.sent_true, one.links->MinDelay(m.from, static_cast<std::uint32_t>(b)).ns);
+      ASSERT_GE(m.deliver_true, last_deliver[m.from]);
+      last_deliver[m.from] = m.deliver_true;
+    }
+  }
 }
 
 TEST(IscLinks, FromScenarioExpandsAllAndConvertsUnits) {
