@@ -99,7 +99,8 @@ std::string PartJson(const scenario::FormationSpec& spec, const ProcessPart& pp,
   return fmt::format(
       "{{\n  \"format\": {},\n  \"scenario\": {},\n  \"seed\": {},\n  \"duration_s\": {},\n"
       "  \"process\": {{\"mode\": {}, \"wall_s\": {}, \"overruns\": {}, \"lateness_p99_us\": {}, "
-      "\"windows\": {}, \"isc_routed\": {}, \"isc_dropped\": {}}},\n"
+      "\"windows\": {}, \"window_ms\": {}, \"step_ms\": {}, \"schedule\": {}, \"isc_routed\": {}, "
+      "\"isc_dropped\": {}}},\n"
       "  \"spacecraft\": {{\"index\": {}, \"name\": {}, \"propellant_used_kg\": {}, \"overruns\": {}, "
       "\"fsw\": {}, \"fsw_missed_interrupts\": {}, \"ticks\": {}, \"interrupts\": {}, \"messages_sent\": {}, "
       "\"messages_delivered\": {}, \"max_radius_m\": {}, \"reached_wall\": {}, "
@@ -108,7 +109,8 @@ std::string PartJson(const scenario::FormationSpec& spec, const ProcessPart& pp,
       "  \"events\": [{}{}],\n  \"peers_lost\": [{}{}],\n"
       "  \"telemetry\": {},\n  \"telemetry_rows\": {},\n  \"telemetry_sha256\": {},\n  \"samples\": {}\n}}\n",
       kPartFormat, JsonString(spec.name), spec.seed, JsonNumber(spec.duration_s), JsonString(pp.mode),
-      JsonNumber(pp.wall_s), pp.overruns, JsonNumber(pp.lateness_p99_us), pp.windows, pp.isc_routed,
+      JsonNumber(pp.wall_s), pp.overruns, JsonNumber(pp.lateness_p99_us), pp.windows,
+      JsonNumber(pp.window_ms), JsonNumber(pp.step_ms), JsonString(pp.schedule), pp.isc_routed,
       pp.isc_dropped, p.index, JsonString(s.name), JsonNumber(s.propellant_used_kg), s.overruns,
       s.fsw ? "true" : "false", s.fsw_missed_interrupts, s.ticks, s.interrupts, s.messages_sent,
       s.messages_delivered, JsonNumber(s.max_radius_m), s.reached_wall ? "true" : "false",
@@ -211,6 +213,9 @@ core::Result<ProcessPart> ReadPart(const fs::path& dir, const scenario::Formatio
   pp.overruns = r.Int(proc, "overruns");
   pp.lateness_p99_us = r.Num(proc, "lateness_p99_us");
   pp.windows = r.Int(proc, "windows");
+  pp.window_ms = r.Num(proc, "window_ms");
+  pp.step_ms = r.Num(proc, "step_ms");
+  pp.schedule = r.Str(proc, "schedule");
   pp.isc_routed = r.Int(proc, "isc_routed");
   pp.isc_dropped = r.Int(proc, "isc_dropped");
   const YAML::Node sc = r.Get(root, "spacecraft");

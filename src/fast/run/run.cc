@@ -259,13 +259,14 @@ std::string SummaryJson(const RunSummary& s) {
       "{}, "
       "\"synchronised_events\": {}, \"max_integrator_time_error_s\": {}, \"integrator_time_spread_s\": "
       "{}}},\n"
-      "  \"pps\": {},\n  \"windows\": {},\n  \"telemetry_sha256\": {}\n}}\n",
+      "  \"pps\": {},\n  \"windows\": {},\n  \"window_ms\": {},\n  \"step_ms\": {},\n  \"schedule\": {},\n"
+      "  \"telemetry_sha256\": {}\n}}\n",
       JsonString(s.scenario), s.seed, JsonString(s.mode), JsonString(s.timing), JsonNumber(s.duration_s),
       JsonNumber(s.wall_s), JsonNumber(s.realtime_factor), s.overruns, JsonNumber(s.lateness_p99_us), sc,
       formation, s.isc_sent, s.isc_delivered, s.isc_dropped, opt(s.max_offset_estimate_error_s),
       s.offset_estimates, opt(s.event_skew_s), s.synchronised_events,
       JsonNumber(s.max_integrator_time_error_s), JsonNumber(s.integrator_time_spread_s), pps, s.windows,
-      JsonString(s.telemetry_sha256));
+      JsonNumber(s.window_ms), JsonNumber(s.step_ms), JsonString(s.schedule), JsonString(s.telemetry_sha256));
 }
 
 }  // namespace fast::run

@@ -155,6 +155,9 @@ struct RunSummary {
   double max_integrator_time_error_s = 0;
   double integrator_time_spread_s = 0;
   std::int64_t windows = 0;  // lockstep exchanges
+  // The lockstep window, the exchange step and the schedule line (ProcessPart's).
+  double window_ms = 0, step_ms = 0;
+  std::string schedule;
   std::string telemetry_sha256;
 };
 

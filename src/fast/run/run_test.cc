@@ -85,6 +85,9 @@ TEST(Run, WritesTheRunDirectory) {
   // The 50 ms link (less its 4-sigma jitter bound of 8 ms: 42 ms) bounds the lockstep window below
   // the 100 ms relative-sensing period: 4 s / 42 ms = 95.2, so 96 exchanges.
   EXPECT_EQ(r->windows, 96);
+  EXPECT_EQ(r->window_ms, 42);
+  EXPECT_EQ(r->step_ms, 42);
+  EXPECT_EQ(r->schedule, "lockstep window 42 ms");  // no coupling cluster
   // The fault's start and end, at its times, in the event log.
   EXPECT_EQ(Slurp(o.out_dir / "events.jsonl"),
             "{\"t_s\": 1.5, \"true_ns\": 1500000000, \"spacecraft\": \"robot1\", \"kind\": \"fault_start\", "

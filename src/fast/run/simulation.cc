@@ -526,6 +526,9 @@ ProcessPart Simulation::Collect() const {
   pp.overruns = overruns_;
   pp.lateness_p99_us = lateness_p99_us_;
   pp.windows = f.exchange_stats().windows;
+  pp.window_ms = static_cast<double>(f.window().ns) * 1e-6;
+  pp.step_ms = static_cast<double>(f.step().ns) * 1e-6;
+  pp.schedule = f.Schedule();
   pp.isc_routed = f.exchange_stats().routed;
   pp.isc_dropped = f.exchange_stats().dropped;
   pp.events = lost_events_;
@@ -715,6 +718,11 @@ RunSummary Summarize(const scenario::FormationSpec& spec, const std::vector<Proc
     sum.overruns += pp.overruns;
     sum.lateness_p99_us = std::max(sum.lateness_p99_us, pp.lateness_p99_us);
     sum.windows = std::max(sum.windows, pp.windows);
+    if (sum.schedule.empty()) {  // every process computes the same
+      sum.window_ms = pp.window_ms;
+      sum.step_ms = pp.step_ms;
+      sum.schedule = pp.schedule;
+    }
     sum.isc_delivered += pp.isc_routed;
     sum.isc_dropped += pp.isc_dropped;
   }

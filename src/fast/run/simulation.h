@@ -59,6 +59,10 @@ struct ProcessPart {
   std::int64_t overruns = 0;
   double lateness_p99_us = 0;
   std::int64_t windows = 0;
+  // The lockstep window, the exchange step (the window, or the shortest sub-window when every
+  // spacecraft exchanges at it) and Formation::Schedule().
+  double window_ms = 0, step_ms = 0;
+  std::string schedule;
   std::int64_t isc_routed = 0, isc_dropped = 0;  // messages its exchanges routed or dropped
   std::vector<SpacecraftPart> spacecraft;        // local ones, by index
   std::vector<telemetry::Event> events;          // peer_lost: spacecraft of lost peers
