@@ -140,9 +140,13 @@ double PpsDiscipline::offset_estimate_s() const {
   return (s_.anchor_sclk - s_.anchor_true).seconds();
 }
 
+core::Status PpsDiscipline::CheckState(const PpsState& s) const {
+  if (s.num > 0 && s.den > 0) return {};
+  return core::Error{fmt::format("pps discipline: rate {} / {} is not a positive fraction", s.num, s.den)};
+}
+
 core::Status PpsDiscipline::set_state(const PpsState& s) {
-  if (!(s.num > 0 && s.den > 0))
-    return core::Error{fmt::format("pps discipline: rate {} / {} is not a positive fraction", s.num, s.den)};
+  if (auto st = CheckState(s); !st.ok()) return st;
   s_ = s;
   return {};
 }

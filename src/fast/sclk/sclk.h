@@ -124,6 +124,7 @@ class PpsDiscipline {
   // The mutable state (a copy) and setting it: a rate that is not a positive fraction is refused
   // (nothing changes).
   const PpsState& state() const { return s_; }
+  core::Status CheckState(const PpsState& s) const;
   core::Status set_state(const PpsState& s);
 
   // Checkpoints of state(): a tag, then its members in order. Load reads into a discipline made

@@ -1,8 +1,8 @@
 find_package(Threads REQUIRED)
-fast_layer(spacecraft SOURCES spacecraft.cc formation.cc relative_board.cc worker_pool.cc pacer.cc
+fast_layer(spacecraft SOURCES spacecraft.cc formation.cc formation_data.cc relative_board.cc worker_pool.cc pacer.cc
            window_exchange.cc realtime.cc isc_links.cc DEPS FAST::sclk FAST::isc FAST::devices Threads::Threads fmt::fmt)
 # Executive.PpsKeeps...: 30 simulated minutes (13 s here, over 3 min under ASan): the dev stage only.
-fast_test(spacecraft_test SOURCES spacecraft_test.cc spacecraft_data_test.cc DEPS FAST::spacecraft LABELS concurrent
+fast_test(spacecraft_test SOURCES spacecraft_test.cc spacecraft_data_test.cc formation_data_test.cc DEPS FAST::spacecraft LABELS concurrent
           SLOW_CASES "^Executive\\.PpsKeeps")
 fast_test(formation_test SOURCES formation_test.cc DEPS FAST::spacecraft LABELS concurrent)
 fast_test(isc_links_test SOURCES isc_links_test.cc DEPS FAST::spacecraft FAST::scenario LABELS concurrent)

@@ -143,7 +143,13 @@ struct RealtimeReport {
   RealtimeSetup setup;
 };
 
+struct FormationData;
+
 class Formation {
+  // Take and put its mutable state as plain data (formation_data.h).
+  friend FormationData Capture(const Formation& f);
+  friend core::Status Restore(Formation& f, const FormationData& d);
+
  public:
   explicit Formation(FormationOptions o = {});
   ~Formation();

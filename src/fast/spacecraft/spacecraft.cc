@@ -238,7 +238,7 @@ void Spacecraft::SetExecutive(const SpacecraftData& d) {
   inbox_ = d.inbox;
 }
 
-core::Status Spacecraft::set_data(const SpacecraftData& d) {
+core::Status Spacecraft::CheckData(const SpacecraftData& d) const {
   const auto refuse = [&](const core::Status& st) {
     return core::Error{fmt::format("spacecraft '{}': {}", o_.name, st.message())};
   };
@@ -247,7 +247,12 @@ core::Status Spacecraft::set_data(const SpacecraftData& d) {
   if (auto st = devices_.CheckState(d.devices); !st.ok()) return refuse(st);
   if (auto st = sys_.CheckData(d.system); !st.ok()) return refuse(st);
   if (auto st = integrator_->CheckState(d.integrator); !st.ok()) return refuse(st);
-  if (!(d.pps.num > 0 && d.pps.den > 0)) return refuse(pps_.set_state(d.pps));
+  if (auto st = pps_.CheckState(d.pps); !st.ok()) return refuse(st);
+  return {};
+}
+
+core::Status Spacecraft::set_data(const SpacecraftData& d) {
+  if (auto st = CheckData(d); !st.ok()) return st;
   // Devices first: the system's derivative at set_data depends on the actuators' inputs.
   for (const core::Status& st : {devices_.set_state(d.devices), sys_.set_data(d.system),
                                  integrator_->set_state(d.integrator), pps_.set_state(d.pps)})

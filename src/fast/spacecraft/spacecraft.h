@@ -222,6 +222,8 @@ class Spacecraft {
   // otherwise (another number or kind of devices, other state sizes, another integrator) or whose
   // tick is not at its true time, naming the spacecraft and what differs.
   core::Status set_data(const SpacecraftData& d);
+  // Whether set_data would take `d` (what it refuses and why).
+  core::Status CheckData(const SpacecraftData& d) const;
   // Checkpoints of data(): a tag, the executive's counters and queues, then the devices, the system,
   // the integrator and the PPS discipline, each in its own byte form. The external-PPS members
   // (pps_errors, pulses_pending) are not written: checkpoints are taken in lockstep, where there are
