@@ -108,24 +108,35 @@ TEST(Allocation, DeviceTickLoopAllocatesNothing) {
   ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
   ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());  // the integrator's buffers are sized on first use
 
-  const long before = core::testing::AllocationCount();
+  const std::vector<DeviceState> start = set.state();  // copies: the fault log's copy has no capacity
   int given = 0;
-  for (std::int64_t tick = 1; tick < 100; ++tick) {
-    given += set.Sample(sys, tick);
-    if (tick % 20 == 0) {
-      wheel->SetTorqueCommand(tick % 40 == 0 ? 0.05 : -0.05);
-      jet->CommandPulse(tick, 0.0105);
+  const auto run = [&] {
+    for (std::int64_t tick = 1; tick < 100; ++tick) {
+      given += set.Sample(sys, tick);
+      if (tick % 20 == 0) {
+        wheel->SetTorqueCommand(tick % 40 == 0 ? 0.05 : -0.05);
+        jet->CommandPulse(tick, 0.0105);
+      }
+      set.PrepareStep(sys, tick);
+      ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());
+      ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
     }
-    set.PrepareStep(sys, tick);
-    ASSERT_TRUE(sys.Advance(*integ, core::kTick).ok());
-    ASSERT_TRUE(other.Advance(*integ, core::kTick).ok());
-  }
+  };
+  long before = core::testing::AllocationCount();
+  run();
+  EXPECT_EQ(core::testing::AllocationCount() - before, 0);
+  // Set back to the start (the fault pending again), the ticks still allocate nothing: set_state
+  // keeps the capacity the fault log reserved.
+  ASSERT_TRUE(set.set_state(start).ok());
+  EXPECT_EQ(gyro->fault_log().size(), 0u);
+  before = core::testing::AllocationCount();
+  run();
   EXPECT_EQ(core::testing::AllocationCount() - before, 0);
   EXPECT_GT(given, 0);
   EXPECT_EQ(gyro->fault_log().size(), 2u);  // started and ended inside the loop
   EXPECT_GT(jet->sample().propellant_kg, 0.0);
   EXPECT_LT(jet->Propellant(sys), 0.1);
-  EXPECT_EQ(source.queries(), 99 + 9);  // metrology on ticks 1..99, relative sensor on 10..90
+  EXPECT_EQ(source.queries(), 2 * (99 + 9));  // metrology on ticks 1..99, relative sensor on 10..90
   EXPECT_GT(rs->sample().range_m, 19.0);
 }
 
