@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <vector>
+
 #include "test_formation.h"
 
 namespace fast::spacecraft {
@@ -57,6 +60,33 @@ TEST(Clusters, AOneKilohertzPairShortensItsOwnWindowOnlyWithTheBitsOfTheGlobalWi
     EXPECT_EQ(g1.f->exchange_stats().late, 0);
     EXPECT_EQ(f.exchange_stats().routed, g1.f->exchange_stats().routed);
   }
+}
+
+std::vector<std::uint8_t> Bytes(const Formation& f) {
+  core::StateWriter w;
+  f.Save(w);
+  return w.bytes();
+}
+
+// A checkpoint at a window boundary holds both board versions: loaded into a formation built the
+// same way, it runs on to the same state, byte for byte, as the one that was never interrupted.
+TEST(Clusters, AFormationWithAPairResumesFromItsCheckpointBitForBit) {
+  const Pair per_pair;
+  Wired a = Build(10, 2, Timing::kLocal, nullptr, &per_pair),
+        b = Build(10, 1, Timing::kLocal, nullptr, &per_pair);
+  ASSERT_TRUE(a.f->RunLockstep(SimTime::Seconds(2)).ok());
+  const std::vector<std::uint8_t> saved = Bytes(*a.f);
+  core::StateReader r(saved);
+  b.f->Load(r);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(Bytes(*b.f), saved);
+  ASSERT_TRUE(a.f->RunLockstep(SimTime::Seconds(4)).ok());
+  ASSERT_TRUE(b.f->RunLockstep(SimTime::Seconds(4)).ok());
+  EXPECT_EQ(Bytes(*a.f), Bytes(*b.f));
+  const auto& ra = a.reads[0];
+  const auto& rb = b.reads[0];
+  ASSERT_EQ(rb.size(), 2000u);
+  EXPECT_EQ(std::memcmp(ra.data() + 2000, rb.data(), 2000 * sizeof(double)), 0);
 }
 
 TEST(Clusters, WithoutShortCouplingsEverySpacecraftIsAClusterOfItsOwn) {
