@@ -125,8 +125,7 @@ formation:
     - {kind: rotate, at_s: 600, duration_s: 1200, angle_deg: 30}
 telemetry: {rate_hz: 1, formation_rate_hz: 10}
 # Clock drifts: the collectors' clocks run slow (-4 to -14 ppm). Relative sensors (metrology,
-# beam tracker, acquisition) query the combiner at their own tick time (tick x 1 ms), which under
-# local timing runs drift x t ahead of true time on a fast clock; the formation's board serves
-# states only within one lockstep window (42 ms here) of their publication, so a fast clock
-# loses a growing share of relative samples (20 ppm: all of them after ~2100 s). Slow clocks
-# within |drift| x duration < 42 ms lose none.
+# beam tracker, acquisition) ask the board for the combiner at their integrator time (true time as
+# the PPS disciplines it), so a clock of either sign keeps every relative sample: with collectors at
+# +20 and -20 ppm none of the 50,400 per collector is lost over the 2400 s, none older than the
+# 42 ms lockstep window (tests/formation5, summary.json spacecraft[i].relative).

@@ -137,6 +137,41 @@ TEST(Formation5, MetrologyHoldsTheFormationUnderOneCentimetreAndCoarseSensingDoe
   fs::remove_all(b);
 }
 
+// Relative sensors ask the board for the combiner at their integrator time, so a collector whose
+// clock runs fast (its ticks ahead of true time) loses no sample: with collector1 at +20 ppm and
+// collector3 at -20 ppm, every one of the 21 relative samples a second (metrology, beam tracker,
+// acquisition sensor) of every collector is served over the whole 2400 s, none older than one
+// lockstep window (42 ms) and a tick. (Asked at the tick count, +20 ppm lost them all from about
+// 2100 s on.)
+TEST(Formation5, FastAndSlowCollectorClocksLoseNoRelativeSampleOverTheWholeRun) {
+  auto spec = Load(FAST_SOURCE_DIR "/scenarios/formation5.yaml");
+  ASSERT_EQ(spec.spacecraft.size(), 5u);
+  spec.spacecraft[1].clock.drift_ppm = 20;
+  spec.spacecraft[3].clock.drift_ppm = -20;
+  const fs::path out = Dir("drift20");
+  run::RunOptions o;
+  o.out_dir = out;
+  o.threads = 2;
+  auto r = run::Run(spec, o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->duration_s, 2400);
+  for (int k = 1; k <= 4; ++k) {
+    const run::SpacecraftSummary& s = r->spacecraft[static_cast<std::size_t>(k)];
+    EXPECT_GE(s.relative_queries, 2400 * 21) << s.name;
+    EXPECT_EQ(s.relative_lost, 0) << s.name;
+    EXPECT_GT(s.relative_age_max_ms, 0) << s.name;
+    EXPECT_LE(s.relative_age_max_ms, 43.0) << s.name;
+  }
+  EXPECT_EQ(r->spacecraft[0].relative_queries, 0);  // the combiner senses no one
+  std::printf(
+      "formation5 at +-20 ppm (2400 s): rms %.3f mm; collector1 %lld relative samples, %lld lost, age max "
+      "%.1f ms\n",
+      r->formation_rms_error_m * 1e3, static_cast<long long>(r->spacecraft[1].relative_queries),
+      static_cast<long long>(r->spacecraft[1].relative_lost), r->spacecraft[1].relative_age_max_ms);
+  EXPECT_LT(r->formation_rms_error_m, 0.01);
+  fs::remove_all(out);
+}
+
 TEST(Formation5, FlightSoftwarePlanIsTheScoredReference) {
   auto spec = Load(FAST_SOURCE_DIR "/scenarios/formation5.yaml");
   // Add a reconfiguration after the rotation, so both kinds of manoeuvre are compared.

@@ -157,22 +157,33 @@ TEST(RealtimeProcesses, SpacecraftStartedByHandRunInRealTimeFromTheServersPps) {
 }
 
 // fct.yaml with robot3's SCLK on this host's CLOCK_REALTIME and +50 ppm dialled in (robot1 and
-// robot2 keep their synthetic oscillators), written beside the run with absolute vehicle paths.
+// robot2 keep their synthetic oscillators), robot1 and robot3 sensing each other with their relative
+// sensors (10 Hz), written beside the run with absolute vehicle paths.
 fs::path HostClockScenario(const fs::path& dir) {
   std::string text = Slurp(kFct);
   const std::string vehicles = "../vehicles/", absolute = std::string(FAST_SCENARIOS) + "/../vehicles/";
   for (auto at = text.find(vehicles); at != std::string::npos; at = text.find(vehicles, at + absolute.size()))
     text.replace(at, vehicles.size(), absolute);
+  const std::string robot1 = "clock: {offset_ms: 1.5, drift_ppm: 5, jitter_us: 1}";
   const std::string robot3 = "clock: {offset_ms: 4.2, drift_ppm: 20, jitter_us: 1}";
-  const auto at = text.find(robot3);
-  if (at == std::string::npos) return {};
-  text.replace(at, robot3.size(),
-               "clock: {offset_ms: 4.2, drift_ppm: 50, jitter_us: 1, source: host, timebase: realtime}");
+  const auto at1 = text.find(robot1);
+  if (at1 == std::string::npos) return {};
+  text.replace(at1, robot1.size(),
+               robot1 + "\n    devices: {relative_sensor: {enabled: true, target_spacecraft: robot3}}");
+  const auto at3 = text.find(robot3);
+  if (at3 == std::string::npos) return {};
+  text.replace(at3, robot3.size(),
+               "clock: {offset_ms: 4.2, drift_ppm: 50, jitter_us: 1, source: host, timebase: realtime}\n"
+               "    devices: {relative_sensor: {enabled: true, target_spacecraft: robot1}}");
   fs::create_directories(dir);
   const fs::path p = dir / "fct-host-clock.yaml";
   fast::testing::Spit(p, text);
   return p;
 }
+
+// The farthest a relative sensor's state was from its query time: a process whose first ticks run
+// late reads its peer's state from up to that far ahead (measured: 27 ms at most in five runs).
+constexpr double kRelativeAgeMaxMs = 60;
 
 TEST(RealtimeProcesses, AClockOnItsHostTicksAtItsDialledRateAndReportsTheHostsNtpState) {
   const fs::path out = Dir("hostclock");
@@ -196,6 +207,17 @@ TEST(RealtimeProcesses, AClockOnItsHostTicksAtItsDialledRateAndReportsTheHostsNt
   const YAML::Node s = YAML::LoadFile((out / "summary.json").string());
   for (const auto& sc : s["spacecraft"]) {
     const std::string name = sc["name"].as<std::string>();
+    // Relative sensing between processes on clocks 45 ppm apart loses no sample, and the states
+    // used are as old as their transport and publication make them.
+    const YAML::Node rel = sc["relative"];
+    if (name == "robot2") {
+      EXPECT_TRUE(rel.IsNull()) << name;
+    } else {
+      ASSERT_TRUE(rel.IsMap()) << name;
+      EXPECT_GE(rel["queries"].as<std::int64_t>(), 79) << name;
+      EXPECT_EQ(rel["lost"].as<std::int64_t>(), 0) << name;
+      EXPECT_LT(rel["age_max_ms"].as<double>(), kRelativeAgeMaxMs) << name;
+    }
     const YAML::Node clock = sc["realtime"]["clock"];
     if (name != "robot3") {
       EXPECT_TRUE(clock.IsNull()) << name;

@@ -105,7 +105,7 @@ std::string PartJson(const scenario::FormationSpec& spec, const ProcessPart& pp,
       "\"fsw\": {}, \"fsw_missed_interrupts\": {}, \"ticks\": {}, \"interrupts\": {}, \"messages_sent\": {}, "
       "\"messages_delivered\": {}, \"max_radius_m\": {}, \"reached_wall\": {}, "
       "\"max_offset_estimate_error_s\": {}, \"offset_estimates\": {}, \"manoeuvre_starts\": [{}], "
-      "\"realtime\": {}}},\n"
+      "\"relative\": {}, \"realtime\": {}}},\n"
       "  \"events\": [{}{}],\n  \"peers_lost\": [{}{}],\n"
       "  \"telemetry\": {},\n  \"telemetry_rows\": {},\n  \"telemetry_sha256\": {},\n  \"samples\": {}\n}}\n",
       kPartFormat, JsonString(spec.name), spec.seed, JsonNumber(spec.duration_s), JsonString(pp.mode),
@@ -114,10 +114,10 @@ std::string PartJson(const scenario::FormationSpec& spec, const ProcessPart& pp,
       pp.isc_dropped, p.index, JsonString(s.name), JsonNumber(s.propellant_used_kg), s.overruns,
       s.fsw ? "true" : "false", s.fsw_missed_interrupts, s.ticks, s.interrupts, s.messages_sent,
       s.messages_delivered, JsonNumber(s.max_radius_m), s.reached_wall ? "true" : "false",
-      JsonNumber(p.max_offset_estimate_error_s), p.offset_estimates, starts, RealtimeJson(s.realtime),
-      sc_events, sc_events.empty() ? "" : "\n  ", lost_events, lost_events.empty() ? "" : "\n  ",
-      JsonString("telemetry/" + s.name + ".csv"), p.integrator_error_ns.size(), JsonString(digest),
-      JsonString("parts/" + s.name + ".samples.csv"));
+      JsonNumber(p.max_offset_estimate_error_s), p.offset_estimates, starts, RelativeJson(s),
+      RealtimeJson(s.realtime), sc_events, sc_events.empty() ? "" : "\n  ", lost_events,
+      lost_events.empty() ? "" : "\n  ", JsonString("telemetry/" + s.name + ".csv"),
+      p.integrator_error_ns.size(), JsonString(digest), JsonString("parts/" + s.name + ".samples.csv"));
 }
 
 std::string SamplesCsv(const Track& t) {
@@ -238,6 +238,12 @@ core::Result<ProcessPart> ReadPart(const fs::path& dir, const scenario::Formatio
   s.reached_wall = r.Bool(sc, "reached_wall");
   p.max_offset_estimate_error_s = r.Num(sc, "max_offset_estimate_error_s");
   p.offset_estimates = r.Int(sc, "offset_estimates");
+  if (const YAML::Node rel = r.Get(sc, "relative"); r.error().empty() && !rel.IsNull()) {
+    s.relative_queries = r.Int(rel, "queries");
+    s.relative_lost = r.Int(rel, "lost");
+    s.relative_age_mean_ms = r.Num(rel, "age_mean_ms");
+    s.relative_age_max_ms = r.Num(rel, "age_max_ms");
+  }
   if (const YAML::Node rt = r.Get(sc, "realtime"); r.error().empty() && !rt.IsNull()) {
     RealtimeFigures& f = s.realtime;
     f.present = true;

@@ -283,14 +283,16 @@ TEST(Processes, AKilledSpacecraftProcessIsReportedAndTheOtherFinishes) {
   EXPECT_NE(summary.find("{\"name\": \"robot1\", \"propellant_used_kg\": 0, \"overruns\": 0, \"fsw\": true"),
             std::string::npos)
       << summary;
-  EXPECT_NE(summary.find("\"reached_wall\": false, \"lost\": true, \"realtime\": null}"), std::string::npos)
+  EXPECT_NE(summary.find("\"reached_wall\": false, \"lost\": true, \"relative\": null, \"realtime\": null}"),
+            std::string::npos)
       << summary;
   // robot2 ran all 3 s.
   EXPECT_NE(summary.find("{\"name\": \"robot2\", \"propellant_used_kg\": 0, \"overruns\": 0, \"fsw\": false, "
                          "\"fsw_missed_interrupts\": 0, \"ticks\": 3000,"),
             std::string::npos)
       << summary;
-  EXPECT_NE(summary.find("\"reached_wall\": false, \"lost\": false, \"realtime\": null}"), std::string::npos)
+  EXPECT_NE(summary.find("\"reached_wall\": false, \"lost\": false, \"relative\": null, \"realtime\": null}"),
+            std::string::npos)
       << summary;
   const std::string events = Slurp(out / "events.jsonl");
   EXPECT_NE(events.find("\"spacecraft\": \"robot1\", \"kind\": \"peer_lost\""), std::string::npos) << events;

@@ -198,6 +198,13 @@ std::string RealtimeJson(const RealtimeFigures& r) {
       pps, isc, clock);
 }
 
+std::string RelativeJson(const SpacecraftSummary& s) {
+  if (s.relative_queries == 0) return "null";
+  return fmt::format(R"({{"queries": {}, "lost": {}, "age_mean_ms": {}, "age_max_ms": {}}})",
+                     s.relative_queries, s.relative_lost, telemetry::JsonNumber(s.relative_age_mean_ms),
+                     telemetry::JsonNumber(s.relative_age_max_ms));
+}
+
 std::string SummaryJson(const RunSummary& s) {
   using telemetry::JsonNumber;
   using telemetry::JsonString;
@@ -209,11 +216,11 @@ std::string SummaryJson(const RunSummary& s) {
         "    {{\"name\": {}, \"propellant_used_kg\": {}, \"overruns\": {}, \"fsw\": {}, "
         "\"fsw_missed_interrupts\": {}, \"ticks\": {}, \"interrupts\": {}, \"messages_sent\": {}, "
         "\"messages_delivered\": {}, \"max_radius_m\": {}, \"reached_wall\": {}, \"lost\": {}, "
-        "\"realtime\": {}}}{}\n",
+        "\"relative\": {}, \"realtime\": {}}}{}\n",
         JsonString(x.name), JsonNumber(x.propellant_used_kg), x.overruns, x.fsw ? "true" : "false",
         x.fsw_missed_interrupts, x.ticks, x.interrupts, x.messages_sent, x.messages_delivered,
         JsonNumber(x.max_radius_m), x.reached_wall ? "true" : "false", x.lost ? "true" : "false",
-        RealtimeJson(x.realtime), i + 1 < s.spacecraft.size() ? "," : "");
+        RelativeJson(x), RealtimeJson(x.realtime), i + 1 < s.spacecraft.size() ? "," : "");
   }
   // The head node's pulses over every spacecraft: the worst of each figure, the lost ones summed.
   std::string pps = "null";

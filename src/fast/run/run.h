@@ -118,7 +118,14 @@ struct SpacecraftSummary {
   // above are then what is known of it (zeros when it wrote nothing).
   bool lost = false;
   RealtimeFigures realtime;
+  // Its relative sensors' reads of other spacecraft (spacecraft::RelativeBoard::Use): queries, the
+  // samples lost for want of a state, and the age at use of the states served (query time less
+  // the state's own time). No queries: none of it is written.
+  std::int64_t relative_queries = 0, relative_lost = 0;
+  double relative_age_mean_ms = 0, relative_age_max_ms = 0;
 };
+// `{"queries", "lost", "age_mean_ms", "age_max_ms"}`, or null without queries.
+std::string RelativeJson(const SpacecraftSummary& s);
 
 struct RunSummary {
   std::string scenario;

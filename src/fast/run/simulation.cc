@@ -550,6 +550,11 @@ ProcessPart Simulation::Collect() const {
     ss.fsw_missed_interrupts = host_->missed_interrupts(i);
     const auto ui = static_cast<std::size_t>(i);
     if (ui < spacecraft_overruns_.size()) ss.overruns = spacecraft_overruns_[ui];
+    const spacecraft::RelativeBoard::Use use = fm.board().use(static_cast<std::uint32_t>(i));
+    ss.relative_queries = use.queries;
+    ss.relative_lost = use.unavailable;
+    ss.relative_age_mean_ms = use.age_mean_ns() * 1e-6;
+    ss.relative_age_max_ms = static_cast<double>(use.age_max_ns) * 1e-6;
     if (mode_ == "realtime") {
       RealtimeFigures& rt = ss.realtime;
       rt.present = true;

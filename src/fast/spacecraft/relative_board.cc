@@ -150,23 +150,43 @@ bool RelativeBoard::Query(std::uint32_t spacecraft, int node, core::SimTime t,
 bool RelativeBoard::Reader::Query(std::uint32_t spacecraft, int node, SimTime t,
                                   devices::RemoteNodeState* out) {
   // The reader's cluster is set before the run and never changes during it.
-  return board_.QueryAs(board_.Find(id_)->cluster, spacecraft, node, t, out);
+  SimTime age;
+  const bool ok = board_.QueryAs(board_.Find(id_)->cluster, spacecraft, node, t, out, &age);
+  ++use_.queries;
+  if (!ok) {
+    ++use_.unavailable;
+  } else {
+    use_.age_max_ns = std::max(use_.age_max_ns, std::abs(age.ns));
+    use_.age_sum_ns += static_cast<double>(age.ns);
+  }
+  return ok;
+}
+
+RelativeBoard::Use RelativeBoard::use(std::uint32_t reader) const {
+  for (std::size_t k = 0; k < slots_.size(); ++k)
+    if (slots_[k]->id == reader) return readers_[k]->use();
+  return {};
 }
 
 bool RelativeBoard::QueryAs(int reader_cluster, std::uint32_t spacecraft, int node, SimTime t,
-                            devices::RemoteNodeState* out) {
+                            devices::RemoteNodeState* out, SimTime* age) {
   ++queries_;
   Slot* s = Find(spacecraft);
   if (!s) return false;
   std::lock_guard lock(s->mu);
-  const bool near =
-      latest_.load(std::memory_order_relaxed) || (reader_cluster >= 0 && reader_cluster == s->cluster);
+  const bool latest = latest_.load(std::memory_order_relaxed);
+  const bool near = latest || (reader_cluster >= 0 && reader_cluster == s->cluster);
   const Version& v = near ? s->near : s->far;
   if (s->gone || v.time.ns < 0 || static_cast<std::size_t>(node) >= v.states.size()) return false;
   const SimTime gap = t - v.time;
-  if (std::abs(gap.ns) > (near ? s->near_limit : far_limit_).ns) return false;
+  // Real time: the freshest state is used, however a reader running late (its first ticks catching
+  // up after the start: tens of ms measured) or transport put it against the query time, up to
+  // kRealtimeLimit; the age at use is reported.
+  const SimTime limit = latest ? kRealtimeLimit : near ? s->near_limit : far_limit_;
+  if (std::abs(gap.ns) > limit.ns) return false;
   *out = v.states[static_cast<std::size_t>(node)];
   out->T_WN.p += out->v_W * gap.seconds();
+  if (age) *age = gap;
   return true;
 }
 

@@ -35,6 +35,19 @@ using core::SimTime;
 // nodes some sensor resolved), extrapolated in position to the time asked for (up to one window).
 class RelativeBoard final : public devices::RelativeStateSource {
  public:
+  // What one reader's sensors got from the board: queries, those unavailable (no state within the
+  // extrapolation limit, or the target gone: the sample is lost), and the age at use of the states
+  // served (query time less the state's time; negative when the state is newer: the mean is of the
+  // signed ages, the max of their magnitudes), ns.
+  struct Use {
+    std::int64_t queries = 0, unavailable = 0;
+    std::int64_t age_max_ns = 0;
+    double age_sum_ns = 0;
+    double age_mean_ns() const {
+      const std::int64_t served = queries - unavailable;
+      return served > 0 ? age_sum_ns / static_cast<double>(served) : 0.0;
+    }
+  };
   void Add(std::uint32_t id, const integrate::MultibodySystem* sys);
   // A spacecraft run by another process: its node states arrive through Apply.
   void AddRemote(std::uint32_t id, const dynamics::Model* model);
@@ -44,6 +57,8 @@ class RelativeBoard final : public devices::RelativeStateSource {
   // The source for the relative sensors of spacecraft `reader` (added already; lives as long as the
   // board): the near version of its cluster mates, the far version of the others.
   devices::RelativeStateSource* For(std::uint32_t reader);
+  // What reader's sensors got through For(reader) so far (read after the run, or from its thread).
+  Use use(std::uint32_t reader) const;
   // The clusters (Formation::Start): by spacecraft id its cluster and its cluster's sub-window; a
   // near state extrapolates over one sub-window and a tick at most, a far one over `window` and a
   // tick. Before it every reader is in a cluster of its own with 100 ms windows.
@@ -52,6 +67,9 @@ class RelativeBoard final : public devices::RelativeStateSource {
   void Publish(std::uint32_t id);
   // Every slot's far version becomes its near one (a formation window boundary).
   void FreezeAll();
+  // Real time: every reader sees the near version, the freshest state, up to kRealtimeLimit from
+  // its query time (further: the target has stalled, the sample is lost).
+  static constexpr SimTime kRealtimeLimit = SimTime::Seconds(1);
   // Real time: every reader sees the near version.
   void set_latest(bool latest) { latest_ = latest; }
   // Split formations. The nodes of `id` some sensor here resolved, in resolution order.
@@ -96,14 +114,16 @@ class RelativeBoard final : public devices::RelativeStateSource {
       return board_.ResolveNode(spacecraft, node);
     }
     bool Query(std::uint32_t spacecraft, int node, SimTime t, devices::RemoteNodeState* out) override;
+    const Use& use() const { return use_; }
 
    private:
     RelativeBoard& board_;
     std::uint32_t id_;
+    Use use_;  // touched only by the reader's own thread
   };
   Slot* Find(std::uint32_t id) const;
   bool QueryAs(int reader_cluster, std::uint32_t spacecraft, int node, SimTime t,
-               devices::RemoteNodeState* out);
+               devices::RemoteNodeState* out, SimTime* age = nullptr);
   std::vector<std::unique_ptr<Slot>> slots_;
   std::vector<std::unique_ptr<Reader>> readers_;  // by slot
   SimTime far_limit_ = SimTime::Milliseconds(101);
