@@ -44,6 +44,8 @@ spacecraft:
     fsw: {program: fct_formation}
 isc:
   - {from: all, to: all, delay_ms: 5, jitter_ms: 0.5}     # assumed: 802.11g latency
+  # No data rate: 802.11g carries at most 54 Mbps (data_rate_bps: 54e6, docs/isc.md), which would
+  # move every delivery by its air time and change this scenario's recorded digest.
 telemetry: {rate_hz: 10, formation_rate_hz: 10}
 formation:
   leader: robot1

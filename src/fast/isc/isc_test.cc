@@ -803,6 +803,17 @@ TEST(IscNetwork, BadParametersAreRefusedNamingTheKey) {
   EXPECT_EQ(
       err(p),
       "isc link 0 -> 1: queue_bytes needs a data_rate_bps (without one nothing is on the air or waits)");
+  // The key is the member, for a caller to map onto its own names.
+  auto key = [](LinkParams q) {
+    auto l = Link::Create(q, {1, 0, 1});
+    return l.ok() ? std::string("ok") : l.error().key;
+  };
+  EXPECT_EQ(key(p), "queue_bytes");
+  p.delay_bursts = {{SimTime::Seconds(1), SimTime::Seconds(2), SimTime{-5}}};
+  EXPECT_EQ(key(p), "delay_bursts[0].extra");
+  p = {};
+  p.gilbert_elliott.p_bad_good = 2;
+  EXPECT_EQ(key(p), "gilbert_elliott.p_bad_good");
   p = {};
   p.data_rate_bps = 1;
   p.max_bytes = 200'000;
@@ -810,6 +821,7 @@ TEST(IscNetwork, BadParametersAreRefusedNamingTheKey) {
       err(p),
       "isc link 0 -> 1: data_rate_bps 1 is too low: a message of max_bytes (200000) would be on the air for "
       "1.6e+06 s (at most 1e6 s)");
+  EXPECT_EQ(key(p), "data_rate_bps");
 }
 
 // ---- checkpoints ----

@@ -83,58 +83,67 @@ void LinkStats::Add(const LinkStats& o) {
 
 // ---- Link ----
 
-core::Result<Link> Link::Create(const LinkParams& p, const LinkKey& key) {
-  const std::string at = fmt::format("isc link {} -> {}", key.from, key.to);
-  auto bad = [&](const std::string& what) { return core::Error{fmt::format("{}: {}", at, what)}; };
-  if (key.from >= 65536 || key.to >= 65536) return bad("spacecraft ids must be below 65536");
-  if (key.from == key.to) return bad("a link joins two different spacecraft");
-  if (p.delay.ns < 0) return bad(fmt::format("delay must be >= 0 (got {} ns)", p.delay.ns));
-  if (p.jitter.ns < 0) return bad(fmt::format("jitter must be >= 0 (got {} ns)", p.jitter.ns));
-  if (!(p.jitter_truncation_sigma > 0 && p.jitter_truncation_sigma <= 10))
-    return bad(fmt::format("jitter_truncation_sigma must be in (0, 10] (got {})", p.jitter_truncation_sigma));
-  if (!(p.min_range_m >= 0 && std::isfinite(p.min_range_m)))
-    return bad(fmt::format("min_range_m must be >= 0 (got {})", p.min_range_m));
-  for (std::size_t i = 0; i < p.dropouts.size(); ++i)
-    if (p.dropouts[i].to < p.dropouts[i].from)
-      return bad(fmt::format("dropouts[{}] ends before it starts ({} ns < {} ns)", i, p.dropouts[i].to.ns,
-                             p.dropouts[i].from.ns));
-  for (std::size_t i = 0; i < p.delay_bursts.size(); ++i) {
-    const DelayBurst& b = p.delay_bursts[i];
+core::Status LinkParams::Check() const {
+  auto bad = [](std::string key, const std::string& what) {
+    return core::Error{fmt::format("{} {}", key, what), key};
+  };
+  if (delay.ns < 0) return bad("delay", fmt::format("must be >= 0 (got {} ns)", delay.ns));
+  if (jitter.ns < 0) return bad("jitter", fmt::format("must be >= 0 (got {} ns)", jitter.ns));
+  if (!(jitter_truncation_sigma > 0 && jitter_truncation_sigma <= 10))
+    return bad("jitter_truncation_sigma",
+               fmt::format("must be in (0, 10] (got {})", jitter_truncation_sigma));
+  if (!(min_range_m >= 0 && std::isfinite(min_range_m)))
+    return bad("min_range_m", fmt::format("must be >= 0 (got {})", min_range_m));
+  for (std::size_t i = 0; i < dropouts.size(); ++i)
+    if (dropouts[i].to < dropouts[i].from)
+      return bad(fmt::format("dropouts[{}]", i), fmt::format("ends before it starts ({} ns < {} ns)",
+                                                             dropouts[i].to.ns, dropouts[i].from.ns));
+  for (std::size_t i = 0; i < delay_bursts.size(); ++i) {
+    const DelayBurst& b = delay_bursts[i];
     if (b.to < b.from)
-      return bad(
-          fmt::format("delay_bursts[{}] ends before it starts ({} ns < {} ns)", i, b.to.ns, b.from.ns));
+      return bad(fmt::format("delay_bursts[{}]", i),
+                 fmt::format("ends before it starts ({} ns < {} ns)", b.to.ns, b.from.ns));
     if (b.extra.ns < 0)
-      return bad(fmt::format("delay_bursts[{}]: extra must be >= 0 (got {} ns)", i, b.extra.ns));
+      return core::Error{fmt::format("delay_bursts[{}]: extra must be >= 0 (got {} ns)", i, b.extra.ns),
+                         fmt::format("delay_bursts[{}].extra", i)};
   }
-  const auto& ge = p.gilbert_elliott;
-  for (auto [name, v] : {std::pair{"drop_probability", p.drop_probability},
+  const auto& ge = gilbert_elliott;
+  for (auto [name, v] : {std::pair{"drop_probability", drop_probability},
                          std::pair{"gilbert_elliott.p_good_bad", ge.p_good_bad},
                          std::pair{"gilbert_elliott.p_bad_good", ge.p_bad_good},
                          std::pair{"gilbert_elliott.loss_good", ge.loss_good},
                          std::pair{"gilbert_elliott.loss_bad", ge.loss_bad}})
-    if (!Probability(v)) return bad(fmt::format("{} must be in [0, 1] (got {})", name, v));
-  if (p.max_bytes < 1) return bad(fmt::format("max_bytes must be >= 1 (got {})", p.max_bytes));
-  if (!(p.max_rate_hz >= 0 && p.max_rate_hz <= 1e5))
-    return bad(fmt::format("max_rate_hz must be in [0, 1e5] (got {})", p.max_rate_hz));
-  if (p.late_after.ns < 0) return bad(fmt::format("late_after must be >= 0 (got {} ns)", p.late_after.ns));
-  if (p.data_rate_bps < 0 || p.data_rate_bps > kMaxDataRateBps)
-    return bad(fmt::format("data_rate_bps must be in [0, 1e12] (got {})", p.data_rate_bps));
-  if (p.frame_overhead_bytes < 0 || p.frame_overhead_bytes > kMaxFrameOverhead)
-    return bad(fmt::format("frame_overhead_bytes must be in [0, {}] (got {})", kMaxFrameOverhead,
-                           p.frame_overhead_bytes));
-  if (p.queue_bytes < 0) return bad(fmt::format("queue_bytes must be >= 0 (got {})", p.queue_bytes));
-  if (p.data_rate_bps == 0 && (p.frame_overhead_bytes > 0 || p.queue_bytes > 0))
-    return bad(fmt::format("{} needs a data_rate_bps (without one nothing is on the air or waits)",
-                           p.frame_overhead_bytes > 0 ? "frame_overhead_bytes" : "queue_bytes"));
-  if (p.data_rate_bps > 0) {
-    const double air_s = static_cast<double>(AirBits(p.max_bytes, p.frame_overhead_bytes)) /
-                         static_cast<double>(p.data_rate_bps);
+    if (!Probability(v)) return bad(name, fmt::format("must be in [0, 1] (got {})", v));
+  if (max_bytes < 1) return bad("max_bytes", fmt::format("must be >= 1 (got {})", max_bytes));
+  if (!(max_rate_hz >= 0 && max_rate_hz <= 1e5))
+    return bad("max_rate_hz", fmt::format("must be in [0, 1e5] (got {})", max_rate_hz));
+  if (late_after.ns < 0) return bad("late_after", fmt::format("must be >= 0 (got {} ns)", late_after.ns));
+  if (data_rate_bps < 0 || data_rate_bps > kMaxDataRateBps)
+    return bad("data_rate_bps", fmt::format("must be in [0, 1e12] (got {})", data_rate_bps));
+  if (frame_overhead_bytes < 0 || frame_overhead_bytes > kMaxFrameOverhead)
+    return bad("frame_overhead_bytes",
+               fmt::format("must be in [0, {}] (got {})", kMaxFrameOverhead, frame_overhead_bytes));
+  if (queue_bytes < 0) return bad("queue_bytes", fmt::format("must be >= 0 (got {})", queue_bytes));
+  if (data_rate_bps == 0 && (frame_overhead_bytes > 0 || queue_bytes > 0))
+    return bad(frame_overhead_bytes > 0 ? "frame_overhead_bytes" : "queue_bytes",
+               "needs a data_rate_bps (without one nothing is on the air or waits)");
+  if (data_rate_bps > 0) {
+    const double air_s =
+        static_cast<double>(AirBits(max_bytes, frame_overhead_bytes)) / static_cast<double>(data_rate_bps);
     if (air_s > kMaxAirTimeS)
-      return bad(
-          fmt::format("data_rate_bps {} is too low: a message of max_bytes ({}) would be on the air for "
-                      "{:.3g} s (at most 1e6 s)",
-                      p.data_rate_bps, p.max_bytes, air_s));
+      return bad("data_rate_bps",
+                 fmt::format("{} is too low: a message of max_bytes ({}) would be on the air "
+                             "for {:.3g} s (at most 1e6 s)",
+                             data_rate_bps, max_bytes, air_s));
   }
+  return {};
+}
+
+core::Result<Link> Link::Create(const LinkParams& p, const LinkKey& key) {
+  const std::string at = fmt::format("isc link {} -> {}", key.from, key.to);
+  if (key.from >= 65536 || key.to >= 65536) return core::Error{at + ": spacecraft ids must be below 65536"};
+  if (key.from == key.to) return core::Error{at + ": a link joins two different spacecraft"};
+  if (auto s = p.Check(); !s.ok()) return core::Error{fmt::format("{}: {}", at, s.message()), s.error().key};
   return Link(p, key);
 }
 

@@ -119,6 +119,9 @@ struct LinkParams {
 
   // The jitter bound b in ns.
   SimTime JitterBound() const;
+  // The ranges and combinations Link::Create refuses; the error's key is the member
+  // ("data_rate_bps", "delay_bursts[1].extra", "gilbert_elliott.loss_bad").
+  core::Status Check() const;
 };
 
 // What happened to a message.
@@ -203,8 +206,8 @@ struct LinkState {
 
 class Link {
  public:
-  // Validates the parameters; errors name the link and key, e.g.
-  // "isc link 0 -> 1: drop_probability must be in [0, 1] (got 1.5)".
+  // Validates the parameters (LinkParams::Check); errors name the link and key, e.g.
+  // "isc link 0 -> 1: drop_probability must be in [0, 1] (got 1.5)", with Error::key the member.
   static core::Result<Link> Create(const LinkParams& p, const LinkKey& key);
 
   const LinkParams& params() const { return p_; }

@@ -86,6 +86,11 @@ std::string ClockKey(const std::string& sclk_key);
 // FaultSpec::ToFault fills it): "factor", "value", "kind", "at_s" (start), "until_s" (end); ""
 // (the entry) for any other.
 std::string FaultKey(const std::string& fault_key);
+// The key, in an isc entry, of the isc::LinkParams member LinkParams::Check's Error::key names (as
+// IscLinks::ToLinkParams fills it): "delay_ms", "jitter_ms", "delay_bursts[i].extra_ms",
+// "data_rate_bps", ... (the same name where the entry has it); "" (the entry) for a member no key
+// sets.
+std::string IscKey(const std::string& link_key);
 
 // Round-trip decimal text of a double ("0.1", "1e-05").
 inline std::string Num(double v) {

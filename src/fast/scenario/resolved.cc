@@ -192,6 +192,9 @@ class Writer {
     out << YAML::EndMap;
     Int("max_bytes", l.max_bytes);
     Number("max_rate_hz", l.max_rate_hz);
+    Number("data_rate_bps", l.data_rate_bps);
+    Int("frame_overhead_bytes", l.frame_overhead_bytes);
+    Int("queue_bytes", l.queue_bytes);
     out << YAML::EndMap;
   }
 

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <numbers>
 
 #include "fast/scenario/device_internal.h"
 #include "fast/scenario/internal.h"
 #include "fast/scenario/vehicle_internal.h"
+#include "fast/spacecraft/isc_links.h"
 
 namespace fast::scenario {
 
@@ -138,6 +140,23 @@ std::string FaultKey(const std::string& fault_key) {
   if (fault_key == "kind" || fault_key == "value" || fault_key == "factor") return fault_key;
   if (fault_key == "start") return "at_s";
   if (fault_key == "end") return "until_s";
+  return "";
+}
+
+std::string IscKey(const std::string& link_key) {
+  const auto steps = detail::SplitKey(link_key);
+  if (steps.empty()) return "";
+  const std::string& k = steps[0].key;
+  if (k == "delay") return "delay_ms";
+  if (k == "jitter") return "jitter_ms";
+  if (k == "dropouts" || k == "delay_bursts") {
+    if (steps.size() < 2 || steps[1].index < 0) return k;
+    const std::string item = fmt::format("{}[{}]", k, steps[1].index);
+    return steps.size() >= 3 && steps[2].key == "extra" ? item + ".extra_ms" : item;
+  }
+  for (const char* same : {"drop_probability", "gilbert_elliott", "max_bytes", "max_rate_hz", "data_rate_bps",
+                           "frame_overhead_bytes", "queue_bytes"})
+    if (k == same) return link_key;
   return "";
 }
 
@@ -705,6 +724,21 @@ struct Loader {
       }
       l.Read("max_bytes", link.max_bytes, 1, 65536);
       ReadNonNegative(l, "max_rate_hz", link.max_rate_hz);
+      if (double r = 0; ReadNonNegative(l, "data_rate_bps", r)) {
+        if (r == std::floor(r) && r <= 1e12)
+          link.data_rate_bps = r;
+        else
+          l.ErrorAt("data_rate_bps",
+                    fmt::format("expected a whole number of bits per second in [0, 1e12], got {}",
+                                l.Get("data_rate_bps").text()));
+      }
+      l.Read("frame_overhead_bytes", link.frame_overhead_bytes, 0, 65536);
+      l.Read("queue_bytes", link.queue_bytes, 0, std::numeric_limits<int>::max());
+      if (doc.ok()) {
+        // What the link model refuses of the values together (a queue without a rate, ...).
+        const auto st = spacecraft::IscLinks::ToLinkParams(link).Check();
+        if (!st.ok()) l.Find(detail::IscKey(st.error().key)).Error(st.message());
+      }
       if (ok) {
         // Each ordered pair is given by one link at most.
         for (const auto& a : spec.spacecraft) {

@@ -160,6 +160,12 @@ struct IscLinkSpec {
   GilbertElliottSpec gilbert_elliott;
   int max_bytes = 512;     // larger messages are refused (spacecraft::kMaxMessageBytes)
   double max_rate_hz = 0;  // messages per second above this are dropped; 0: unlimited
+  // The radio's data rate (isc::LinkParams, fast/isc/link.h): bits per second, a whole number;
+  // 0: unlimited (messages take no time on the air). With a rate, every message also carries
+  // frame_overhead_bytes on the air, and the transmit queue holds queue_bytes (0: unbounded).
+  double data_rate_bps = 0;
+  int frame_overhead_bytes = 0;
+  int queue_bytes = 0;
   bool Covers(const std::string& a, const std::string& b) const;
   bool operator==(const IscLinkSpec&) const = default;
 };

@@ -17,6 +17,7 @@
 #include "fast/scenario/vehicle.h"
 #include "fast/scenario/vehicle_internal.h"
 #include "fast/scenario/wiring.h"
+#include "fast/spacecraft/isc_links.h"
 
 namespace fast::scenario {
 namespace {
@@ -610,6 +611,53 @@ TEST(Scenario, IscDelayBurstsAreReadAndResolved) {
             kS + ":7:37: key 'isc[0].delay_bursts[0].extra_ms': missing required key");
 }
 
+TEST(Scenario, IscDataRateIsReadAndResolved) {
+  // TPF-I's UHF link (2.0 Mbps) with framing and a 4 KiB transmit queue; a link without a rate.
+  auto s = ParseScenario(
+      kTwo +
+          "isc:\n  - {from: a, to: b, delay_ms: 50, data_rate_bps: 2.0e6, frame_overhead_bytes: 34, "
+          "queue_bytes: 4096}\n  - {from: b, to: a}\n",
+      kS);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->isc[0].data_rate_bps, 2e6);
+  EXPECT_EQ(s->isc[0].frame_overhead_bytes, 34);
+  EXPECT_EQ(s->isc[0].queue_bytes, 4096);
+  EXPECT_EQ(s->isc[1].data_rate_bps, 0);  // the defaults: unlimited, as without the keys
+  EXPECT_EQ(s->isc[1].frame_overhead_bytes, 0);
+  EXPECT_EQ(s->isc[1].queue_bytes, 0);
+  const std::string resolved = WriteResolved(*s);
+  EXPECT_NE(resolved.find("data_rate_bps: 2000000"), std::string::npos) << resolved;
+  auto back = ParseScenario(resolved, "/tmp/elsewhere/scenario.resolved.yaml");
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back->isc, s->isc);
+  EXPECT_EQ(WriteResolved(*back), resolved);
+  // The link model gets whole bits per second.
+  const isc::LinkParams p = spacecraft::IscLinks::ToLinkParams(s->isc[0]);
+  EXPECT_EQ(p.data_rate_bps, 2'000'000);
+  EXPECT_EQ(p.frame_overhead_bytes, 34);
+  EXPECT_EQ(p.queue_bytes, 4096);
+}
+
+TEST(ScenarioErrors, IscDataRateValuesAreAtTheirKeys) {
+  const std::string isc = "isc:\n  - {from: a, to: b, ";
+  EXPECT_EQ(ScenarioError(kTwo + isc + "data_rate_bps: -9600}\n"),
+            kS + ":7:37: key 'isc[0].data_rate_bps': expected a number >= 0, got -9600");
+  EXPECT_EQ(
+      ScenarioError(kTwo + isc + "data_rate_bps: 9600.5}\n"),
+      kS + ":7:37: key 'isc[0].data_rate_bps': expected a whole number of bits per second in [0, 1e12], got "
+           "9600.5");
+  EXPECT_EQ(
+      ScenarioError(kTwo + isc + "data_rate_bps: 2e12}\n"),
+      kS + ":7:37: key 'isc[0].data_rate_bps': expected a whole number of bits per second in [0, 1e12], got "
+           "2e12");
+  EXPECT_EQ(ScenarioError(kTwo + isc + "data_rate_bps: .nan}\n"),
+            kS + ":7:37: key 'isc[0].data_rate_bps': expected a number, got '.nan'");
+  EXPECT_EQ(ScenarioError(kTwo + isc + "data_rate_bps: 9600, queue_bytes: -1}\n"),
+            kS + ":7:56: key 'isc[0].queue_bytes': expected an integer in [0, 2147483647], got -1");
+  EXPECT_EQ(ScenarioError(kTwo + isc + "data_rate_bps: 9600, frame_overhead_bytes: 70000}\n"),
+            kS + ":7:65: key 'isc[0].frame_overhead_bytes': expected an integer in [0, 65536], got 70000");
+}
+
 TEST(ScenarioErrors, UnknownDevice) {
   EXPECT_EQ(
       ScenarioError(kTwo + "faults:\n  - {at_s: 1, spacecraft: a, device: gyr, kind: dropout}\n"),
@@ -740,6 +788,44 @@ core::Error OnlyDetail(const core::Result<VehicleSpec>& r) {
 // "FILE:LINE:COL: key 'K': MESSAGE" of one detail: the text the load's message has for it.
 std::string Text(const core::Error& e) {
   return fmt::format("{}:{}:{}: key '{}': {}", e.file, e.line, e.column, e.key, e.message);
+}
+
+TEST(ErrorsAsData, IscLinkCombinationsAreAtTheirKeys) {
+  // What only the link model refuses (LinkParams::Check), reported at the key it names.
+  auto r = ParseScenario(kTwo + "isc:\n  - {from: a, to: b, delay_ms: 5, queue_bytes: 4096}\n", kS);
+  core::Error d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "isc[0].queue_bytes");
+  EXPECT_EQ(d.line, 7);
+  EXPECT_EQ(d.column, 48);
+  EXPECT_EQ(d.message, "queue_bytes needs a data_rate_bps (without one nothing is on the air or waits)");
+  EXPECT_EQ(r.error().message, Text(d));
+  // 8 x (65536 + 65536) bits at 1 bit/s: 1.05e6 s on the air; at 2 bit/s half that passes.
+  const std::string slow =
+      "isc:\n  - {from: a, to: b, data_rate_bps: 1, max_bytes: 65536, frame_overhead_bytes: 65536}\n";
+  r = ParseScenario(kTwo + slow, kS);
+  d = OnlyDetail(r);
+  EXPECT_EQ(d.key, "isc[0].data_rate_bps");
+  EXPECT_EQ(d.column, 37);
+  EXPECT_EQ(d.message,
+            "data_rate_bps 1 is too low: a message of max_bytes (65536) would be on the air for 1.05e+06 s "
+            "(at most "
+            "1e6 s)");
+  std::string fast_enough = slow;
+  fast_enough.replace(fast_enough.find("data_rate_bps: 1"), 16, "data_rate_bps: 2");
+  EXPECT_EQ(ScenarioError(kTwo + fast_enough), "OK");
+}
+
+TEST(ErrorsAsData, IscKeysMapOntoTheLinkEntry) {
+  EXPECT_EQ(detail::IscKey("delay"), "delay_ms");
+  EXPECT_EQ(detail::IscKey("jitter"), "jitter_ms");
+  EXPECT_EQ(detail::IscKey("delay_bursts[2].extra"), "delay_bursts[2].extra_ms");
+  EXPECT_EQ(detail::IscKey("dropouts[1]"), "dropouts[1]");
+  EXPECT_EQ(detail::IscKey("gilbert_elliott.loss_bad"), "gilbert_elliott.loss_bad");
+  for (const char* same :
+       {"data_rate_bps", "frame_overhead_bytes", "queue_bytes", "max_bytes", "max_rate_hz"})
+    EXPECT_EQ(detail::IscKey(same), same);
+  EXPECT_EQ(detail::IscKey("jitter_truncation_sigma"), "");  // no scenario key: the entry
+  EXPECT_EQ(detail::IscKey("late_after"), "");
 }
 
 TEST(ErrorsAsData, ClockDriftIsAtItsKey) {

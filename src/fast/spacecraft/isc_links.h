@@ -43,7 +43,7 @@ class IscLinks final : public LinkModel {
   static core::Result<std::unique_ptr<IscLinks>> FromScenario(const FormationSpec& spec,
                                                               isc::PositionSource* positions = nullptr);
   // One scenario link in the units of the isc model (ms -> ns, windows in s, jitter a Gaussian
-  // 1 sigma truncated at 4 sigma).
+  // 1 sigma truncated at 4 sigma, the data rate in whole bits per second).
   template <typename IscLinkSpec>
   static isc::LinkParams ToLinkParams(const IscLinkSpec& l);
 
@@ -89,6 +89,9 @@ isc::LinkParams IscLinks::ToLinkParams(const IscLinkSpec& l) {
                        .loss_bad = l.gilbert_elliott.loss_bad};
   p.max_bytes = l.max_bytes;
   p.max_rate_hz = l.max_rate_hz;
+  p.data_rate_bps = static_cast<std::int64_t>(l.data_rate_bps);  // a whole number (the scenario checks)
+  p.frame_overhead_bytes = l.frame_overhead_bytes;
+  p.queue_bytes = l.queue_bytes;
   return p;
 }
 
