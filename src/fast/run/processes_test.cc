@@ -22,6 +22,7 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "fast/run/run.h"
 #include "network_namespace.h"
@@ -312,11 +313,21 @@ TEST(Processes, AKilledSpacecraftProcessIsReportedAndTheOtherFinishes) {
 
 // SIGINT to `fast run --processes` (as Ctrl-C on a terminal, where only it gets it: the spacecraft
 // processes have their own process groups) is forwarded; every process stops and cleans up.
-TEST(Processes, CtrlCStopsEveryProcessAndRemovesTheBlocks) {
-  const fs::path out = Dir("interrupted");
-  Proc p({FAST_EXECUTABLE, "run", Testdata("rate_damping.yaml"), "--processes", "--fsw-processes",
-          "--duration", "600", "--out", out.string()},
-         out.string() + ".log");
+// Ctrl-C of `fast run --processes --fsw-processes` (with `extra` arguments) once everything runs:
+// exit 130, "interrupted", no summary, no process and no shared-memory block left.
+void ExpectCtrlCStopsEverything(const std::string& name, const std::vector<std::string>& extra) {
+  const fs::path out = Dir(name);
+  std::vector<std::string> args = {FAST_EXECUTABLE,
+                                   "run",
+                                   Testdata("rate_damping.yaml"),
+                                   "--processes",
+                                   "--fsw-processes",
+                                   "--duration",
+                                   "600",
+                                   "--out",
+                                   out.string()};
+  args.insert(args.end(), extra.begin(), extra.end());
+  Proc p(args, out.string() + ".log");
   // Wait for the flight-software process: then everything has started.
   const std::string block = "/fast.p" + std::to_string(p.pid()) + ".robot1.rmem";
   bool up = false;
@@ -335,6 +346,16 @@ TEST(Processes, CtrlCStopsEveryProcessAndRemovesTheBlocks) {
   EXPECT_FALSE(fs::exists(out / "summary.json"));
   ExpectNothingLeft(pid, out);
   fs::remove_all(out);
+}
+
+TEST(Processes, CtrlCStopsEveryProcessAndRemovesTheBlocks) {
+  ExpectCtrlCStopsEverything("interrupted", {});
+}
+
+// The same in real time: the spacecraft processes pace themselves from the head node's PPS epoch
+// and are stopped mid-run by the head node.
+TEST(Processes, CtrlCInRealTimeStopsEveryProcessAndRemovesTheBlocks) {
+  ExpectCtrlCStopsEverything("interrupted_realtime", {"--mode", "realtime"});
 }
 
 // `fast launch` for this host alone: the script starts the server and the processes and merges.
