@@ -12,10 +12,11 @@ if(TARGET fct_scenario_test)
                                                        FCT_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()
 # fct_digest_test: `fast run scenarios/fct.yaml` embedded, on two threads, with --processes, and
-# with another seed (the digests).
+# with another seed (the digests); radio.yaml (links with a data rate) the same three ways.
 fast_test(fct_digest_test SOURCES fct_digest_test.cc LABELS "fct;xproc;integration" SLOW TIMEOUT 120)
 if(TARGET fct_digest_test)
   target_compile_definitions(fct_digest_test PRIVATE FCT_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios"
+                                                     FCT_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}"
                                                      FAST_EXECUTABLE="$<TARGET_FILE:fast>")
   add_dependencies(fct_digest_test fast)
 endif()

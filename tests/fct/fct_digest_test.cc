@@ -2,7 +2,8 @@
 // (one spacecraft process and one flight-software process per robot, the HYDRA server in
 // `fast run`) give the same telemetry_sha256; two embedded runs with one seed give the same; another
 // seed gives another. The first 60 s: acquisition and three clock-sync rounds (20, 40, 60 s) with
-// the flight software's ISC traffic; the 30 minutes belong to the benchmark.
+// the flight software's ISC traffic; the 30 minutes belong to the benchmark. The same for links
+// with a data rate (radio.yaml).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -31,11 +32,12 @@ std::string Slurp(const fs::path& p) {
   return ss.str();
 }
 
-// Runs `fast run scenarios/fct.yaml --duration 60 --out DIR EXTRA`; the summary's digest.
-std::string Digest(const fs::path& out, const std::string& extra) {
-  const std::string cmd = std::string(FAST_EXECUTABLE) + " run " + FCT_SCENARIOS +
-                          "/fct.yaml --duration 60 --out " + out.string() + " " + extra + " > " +
-                          out.string() + ".log 2>&1";
+// Runs `fast run SCENARIO --duration 60 --out DIR EXTRA` (scenarios/fct.yaml by default); the
+// summary's digest.
+std::string Digest(const fs::path& out, const std::string& extra,
+                   const std::string& scenario = FCT_SCENARIOS "/fct.yaml") {
+  const std::string cmd = std::string(FAST_EXECUTABLE) + " run " + scenario + " --duration 60 --out " +
+                          out.string() + " " + extra + " > " + out.string() + ".log 2>&1";
   const int rc = std::system(cmd.c_str());
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << cmd << "\n" << Slurp(out.string() + ".log");
   const std::string s = Slurp(out / "summary.json");
@@ -63,6 +65,26 @@ TEST(FctDigest, EmbeddedAndProcessesLockstepGiveOneDigestAndTheSeedDecidesIt) {
   const std::string s = Slurp(dirs[0] / "summary.json");
   EXPECT_NE(s.find("\"isc\": {\"sent\": 322,"), std::string::npos) << s;
   EXPECT_NE(Slurp(dirs[2].string() + ".log").find("robot3"), std::string::npos);
+  for (const auto& d : dirs) {
+    fs::remove_all(d);
+    fs::remove(d.string() + ".log");
+  }
+}
+
+// Links with a data rate (radio.yaml: 2400 bps, a 256-byte queue below the clock-sync traffic):
+// the transmitter and queue decide the same on two threads and across processes.
+TEST(FctDigest, DataRateLinksGiveOneDigestEmbeddedOnTwoThreadsAndAsProcesses) {
+  const std::string radio = FCT_TESTDATA "/radio.yaml";
+  const fs::path dirs[] = {Dir("radio"), Dir("radio_threads"), Dir("radio_processes")};
+  const std::string embedded = Digest(dirs[0], "", radio);
+  ASSERT_EQ(embedded.size(), 64u);
+  EXPECT_EQ(Digest(dirs[1], "--threads 2", radio), embedded);
+  EXPECT_EQ(Digest(dirs[2], "--processes --fsw-processes", radio), embedded);
+  // Messages waited on the air and the full queue dropped some (no other loss on these links), in
+  // the split run as in the embedded one.
+  const std::string isc = "\"isc\": {\"sent\": 145, \"delivered\": 130, \"dropped\": 15}";
+  for (const fs::path& d : {dirs[0], dirs[2]})
+    EXPECT_NE(Slurp(d / "summary.json").find(isc), std::string::npos) << Slurp(d / "summary.json");
   for (const auto& d : dirs) {
     fs::remove_all(d);
     fs::remove(d.string() + ".log");
