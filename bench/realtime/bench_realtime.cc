@@ -4,9 +4,12 @@
 // after the next tick was due), and whether mlockall and SCHED_FIFO were granted.
 //   bench_realtime [--json PATH] [--seconds S] [--spin-us U]   (U >= 1000: never sleep, spin only)
 // Then distributed real time, as a user runs it: `fast run SCENARIO --mode realtime --processes
-// --fsw-processes --duration S` for fct.yaml (3 spacecraft processes) and formation5.yaml (5), on
-// shm, with each run's summary.json figures: the worst wake lateness p99 and the overruns over the
-// processes, the head node's PPS latency p50/p99 and the ISC transport latency p99.
+// --fsw-processes --duration S` for fct.yaml (3 spacecraft processes), formation5.yaml (5) and
+// bench/realtime/formation8.yaml (8), on shm; and fct.yaml on three "hosts" (network namespaces
+// joined by a bridge: `fast server --pps-run` and one `fast spacecraft --mode realtime
+// --fsw-processes` per namespace, then `fast merge`), over DDS, when run as root. Each row has its
+// run's summary.json figures: the worst wake lateness p99 and the overruns over the processes, the
+// real-time factor, the head node's PPS latency p50/p99 and the ISC transport latency p99.
 #include <unistd.h>
 
 #include <cstdlib>
@@ -19,14 +22,16 @@
 
 #include "common/rigid_formation.h"
 #include "common/runs.h"
+#include "network_namespace.h"
 
 namespace {
 
 struct ProcessRow {
   std::string scenario;
   int spacecraft = 0;
+  std::string transport = "shm";
   double lateness_p99_us = -1, overruns = -1, pps_p50_us = -1, pps_p99_us = -1, isc_p99_us = -1;
-  double wall_s = 0, load = 0;
+  double wall_s = 0, realtime_factor = 0, load = 0;
   bool ok = false;
 };
 
@@ -36,40 +41,90 @@ double Load1() {
   return l;
 }
 
-// `fast run SCENARIO --mode realtime --processes --fsw-processes` and the figures of its summary.
-ProcessRow RunProcesses(const std::string& fast, const std::string& scenario, int n, double seconds) {
-  ProcessRow row;
-  row.scenario = std::filesystem::path(scenario).filename().string();
-  row.spacecraft = n;
-  row.load = Load1();
-  const std::filesystem::path out = std::filesystem::temp_directory_path() /
-                                    ("bench_realtime_" + std::to_string(::getpid()) + "_" + row.scenario);
-  std::filesystem::remove_all(out);
-  const int rc =
-      fast::bench::Spawn({fast, "run", scenario, "--mode", "realtime", "--processes", "--fsw-processes",
-                          "--duration", fmt::format("{}", seconds), "--out", out.string()});
+// The figures of a distributed real-time run's summary.json.
+void ReadSummary(const std::filesystem::path& out, int rc, ProcessRow* row) {
   std::ifstream f(out / "summary.json");
   std::stringstream ss;
   ss << f.rdbuf();
   const std::string json = ss.str();
-  row.ok = rc == 0 && !json.empty();
-  fast::bench::Field(json, "lateness_p99_us", &row.lateness_p99_us);
-  fast::bench::Field(json, "wall_s", &row.wall_s);
+  row->ok = rc == 0 && !json.empty();
+  fast::bench::Field(json, "lateness_p99_us", &row->lateness_p99_us);
+  fast::bench::Field(json, "wall_s", &row->wall_s);
+  fast::bench::Field(json, "realtime_factor", &row->realtime_factor);
   // The top-level "overruns" and "pps" come after the spacecraft list.
   const auto list_end = json.find("\"formation\":");
   if (list_end != std::string::npos) {
     const std::string tail = json.substr(list_end);
     const auto top = json.rfind("\"overruns\": ", json.find("\"spacecraft\": ["));
-    if (top != std::string::npos) fast::bench::Field(json.substr(top), "overruns", &row.overruns);
+    if (top != std::string::npos) fast::bench::Field(json.substr(top), "overruns", &row->overruns);
     const auto pps = tail.find("\"pps\": {");
     if (pps != std::string::npos) {
       const std::string p = tail.substr(pps);
-      fast::bench::Field(p, "latency_p50_us", &row.pps_p50_us);
-      fast::bench::Field(p, "latency_p99_us", &row.pps_p99_us);
-      fast::bench::Field(p, "isc_latency_p99_us", &row.isc_p99_us);
+      fast::bench::Field(p, "latency_p50_us", &row->pps_p50_us);
+      fast::bench::Field(p, "latency_p99_us", &row->pps_p99_us);
+      fast::bench::Field(p, "isc_latency_p99_us", &row->isc_p99_us);
     }
   }
+}
+
+std::filesystem::path OutDir(const std::string& tag) {
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / ("bench_realtime_" + std::to_string(::getpid()) + "_" + tag);
   std::filesystem::remove_all(out);
+  return out;
+}
+
+// `fast run SCENARIO --mode realtime --processes --fsw-processes` on this host (shm).
+ProcessRow RunProcesses(const std::string& fast, const std::string& scenario, int n, double seconds) {
+  ProcessRow row;
+  row.scenario = std::filesystem::path(scenario).filename().string();
+  row.spacecraft = n;
+  row.load = Load1();
+  const std::filesystem::path out = OutDir(row.scenario);
+  const int rc =
+      fast::bench::Spawn({fast, "run", scenario, "--mode", "realtime", "--processes", "--fsw-processes",
+                          "--duration", fmt::format("{}", seconds), "--out", out.string()});
+  ReadSummary(out, rc, &row);
+  std::filesystem::remove_all(out);
+  return row;
+}
+
+// The same spacecraft on `names.size()` hosts (network namespaces), over DDS: the head node and the
+// first spacecraft on host 0. Not run (ok false) without root.
+ProcessRow RunHosts(const std::string& fast, const std::string& scenario,
+                    const std::vector<std::string>& names, double seconds) {
+  ProcessRow row;
+  row.scenario = std::filesystem::path(scenario).filename().string();
+  row.spacecraft = static_cast<int>(names.size());
+  row.transport = "dds";
+  row.load = Load1();
+  if (::geteuid() != 0) return row;
+  fast::testing::NamespaceHosts hosts(row.spacecraft);
+  if (!hosts.ok()) {
+    std::cerr << "network namespaces: " << hosts.why() << '\n';
+    return row;
+  }
+  const std::filesystem::path out = OutDir(row.scenario + "_dds");
+  const std::string server = hosts.address(0) + ":7400";
+  std::string script = "set -u; ip netns exec " + hosts.name(0) + " \"" + fast + "\" server --listen " +
+                       server + " --pps-period-ms 0 --pps-run bench --pps-consumers " +
+                       std::to_string(row.spacecraft) + " > /dev/null 2>&1 & s=$!; pids=();";
+  for (std::size_t k = 0; k < names.size(); ++k)
+    script += " ip netns exec " + hosts.name(static_cast<int>(k)) + " \"" + fast + "\" spacecraft " +
+              scenario + " --name " + names[k] + " --server " + server +
+              " --run bench --mode realtime --fsw-processes" + " --duration " + fmt::format("{}", seconds) +
+              " --out " + out.string() + " > " + out.string() + "." + names[k] + ".log 2>&1 & pids+=($!);";
+  script += " st=0; for p in \"${pids[@]}\"; do wait $p || st=1; done; kill $s; wait $s; exit $st";
+  int rc = fast::bench::Spawn({"/bin/bash", "-c", script});
+  if (rc == 0) rc = fast::bench::Spawn({fast, "merge", out.string()});
+  ReadSummary(out, rc, &row);
+  if (!row.ok) {
+    std::cerr << "the run over dds failed; its logs: " << out.string() << ".*.log\n";
+    return row;
+  }
+  std::filesystem::remove_all(out);
+  for (const auto& n : names) std::filesystem::remove(out.string() + "." + n + ".log");
+  std::filesystem::remove(out.string() + ".server.log");
   return row;
 }
 
@@ -138,22 +193,35 @@ int main(int argc, char** argv) {
     std::cout << fmt::format(
         "\ndistributed real time: fast run --mode realtime --processes --fsw-processes, {} s, shm\n",
         seconds);
-    std::cout << fmt::format("{:>16} {:>11} {:>13} {:>9} {:>12} {:>12} {:>12} {:>6}\n", "scenario",
-                             "spacecraft", "late p99 us", "overruns", "PPS p50 us", "PPS p99 us",
-                             "ISC p99 us", "load");
-    for (auto [file, n] : {std::pair{"fct.yaml", 3}, std::pair{"formation5.yaml", 5}}) {
-      ProcessRow r = RunProcesses(FAST_EXECUTABLE, std::string(FAST_SCENARIOS) + "/" + file, n, seconds);
-      std::cout << fmt::format("{:>16} {:>11} {:>13.1f} {:>9} {:>12.1f} {:>12.1f} {:>12.1f} {:>6.2f}{}\n",
-                               r.scenario, r.spacecraft, r.lateness_p99_us, r.overruns, r.pps_p50_us,
-                               r.pps_p99_us, r.isc_p99_us, r.load, r.ok ? "" : "  (the run failed)");
+    std::cout << fmt::format("{:>16} {:>11} {:>10} {:>13} {:>9} {:>8} {:>12} {:>12} {:>12} {:>6}\n",
+                             "scenario", "spacecraft", "transport", "late p99 us", "overruns", "factor",
+                             "PPS p50 us", "PPS p99 us", "ISC p99 us", "load");
+    auto print = [&](const ProcessRow& r) {
+      std::cout << fmt::format(
+          "{:>16} {:>11} {:>10} {:>13.1f} {:>9} {:>8.3f} {:>12.1f} {:>12.1f} {:>12.1f} {:>6.2f}{}\n",
+          r.scenario, r.spacecraft, r.transport, r.lateness_p99_us, r.overruns, r.realtime_factor,
+          r.pps_p50_us, r.pps_p99_us, r.isc_p99_us, r.load,
+          r.ok ? "" : "  (the run failed or could not run)");
       prows.push_back(r);
+    };
+    for (auto [file, n] : {std::pair{std::string(FAST_SCENARIOS) + "/fct.yaml", 3},
+                           std::pair{std::string(FAST_SCENARIOS) + "/formation5.yaml", 5},
+                           std::pair{std::string(BENCH_REALTIME_DIR) + "/formation8.yaml", 8}})
+      print(RunProcesses(FAST_EXECUTABLE, file, n, seconds));
+    print(RunHosts(FAST_EXECUTABLE, std::string(FAST_SCENARIOS) + "/fct.yaml", {"robot1", "robot2", "robot3"},
+                   seconds));
+    bool three = false, eight = false;
+    for (const auto& r : prows) {
+      if (r.spacecraft == 3 && r.transport == "shm") three = r.ok && r.lateness_p99_us < 300;
+      if (r.spacecraft == 8) eight = r.ok && r.realtime_factor >= 0.999;
     }
-    bool three = false;
-    for (const auto& r : prows)
-      if (r.spacecraft == 3) three = r.ok && r.lateness_p99_us < 300;
     std::cout << fmt::format(
         "target: 3 spacecraft processes with flight-software processes, p99 wake lateness < 300 us: {}\n",
         three ? "met" : "MISSED");
+    std::cout << fmt::format(
+        "target: 8 spacecraft processes with flight-software processes hold 1.0x real time, overruns "
+        "counted: {}\n",
+        eight ? "met" : "MISSED");
   }
   if (!json.empty()) {
     std::ofstream f(json);
@@ -174,11 +242,13 @@ int main(int argc, char** argv) {
       const auto& r = prows[i];
       f << fmt::format(
           "  {{\"scenario\": \"{}\", \"spacecraft\": {}, \"processes\": true, \"fsw_processes\": true, "
-          "\"transport\": \"shm\", \"timing\": \"local\", \"p99_us\": {:.2f}, \"overruns\": {}, "
-          "\"pps_latency_p50_us\": {:.2f}, \"pps_latency_p99_us\": {:.2f}, \"isc_latency_p99_us\": {:.2f}, "
-          "\"seconds\": {}, \"wall_s\": {:.3f}, \"load_average\": {:.2f}, \"ok\": {}}}{}\n",
-          r.scenario, r.spacecraft, r.lateness_p99_us, r.overruns, r.pps_p50_us, r.pps_p99_us, r.isc_p99_us,
-          seconds, r.wall_s, r.load, r.ok, i + 1 < prows.size() ? "," : "");
+          "\"transport\": \"{}\", \"timing\": \"local\", \"p99_us\": {:.2f}, \"overruns\": {}, "
+          "\"realtime_factor\": {:.4f}, \"pps_latency_p50_us\": {:.2f}, \"pps_latency_p99_us\": {:.2f}, "
+          "\"isc_latency_p99_us\": {:.2f}, \"seconds\": {}, \"wall_s\": {:.3f}, \"load_average\": {:.2f}, "
+          "\"ok\": {}}}{}\n",
+          r.scenario, r.spacecraft, r.transport, r.lateness_p99_us, r.overruns, r.realtime_factor,
+          r.pps_p50_us, r.pps_p99_us, r.isc_p99_us, seconds, r.wall_s, r.load, r.ok,
+          i + 1 < prows.size() ? "," : "");
     }
     f << "]\n";
     if (!f) {
