@@ -37,13 +37,13 @@ SunSensor::SunSensor(const SunSensorParams& p, int node)
       rng_({p.config.run_seed, p.config.spacecraft_id, p.config.device_id}) {}
 
 fast::core::Status SunSensor::ScheduleFault(const fd::Fault& f) {
-  return faults_.Add("sun sensor", name(), f,
-                     {fd::FaultKind::kDropout, fd::FaultKind::kNoiseIncrease, fd::FaultKind::kBiasStep});
+  return AddFault("sun sensor", f,
+                  {fd::FaultKind::kDropout, fd::FaultKind::kNoiseIncrease, fd::FaultKind::kBiasStep});
 }
 
 bool SunSensor::Sample(const fast::integrate::MultibodySystem& sys, std::int64_t tick) {
   const fast::core::SimTime t = fast::core::kTick * tick;
-  const fd::FaultEffects fx = faults_.Evaluate(t);  // also logs faults starting or ending here
+  const fd::FaultEffects fx = EvaluateFaults(t);  // also logs faults starting or ending here
   if (fx.dropout) return false;
   // Draw whatever the faults and the field of view, so a fault changes nothing but its own effect.
   const auto n = rng_.Normals(static_cast<std::uint64_t>(tick), 0);
