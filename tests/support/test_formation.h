@@ -196,6 +196,12 @@ inline Wired Build(int n, int threads, Timing timing, Split* split = nullptr, co
   return w;
 }
 
+// The same doubles bit for bit (memcmp, which an empty vector's null data() must not reach).
+inline bool SameBits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
+}
+
 inline void ExpectSame(const Wired& a, const Wired& b) {
   ASSERT_EQ(a.f->size(), b.f->size());
   for (int i = 0; i < a.f->size(); ++i) {
@@ -203,14 +209,14 @@ inline void ExpectSame(const Wired& a, const Wired& b) {
     const Telemetry& y = b.f->at(i).telemetry();
     ASSERT_EQ(x.rows(), y.rows());
     ASSERT_EQ(x.values.size(), y.values.size());
-    EXPECT_EQ(std::memcmp(x.values.data(), y.values.data(), x.values.size() * sizeof(double)), 0) << i;
+    EXPECT_TRUE(SameBits(x.values, y.values)) << i;
     for (std::size_t r = 0; r < x.rows(); ++r)
       for (int c = 0; c < 4; ++c) ASSERT_EQ(x.times[r * 5 + c], y.times[r * 5 + c]);  // wall_ns aside
     EXPECT_EQ(a.received[static_cast<std::size_t>(i)], b.received[static_cast<std::size_t>(i)]) << i;
     const auto& ra = a.reads[static_cast<std::size_t>(i)];
     const auto& rb = b.reads[static_cast<std::size_t>(i)];
     ASSERT_EQ(ra.size(), rb.size()) << i;
-    EXPECT_EQ(std::memcmp(ra.data(), rb.data(), ra.size() * sizeof(double)), 0) << i;
+    EXPECT_TRUE(SameBits(ra, rb)) << i;
   }
 }
 
