@@ -122,8 +122,9 @@ TEST(Matching, ConsumerJoiningLateAndProviderJoiningLateAreBothMatched) {
   auto got2 = Exchange(*pub2.value(), *sub2.value(), 2, 3);
   ASSERT_TRUE(got2.has_value());
   EXPECT_EQ(got2->spacecraft, 2);
-  EXPECT_TRUE(HasEvent(*fsw, PeerEvent::Kind::kAppeared, "dyn2"));
-  EXPECT_TRUE(HasEvent(*dyn2, PeerEvent::Kind::kAppeared, "fsw1"));
+  // The peer events come from the server on their own, not with the data: they may arrive after it.
+  EXPECT_TRUE(WaitFor([&] { return HasEvent(*fsw, PeerEvent::Kind::kAppeared, "dyn2"); }));
+  EXPECT_TRUE(WaitFor([&] { return HasEvent(*dyn2, PeerEvent::Kind::kAppeared, "fsw1"); }));
 }
 
 TEST(Matching, SeveralProvidersOfOneNameAreKeptApartBySpacecraft) {
