@@ -7,6 +7,7 @@ add_subdirectory(scenarios)  # broken scenario files: fast run refuses each with
 add_subdirectory(fct)        # the FCT formation flight software and its scenarios
 add_subdirectory(formation5)  # the TPF-I five-spacecraft formation (scenarios/formation5.yaml) and its flight software
 add_subdirectory(ppc)        # flight software built for PowerPC, run under qemu-ppc (fsw: {arch: ppc})
+add_subdirectory(rundir)      # run directories: names, --out, --overwrite, full disk, interrupted runs
 add_subdirectory(checkpoint)  # fast run --checkpoint-every / --resume: resumed runs end as uninterrupted ones
 add_subdirectory(realtime)    # fast run --mode realtime --processes: distributed real time with the head node's PPS
 add_subdirectory(browser)    # the viewer in headless Chromium, labels browser and slow

@@ -56,6 +56,7 @@ struct RunArgs {
   int threads = 0;
   bool fsw_processes = false;
   bool processes = false;
+  bool overwrite = false;  // fast run: an existing non-empty run directory is cleaned, not refused
   double checkpoint_every = 0;
   std::string resume;
   // fast spacecraft
@@ -206,7 +207,26 @@ int RunMain(const RunArgs& a) {
     spec = std::move(*s);
   }
   run::RunOptions o = Options(a, spec.ok() ? *spec : scenario::FormationSpec{});
-  if (!a.resume.empty() && a.out.empty()) o.out_dir.clear();  // the checkpoint's run directory
+  // The run directory, checked (created, writable, empty or cleaned) before anything runs.
+  {
+    run::RunDirPolicy policy;
+    policy.overwrite = a.overwrite;
+    if (!a.resume.empty()) {
+      // Resuming: by default in the checkpoint's own run directory (RUN_DIR/checkpoints/tNNNms[.ckpt]),
+      // whose checkpoints stay.
+      const std::filesystem::path own = std::filesystem::absolute(a.resume).parent_path().parent_path();
+      if (a.out.empty()) o.out_dir = own;
+      std::error_code ec;
+      policy.keep_checkpoints = std::filesystem::equivalent(own, o.out_dir, ec);
+    }
+    // A resumed embedded run's directory is prepared once its checkpoint is accepted (Resume).
+    if (!a.resume.empty() && !a.processes) {
+      o.prepare_out = policy;
+    } else if (auto d = run::PrepareRunDir(o.out_dir, policy); !d.ok()) {
+      std::fprintf(stderr, "fast run: %s\n", d.message().c_str());
+      return 2;
+    }
+  }
   // Flight-software processes (and, with --processes, spacecraft processes) die with this one.
   ::setenv(run::kSupervisorEnv, std::to_string(::getpid()).c_str(), 1);
   CatchStopSignals();
@@ -260,15 +280,12 @@ int RunMain(const RunArgs& a) {
     po.executable = SelfExe();
     if (!a.resume.empty()) {
       po.resume = std::filesystem::absolute(a.resume);
-      // Without --out: the run directory the checkpoint directory is in (RUN_DIR/checkpoints/tNNNms).
-      if (a.out.empty()) o.out_dir = po.resume.parent_path().parent_path();
     } else {
       po.scenario_file = std::filesystem::absolute(a.scenario).string();
     }
     r = run::RunProcesses(*spec, o, po);
   } else if (!a.resume.empty()) {
     r = run::Resume(a.resume, o, spec.ok() ? &*spec : nullptr);
-    if (o.out_dir.empty()) o.out_dir = std::filesystem::path(a.resume).parent_path().parent_path();
   } else {
     r = run::Run(*spec, o);
   }
@@ -282,7 +299,8 @@ int RunMain(const RunArgs& a) {
       return 2;
     }
     std::fprintf(stderr, "fast run: %s\n", m.c_str());
-    return m == "interrupted" ? 130 : 1;
+    if (m == "interrupted") return 130;
+    return r.error().key == "--out" ? 2 : 1;  // a run directory refused: a usage error
   }
   PrintSummary(
       *r, o.out_dir,
@@ -336,6 +354,13 @@ int SpacecraftMain(const RunArgs& a) {
     return 2;
   }
   run::RunOptions o = Options(a, *spec);
+  // Shared with the run's other processes: created and checked writable, never refused or cleaned.
+  run::RunDirPolicy shared;
+  shared.shared = true;
+  if (auto d = run::PrepareRunDir(o.out_dir, shared); !d.ok()) {
+    std::fprintf(stderr, "fast spacecraft %s: %s\n", a.name.c_str(), d.message().c_str());
+    return 2;
+  }
   CatchStopSignals();
   run::SpacecraftProcessOptions p;
   p.name = a.name;
@@ -486,6 +511,9 @@ void AddRunCommand(CLI::App& app) {
          "Continue the run of a checkpoint (RUN_DIR/checkpoints/tNNNms.ckpt; with --processes a split "
          "run's directory RUN_DIR/checkpoints/tNNNms) to its end; --out default: that run directory")
       ->check(CLI::ExistingPath);
+  cmd->add_flag("--overwrite", a->overwrite,
+                "Replace an existing run directory: a FAST run directory that is not empty is cleaned first "
+                "(without it, such a directory is refused)");
   cmd->add_option("--mode", a->mode, "lockstep | realtime (default: the scenario's)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
   cmd->add_option(

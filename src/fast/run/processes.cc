@@ -780,14 +780,15 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
   if (p.executable.empty()) return core::Error{"--processes needs the fast executable"};
-  // A clean directory: no part or telemetry of an earlier run may pass for this one's.
+  // A clean directory: no part or telemetry of an earlier run may pass for this one's. Only a FAST
+  // run directory is cleaned (PrepareRunDir); a resumed run keeps its checkpoints.
+  RunDirPolicy clean;
+  clean.overwrite = true;
+  clean.keep_checkpoints = !p.resume.empty();
+  if (auto s = PrepareRunDir(o.out_dir, clean); !s.ok()) return s.error();
   if (auto s = Ensure(o.out_dir / "telemetry"); !s.ok()) return s.error();
-  std::error_code ec;
-  fs::remove_all(o.out_dir / "parts", ec);
-  for (const auto& s : spec.spacecraft) fs::remove(o.out_dir / "telemetry" / (s.name + ".csv"), ec);
-  for (const char* f : {"summary.json", "events.jsonl"}) fs::remove(o.out_dir / f, ec);
-  fs::remove_all(o.out_dir / "logs", ec);
   if (auto s = Ensure(o.out_dir / "logs"); !s.ok()) return s.error();
+  std::error_code ec;
   // Every process runs the scenario as resolved here (overrides applied, defaults filled in,
   // vehicle files by absolute path), not the file it came from with the options again.
   const fs::path resolved = fs::absolute(o.out_dir / "scenario.resolved.yaml");

@@ -136,7 +136,54 @@ core::Result<RunSummary> Resume(const fs::path& file, const RunOptions& in,
                     file.string(), p->process, file.parent_path().string()));
   RunOptions o = in;
   if (o.out_dir.empty()) o.out_dir = file.parent_path().parent_path();
+  if (o.prepare_out)
+    if (auto d = PrepareRunDir(o.out_dir, *o.prepare_out); !d.ok()) return d.error();
   return RunFrom(p->spec, o, &p->checkpoint);
+}
+
+core::Status PrepareRunDir(const fs::path& dir, const RunDirPolicy& policy) {
+  auto fail = [&](const std::string& why) {
+    return core::Error{fmt::format("run directory {}: {}", dir.string(), why), "--out"};
+  };
+  if (dir.empty()) return fail("no directory given");
+  std::error_code ec;
+  const fs::file_status st = fs::status(dir, ec);  // follows a link: the run directory may be one
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st)) return fail("exists and is not a directory");
+  } else {
+    fs::create_directories(dir, ec);
+    if (ec) return fail(fmt::format("cannot create: {}", ec.message()));
+  }
+  std::vector<fs::path> entries;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+    if (it->path().filename() != kRunDirMarker) entries.push_back(it->path());
+  if (ec) return fail(fmt::format("cannot list: {}", ec.message()));
+  const bool marked = fs::is_regular_file(fs::symlink_status(dir / kRunDirMarker, ec));
+  if (!policy.shared) {
+    std::vector<fs::path> doomed;
+    for (const auto& e : entries)
+      if (!(policy.keep_checkpoints && e.filename() == "checkpoints")) doomed.push_back(e);
+    if (!doomed.empty()) {
+      if (!policy.overwrite && !policy.keep_checkpoints)
+        return fail(
+            "exists and is not empty (another run's files would mix with this one's): give --overwrite "
+            "to replace it, or another --out");
+      if (!marked && !(policy.keep_checkpoints && fs::is_directory(dir / "checkpoints", ec)))
+        return fail(fmt::format(
+            "not a FAST run directory (no {} file): not cleaned; remove it yourself or give another --out",
+            kRunDirMarker));
+      for (const auto& e : doomed) {
+        fs::remove_all(e, ec);  // a symbolic link is removed, never followed
+        if (ec) return fail(fmt::format("cannot remove {}: {}", e.filename().string(), ec.message()));
+      }
+    }
+  }
+  // Writing the marker (through a temporary file and a rename) is also the check that the
+  // directory can be written.
+  auto w =
+      telemetry::WriteFile(dir / kRunDirMarker, "FAST run directory: fast run may clean it (--overwrite)\n");
+  if (!w.ok()) return fail(fmt::format("cannot be written: {}", w.message()));
+  return {};
 }
 
 core::Status WriteRunFiles(const fs::path& dir, const scenario::FormationSpec& spec, const RunSummary& sum,

@@ -45,6 +45,27 @@ struct LiveState {
   const std::vector<IscRecord>* isc = nullptr;          // every message routed so far, in routing order
 };
 
+// ---- Run directories ----
+// The file that marks a directory as a FAST run directory (written by PrepareRunDir): only such a
+// directory is ever cleaned.
+inline constexpr std::string_view kRunDirMarker = ".fast-run";
+struct RunDirPolicy {
+  // A non-empty run directory is refused unless overwrite is set; then it is cleaned first, if it
+  // is a FAST run directory (holds kRunDirMarker), else refused.
+  bool overwrite = false;
+  // Resuming in the checkpoint's own run directory: everything but checkpoints/ is cleaned.
+  bool keep_checkpoints = false;
+  // A directory the processes of one split run share (fast spacecraft): created if missing and
+  // checked writable, never refused for what is in it, never cleaned.
+  bool shared = false;
+};
+// Makes `dir` ready to be a run directory, before anything runs: created (with its parents) if
+// missing; refused if it is not a directory, cannot be written, or (as the policy says) holds
+// files; cleaned as the policy says (entries are removed without following symbolic links: a link
+// is removed, never what it points to); then marked with kRunDirMarker. The error names the
+// directory and says why (Error::key "--out").
+core::Status PrepareRunDir(const std::filesystem::path& dir, const RunDirPolicy& policy);
+
 struct RunOptions {
   std::filesystem::path out_dir;  // created if missing
   std::optional<double> duration_s;
@@ -75,6 +96,9 @@ struct RunOptions {
   // > 0 (lockstep only): a checkpoint into out_dir/checkpoints/ at the first window boundary at or
   // after every multiple of this many simulated seconds (checkpoint.h).
   double checkpoint_every_s = 0;
+  // Set: Resume prepares out_dir with this policy (PrepareRunDir) once the checkpoint is accepted,
+  // so a refused checkpoint touches no directory.
+  std::optional<RunDirPolicy> prepare_out;
 };
 
 // What real time measured of one spacecraft (present only in real time).

@@ -959,6 +959,17 @@ struct Loader {
     spec.file = detail::NormalPath(doc.file());
     root.Require("name");
     root.Read("name", spec.name);
+    // The name is the default run directory (runs/<name>) and the run's HYDRA name: a plain name.
+    if (root.Get("name").is_scalar()) {
+      const std::string& n = spec.name;
+      if (n.empty()) {
+        root.ErrorAt("name", "expected a non-empty name");
+      } else if (n.find_first_of("/\\") != std::string::npos || n == "." || n == "..") {
+        root.ErrorAt(
+            "name",
+            fmt::format("expected a plain name usable as a directory name (runs/<name>), got '{}'", n));
+      }
+    }
     root.Read("description", spec.description);
     root.Require("duration_s");
     if (ReadWholeMs(root, "duration_s", spec.duration_s) && !(spec.duration_s > 0)) {

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <openssl/evp.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -73,12 +74,29 @@ void FormatCsv(const spacecraft::Telemetry& t, std::string& csv, Sha256* digest)
 }
 
 core::Status WriteFile(const std::filesystem::path& path, std::string_view text) {
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f)
-    return core::Error{fmt::format("{}: cannot open for writing: {}", path.string(), std::strerror(errno))};
-  f.write(text.data(), static_cast<std::streamsize>(text.size()));
-  f.close();
-  if (!f) return core::Error{fmt::format("{}: write failed: {}", path.string(), std::strerror(errno))};
+  // Through a temporary file beside it and a rename: a failed write (a full disk) leaves the old
+  // file or none, never half of one.
+  const std::filesystem::path tmp = path.string() + fmt::format(".tmp{}", ::getpid());
+  std::error_code ec;
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f)
+      return core::Error{fmt::format("{}: cannot open for writing: {}", path.string(), std::strerror(errno))};
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.close();
+    if (!f) {
+      const int err = errno;
+      std::filesystem::remove(tmp, ec);
+      return core::Error{fmt::format("{}: write failed: {}", path.string(), std::strerror(err))};
+    }
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code rm;
+    std::filesystem::remove(tmp, rm);
+    return core::Error{
+        fmt::format("{}: cannot rename {} to it: {}", path.string(), tmp.string(), ec.message())};
+  }
   return {};
 }
 

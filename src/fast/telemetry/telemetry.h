@@ -64,7 +64,8 @@ class EventLog {
   std::vector<Event> events_;
 };
 
-// Writes text to a file, replacing it; the error names the path and the reason.
+// Writes text to a file, replacing it through a temporary file beside it (PATH.tmpPID) and a
+// rename, so the file is the old one or the new one, whole; the error names the path and the reason.
 core::Status WriteFile(const std::filesystem::path& path, std::string_view text);
 
 }  // namespace fast::telemetry
