@@ -1,5 +1,7 @@
 #include "server_command.h"
 
+#include <unistd.h>
+
 #include <csignal>
 #include <iostream>
 #include <memory>
@@ -16,8 +18,12 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
-extern "C" void OnStopSignal(int /*sig*/) {
-  g_stop.store(true);
+// The first SIGINT/SIGTERM asks for a clean stop; a second one ends the process at once, whatever
+// it is doing (only async-signal-safe calls here).
+extern "C" void OnStopSignal(int sig) {
+  if (g_stop.exchange(true)) {
+    _exit(128 + sig);
+  }
 }
 
 void InstallStopHandler() {
@@ -45,6 +51,7 @@ struct DemoArgs {
 struct CtlArgs {
   std::string command;
   std::string server = "127.0.0.1:7400";
+  std::string token_file;
 };
 
 }  // namespace
@@ -66,6 +73,17 @@ void AddServerCommands(CLI::App& app) {
         ->capture_default_str();
     sub->add_option("--pps-period-ms", *pps_ms, "PPS broadcast period in ms (0: off)")->capture_default_str();
     sub->add_option("--dds-domain", opts->dds_domain, "DDS domain for dds links")->capture_default_str();
+    sub->add_option("--token-file", opts->token_file,
+                    "Write the run token (which clients need to declare Services and control the run) "
+                    "to this file, mode 0600; give it to clients on other hosts as FAST_HYDRA_TOKEN_FILE "
+                    "or its content as FAST_HYDRA_TOKEN");
+    sub->add_option("--max-clients", opts->max_clients, "Connections the server accepts at once")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--max-services-per-client", opts->max_services_per_client,
+                    "Services one client may declare")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     sub->add_option("--pps-run", head->run,
                     "Be the head node of this real-time run: send its spacecraft processes the PPS "
                     "(Service RUN.pps; fast spacecraft --mode realtime --run RUN)");
@@ -172,11 +190,22 @@ void AddServerCommands(CLI::App& app) {
         ->required()
         ->check(CLI::IsMember({"start", "pause", "stop"}));
     sub->add_option("--server", args->server, "server address:port")->capture_default_str();
+    sub->add_option("--token-file", args->token_file,
+                    "File holding the run token (fast server --token-file); default $FAST_HYDRA_TOKEN, "
+                    "$FAST_HYDRA_TOKEN_FILE or the server's file for this user on this host");
     sub->callback([args] {
       auto state = hydra::ParseRunCommand(args->command);
       hydra::ClientOptions co;
       co.name = "hydra-ctl-" + std::to_string(getpid());
       co.server = args->server;
+      if (!args->token_file.empty()) {
+        auto t = hydra::ReadTokenFile(args->token_file);
+        if (!t.ok()) {
+          std::cerr << t.error().message << '\n';
+          throw CLI::RuntimeError(1);
+        }
+        co.token = *t;
+      }
       auto c = hydra::Client::Connect(co);
       if (!c.ok()) {
         std::cerr << c.error().message << '\n';
@@ -186,9 +215,20 @@ void AddServerCommands(CLI::App& app) {
         std::cerr << st.message() << '\n';
         throw CLI::RuntimeError(1);
       }
-      // Wait for the broadcast to come back: then every connected client has been sent it.
-      for (int i = 0; i < 500 && c.value()->run_state() != state.value(); ++i) {
+      // Wait for the broadcast to come back (then every connected client has been sent it) or a
+      // refusal (no run token).
+      auto refusal = [&]() -> std::string {
+        for (const auto& e : c.value()->Events()) {
+          if (e.kind == hydra::PeerEvent::Kind::kRefused && e.service.empty()) return e.message;
+        }
+        return "";
+      };
+      for (int i = 0; i < 500 && c.value()->run_state() != state.value() && refusal().empty(); ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+      if (const std::string why = refusal(); !why.empty()) {
+        std::cerr << "the server refused: " << why << '\n';
+        throw CLI::RuntimeError(1);
       }
       if (c.value()->run_state() != state.value()) {
         std::cerr << "no run-control broadcast came back from the server\n";

@@ -18,6 +18,8 @@ fast_test(hydra_packet_test SOURCES packet_test.cc DEPS FAST::hydra LABELS hydra
 fast_test(hydra_local_connectors_test SOURCES local_connectors_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 fast_test(hydra_connector_equivalence_test SOURCES connector_equivalence_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 fast_test(hydra_server_client_test SOURCES server_client_test.cc DEPS FAST::hydra LABELS hydra concurrent)
+fast_test(hydra_server_hardening_test SOURCES server_hardening_test.cc DEPS FAST::hydra fmt::fmt LABELS hydra concurrent
+          TIMEOUT 180)
 fast_test(hydra_pps_test SOURCES pps_test.cc DEPS FAST::hydra LABELS hydra concurrent)
 
 # Multi-process and network-namespace tests, and the decoder fuzzer.

@@ -8,7 +8,9 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -24,7 +26,8 @@ std::string Describe(const PeerEvent& e) {
     case PeerEvent::Kind::kLost:
       return fmt::format("lost {}: '{}' ({}) [{}]", e.service, e.peer, e.message, e.source);
     case PeerEvent::Kind::kRefused:
-      return fmt::format("refused {}: {}", e.service, e.message);
+      return e.service.empty() ? fmt::format("refused: {}", e.message)
+                               : fmt::format("refused {}: {}", e.service, e.message);
     case PeerEvent::Kind::kClientGone:
       return fmt::format("client '{}' gone: {}", e.peer, e.message);
   }
@@ -98,7 +101,8 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
   };
   std::map<std::uint32_t, Pending> pending;
   std::uint32_t next_request = 1;
-  std::vector<PeerEvent> events;
+  std::deque<PeerEvent> events;  // the most recent Client::kEventsKept
+  std::uint64_t events_dropped = 0;
   std::function<void(const PeerEvent&)> on_peer;
   std::function<void(RunState, const std::string&)> on_run;
   std::function<void(std::uint64_t, std::int64_t)> on_pps;
@@ -119,6 +123,10 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
     {
       std::lock_guard lock(mu);
       events.push_back(e);
+      if (events.size() > Client::kEventsKept) {
+        events.pop_front();
+        ++events_dropped;
+      }
       f = on_peer;
     }
     if (f) {
@@ -419,6 +427,19 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
         e.kind = PeerEvent::Kind::kClientGone;
         e.peer = g.name;
         e.message = g.reason;
+        e.source = "server";
+        Emit(e);
+        return;
+      }
+      case msg::kRefused: {  // a request the server refused (run control without the run token)
+        msg::Refused r;
+        if (!Parse(p, r)) {
+          return;
+        }
+        PeerEvent e;
+        e.kind = PeerEvent::Kind::kRefused;
+        e.peer = "server";
+        e.message = r.message;
         e.source = "server";
         Emit(e);
         return;
@@ -786,6 +807,35 @@ PacketCounters Subscription::counters() const {
 
 // ---- Client ----
 
+namespace {
+
+// The token a client presents: the option, the environment, or the file a server on this host
+// wrote for the address it listens on (its own host, or 0.0.0.0).
+std::string FindToken(const ClientOptions& o, const HostPort& where) {
+  if (!o.token.empty()) {
+    return o.token;
+  }
+  if (const char* t = std::getenv(kTokenEnv); t != nullptr && *t != '\0') {
+    return t;
+  }
+  if (const char* f = std::getenv(kTokenFileEnv); f != nullptr && *f != '\0') {
+    auto t = ReadTokenFile(f);
+    return t.ok() ? *t : "";
+  }
+  for (const std::string& host : {where.host, std::string("0.0.0.0")}) {
+    const std::string path = RuntimeTokenPath(host, where.port, false);
+    if (path.empty()) {
+      continue;
+    }
+    if (auto t = ReadTokenFile(path); t.ok()) {
+      return *t;
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
 core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
   if (options.name.empty()) {
     return core::Error{"client name is empty"};
@@ -807,6 +857,7 @@ core::Result<std::unique_ptr<Client>> Client::Connect(ClientOptions options) {
   h.pid = static_cast<std::uint32_t>(getpid());
   h.host_id = impl->opts.host_id.empty() ? HostIdentity() : impl->opts.host_id;
   h.lease_ns = impl->opts.lease_ns;
+  h.token = FindToken(impl->opts, *where);
   if (auto st = impl->Send(h); !st.ok()) {
     return core::Error{"hello: " + st.message()};
   }
@@ -945,7 +996,11 @@ std::uint64_t Client::pps_count() const {
 }
 std::vector<PeerEvent> Client::Events() const {
   std::lock_guard lock(impl_->mu);
-  return impl_->events;
+  return {impl_->events.begin(), impl_->events.end()};
+}
+std::uint64_t Client::events_dropped() const {
+  std::lock_guard lock(impl_->mu);
+  return impl_->events_dropped;
 }
 bool Client::connected() const {
   return impl_->connected.load();

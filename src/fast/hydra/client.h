@@ -29,9 +29,14 @@ struct ClientOptions {
   std::int64_t lease_ns = kDefaultLeaseNs;  // the server drops us after this much silence
   std::int64_t connect_timeout_ns = 5'000'000'000;
   std::string host_id;  // empty: HostIdentity(); tests may set it to emulate other hosts
+  // The run token (server.h). Empty: $FAST_HYDRA_TOKEN, else the file $FAST_HYDRA_TOKEN_FILE names,
+  // else the file a server on this host wrote for the address (RuntimeTokenPath), else none: the
+  // client may then listen (PPS, run state) but its declarations and run control are refused.
+  std::string token;
 };
 
 struct PeerEvent {
+  // kRefused: a match was refused, or (service empty) a request such as run control was.
   enum class Kind : std::uint8_t { kAppeared, kLost, kRefused, kClientGone };
   Kind kind = Kind::kAppeared;
   std::string service;  // key, e.g. "imu@1" (empty for kClientGone)
@@ -131,8 +136,10 @@ class Client {
 
   RunState run_state() const;
   std::uint64_t pps_count() const;
-  std::vector<PeerEvent> Events() const;  // every event so far
-  bool connected() const;                 // false once the server connection is gone
+  std::vector<PeerEvent> Events() const;  // the most recent kEventsKept events
+  static constexpr std::size_t kEventsKept = 4096;
+  std::uint64_t events_dropped() const;  // older events no longer in Events()
+  bool connected() const;                // false once the server connection is gone
   const std::string& name() const;
 
  private:

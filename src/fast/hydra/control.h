@@ -16,7 +16,7 @@
 
 namespace fast::hydra {
 
-inline constexpr std::uint16_t kControlProtocol = 1;
+inline constexpr std::uint16_t kControlProtocol = 2;  // 2: the hello carries the run token
 inline constexpr std::uint32_t kControlMaxPayload = 64 * 1024;
 inline constexpr std::uint16_t kDefaultServerPort = 7400;
 
@@ -57,9 +57,10 @@ struct Hello {
   std::uint32_t pid = 0;
   std::string host_id;
   std::int64_t lease_ns = kDefaultLeaseNs;
+  std::string token;  // the run token; empty: a listener (PPS, run state) that may not declare or control
   template <typename V>
   void Fields(V& v) {
-    v(protocol, name, pid, host_id, lease_ns);
+    v(protocol, name, pid, host_id, lease_ns, token);
   }
 };
 struct Welcome {
@@ -242,6 +243,26 @@ class FrameAssembler {
   std::size_t consumed_ = 0;
   PacketDecoder decoder_{DecodeOptions{kControlMaxPayload, std::nullopt}};
 };
+
+// The run token (see server.h): a client takes it from ClientOptions::token, else from these
+// environment variables (the token itself, or a file holding it), else from the owner-only file a
+// server on this host writes for its address (RuntimeTokenPath).
+inline constexpr const char* kTokenEnv = "FAST_HYDRA_TOKEN";
+inline constexpr const char* kTokenFileEnv = "FAST_HYDRA_TOKEN_FILE";
+inline constexpr std::size_t kTokenChars = 64;  // 32 random bytes in hex
+
+// 32 bytes from getrandom (or /dev/urandom), as 64 lower-case hex digits.
+core::Result<std::string> NewToken();
+// Writes `token` and a newline to `path`, created or truncated with mode 0600 (never through a
+// symbolic link; a file of another user is refused).
+core::Status WriteTokenFile(const std::string& path, const std::string& token);
+// The token in `path`: its first line, which must be 1..256 printable characters. A file that
+// others may read or write, or that another user owns, is refused (it may not be the run's).
+core::Result<std::string> ReadTokenFile(const std::string& path);
+// Where a server listening on host:port keeps its token for the clients of this user on this host:
+// $XDG_RUNTIME_DIR/fast-hydra, else /tmp/fast-hydra-UID (a 0700 directory created if missing;
+// empty when it cannot be made or is not this user's alone), file "HOST-PORT.token".
+std::string RuntimeTokenPath(const std::string& host, std::uint16_t port, bool create_dir);
 
 // The identity of this host as the server compares it: boot id plus network namespace, so two
 // network namespaces are two hosts (they cannot share loopback).

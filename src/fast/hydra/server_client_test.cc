@@ -372,6 +372,7 @@ TEST(Matching, CorruptPacketsOnALinkAreRejectedAndCountedByTheSubscription) {
   h.pid = static_cast<std::uint32_t>(getpid());
   h.host_id = HostIdentity();
   h.lease_ns = 2'000'000'000;
+  h.token = server->token();  // a hand-made client with the run token may declare
   send(h);
   ASSERT_TRUE(receive(msg::kWelcome));
   Service svc = Imu(1);

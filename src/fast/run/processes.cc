@@ -829,6 +829,8 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   for (char** e = environ; *e != nullptr; ++e)
     if (std::string_view(*e).rfind(key, 0) != 0) env.emplace_back(*e);
   env.push_back(key + std::to_string(::getpid()));
+  // The run token first: getenv takes the first entry, so a token this process inherited is shadowed.
+  env.insert(env.begin(), std::string(hydra::kTokenEnv) + "=" + (*server)->token());
 
   Children kids;
   for (const auto& s : spec.spacecraft) {

@@ -572,6 +572,7 @@ TEST(Xproc, ARejectedPacketEndsTheRunWithTheWindowAndThePeer) {
   h.pid = static_cast<std::uint32_t>(getpid());
   h.host_id = hydra::HostIdentity();
   h.lease_ns = 2'000'000'000;
+  h.token = server->token();  // the run token: a hand-made client needs it to declare
   ASSERT_TRUE(send(h));
   ASSERT_TRUE(receive(hydra::msg::kWelcome));
   hydra::Service out = in;
