@@ -75,9 +75,12 @@ int ViewMain(const ViewArgs& a) {
   int sig = 0;
   sigwait(&set, &sig);
   const auto c = (*server)->counters();
-  std::fprintf(stderr, "fast view: stopped (%lld requests, %lld not found, %lld malformed)\n",
+  std::fprintf(stderr,
+               "fast view: stopped (%lld requests, %lld not found, %lld malformed; refused for their Host "
+               "%lld, origin %lld, token %lld)\n",
                static_cast<long long>(c.requests), static_cast<long long>(c.not_found),
-               static_cast<long long>(c.malformed));
+               static_cast<long long>(c.malformed), static_cast<long long>(c.bad_host),
+               static_cast<long long>(c.forbidden), static_cast<long long>(c.unauthorized));
   return 0;
 }
 
@@ -85,7 +88,8 @@ int ViewMain(const ViewArgs& a) {
 
 void AddViewCommand(CLI::App& app) {
   auto a = std::make_shared<ViewArgs>();
-  CLI::App* cmd = app.add_subcommand("view", "Serve the viewer of a run directory (replay) on 127.0.0.1");
+  CLI::App* cmd = app.add_subcommand(
+      "view", "Serve the viewer of a run directory (replay) on 127.0.0.1; prints the URL with its token");
   cmd->add_option("dir", a->dir, "Run directory written by fast run")
       ->required()
       ->check(CLI::ExistingDirectory);

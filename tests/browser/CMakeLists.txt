@@ -36,7 +36,7 @@ fast_test_properties(browser_page SLOW LABELS browser TIMEOUT 120)
 # Through the real server and report (`fast view`, `fast run --view`, report.html).
 set(_run ${CMAKE_CURRENT_BINARY_DIR}/fct-run)
 add_test(NAME browser_fct_run
-         COMMAND $<TARGET_FILE:fast> run ${PROJECT_SOURCE_DIR}/scenarios/fct.yaml --duration 30 --out ${_run})
+         COMMAND $<TARGET_FILE:fast> run ${PROJECT_SOURCE_DIR}/scenarios/fct.yaml --duration 30 --out ${_run} --overwrite)
 fast_test_properties(browser_fct_run SLOW LABELS browser TIMEOUT 120 PROPERTIES FIXTURES_SETUP browser_fct)
 add_test(NAME browser_replay
          COMMAND ${FAST_NODE} ${_dir}/replay.test.mjs --fast $<TARGET_FILE:fast> --run-dir ${_run} --artifacts ${_art})

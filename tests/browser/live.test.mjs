@@ -23,8 +23,8 @@ const browser = await launch();
 const { page } = browser;
 
 async function session() {
-  run = await spawnViewer(opt.fast, ['run', opt.scenario, '--duration', opt.duration, '--out', opt.out, '--view', '--view-pace', opt.pace]);
-  check(/^http:\/\/127\.0\.0\.1:\d+\/$/.test(run.url), `URL on loopback: ${run.url}`);
+  run = await spawnViewer(opt.fast, ['run', opt.scenario, '--duration', opt.duration, '--out', opt.out, '--overwrite', '--view', '--view-pace', opt.pace]);
+  check(/^http:\/\/127\.0\.0\.1:\d+\/\?token=[0-9a-f]{32}$/.test(run.url), `URL on loopback, with its token: ${run.url}`);
   await page.goto(run.url);
   await waitReady(page);
   check((await page.evaluate(() => window.fastViewer.mode())) === 'live', 'mode live');

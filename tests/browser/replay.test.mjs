@@ -20,12 +20,17 @@ const { page } = browser;
 await runSteps('browser_replay', [
   ['fast view serves the run on loopback and the page loads it', async () => {
     viewer = await spawnViewer(opt.fast, ['view', opt['run-dir'], '--port', '0']);
-    check(/^http:\/\/127\.0\.0\.1:\d+\/$/.test(viewer.url), `URL on loopback: ${viewer.url}`);
+    check(/^http:\/\/127\.0\.0\.1:\d+\/\?token=[0-9a-f]{32}$/.test(viewer.url), `URL on loopback, with its token: ${viewer.url}`);
     await page.goto(viewer.url);
     await waitReady(page);
     check((await page.evaluate(() => window.fastViewer.mode())) === 'replay', 'mode replay');
     check((await page.evaluate(() => window.fastViewer.frames())) >= 40, 'frames of 30 s at 2 a second');
-    const foreign = browser.requests.filter((u) => !u.startsWith(viewer.url) && !u.startsWith('data:'));
+    // The page's own fetch carried the token (the cookie its authenticated load set); without it the
+    // document is 403 (asked from node, not the page, whose console would count the 403 as an error).
+    const origin = new URL(viewer.url).origin + '/';
+    const bare = (await fetch(origin + 'api/run')).status;
+    check(bare === 403, `GET /api/run without the token: ${bare}`);
+    const foreign = browser.requests.filter((u) => !u.startsWith(origin) && !u.startsWith('data:'));
     check(foreign.length === 0, `no request outside the server: ${foreign.join(', ')}`);
   }],
   ['the robots start where fct.yaml puts them', async () => {

@@ -1,14 +1,18 @@
 // The commands: fast run writes report.html (the document inlined) and isc/<sender>.csv;
-// fast view --export writes the run document; fast view serves it and prints its address; bad
-// input gives a clear error.
+// fast view --export writes the run document; fast view serves it and prints its address (with its
+// token, which the document needs); bad input gives a clear error.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -37,6 +41,25 @@ std::pair<int, std::string> Shell(const std::string& cmd) {
   while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
   const int st = ::pclose(p);
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+
+// The status line of the answer to GET `target` from 127.0.0.1:port.
+std::string StatusOf(int port, const std::string& target) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  std::string out;
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+    const std::string req = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) +
+                            "\r\nConnection: close\r\n\r\n";
+    ::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+    char buf[4096];
+    for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return out.substr(0, out.find("\r\n"));
 }
 
 TEST(Commands, RunWritesTheReportAndViewExportsTheDocument) {
@@ -83,14 +106,21 @@ TEST(Commands, ViewServesAndPrintsItsAddress) {
     if (text.find('\n') != std::string::npos) first = text.substr(0, text.find('\n'));
     if (first.empty()) ::usleep(100'000);
   }
+  std::smatch m;
+  const bool url =
+      std::regex_match(first, m, std::regex(R"(viewer: http://127\.0\.0\.1:(\d+)/\?token=([0-9a-f]{32}))"));
+  if (url) {
+    const int port = std::stoi(m[1]);
+    EXPECT_EQ(StatusOf(port, "/api/run?token=" + m[2].str()), "HTTP/1.1 200 OK");
+    EXPECT_EQ(StatusOf(port, "/api/run"), "HTTP/1.1 403 Forbidden");
+  }
   ::kill(pid, SIGINT);
   int st = 0;
   ::waitpid(pid, &st, 0);
   if (!ViewerBuilt()) {
     EXPECT_EQ(WEXITSTATUS(st), 1);
   } else {
-    ASSERT_EQ(first.rfind("viewer: http://127.0.0.1:", 0), 0u) << first;
-    EXPECT_EQ(first.back(), '/');
+    EXPECT_TRUE(url) << first;
     EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
   }
   std::error_code ec;

@@ -57,11 +57,16 @@ TEST(LiveView, AViewedRunHasTheSameTelemetry) {
   fs::remove_all(viewed, ec);
 }
 
+// A WebSocket client of the live view's server, as its page is: its own Origin and the token.
 class Ws {
  public:
-  explicit Ws(std::uint16_t port) : ws_(ioc_) {
-    ws_.next_layer().connect({asio::ip::make_address("127.0.0.1"), port});
-    ws_.handshake("127.0.0.1", "/ws");
+  explicit Ws(const Server& server) : ws_(ioc_) {
+    const std::string host = "127.0.0.1:" + std::to_string(server.port());
+    ws_.next_layer().connect({asio::ip::make_address("127.0.0.1"), server.port()});
+    ws_.set_option(websocket::stream_base::decorator([host](websocket::request_type& req) {
+      req.set(boost::beast::http::field::origin, "http://" + host);
+    }));
+    ws_.handshake(host, "/ws?token=" + server.token());
     ws_.text(true);
   }
   YAML::Node Next() {
@@ -96,7 +101,7 @@ TEST(LiveView, FramesPauseResumeStop) {
     result = run::Run(spec, Observed(dir, &v));
     v.Finish(result.ok() ? dir : fs::path(), result.ok() ? run::SummaryJson(*result) : "null");
   });
-  Ws ws(v.server().port());
+  Ws ws(v.server());
   YAML::Node m = ws.Next();
   EXPECT_EQ(m["type"].as<std::string>(), "state");
   EXPECT_EQ(m["run_state"].as<std::string>(), "running");
