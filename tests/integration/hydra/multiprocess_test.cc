@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <condition_variable>
 #include <cstdio>
+#include <fstream>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -322,6 +323,71 @@ TEST(Commands, HydraCtlBroadcastsRunControlAndBadArgumentsAreRefused) {
             "carrier-pigeon"});
   EXPECT_EQ(bad.Wait(), 2);
   EXPECT_EQ(server.value()->Clients(), std::vector<std::string>{"watcher"});
+}
+
+// `fast server` under a flood of reconnecting clients still ends at once on SIGTERM (the old
+// server spun on a client that never stopped sending and never looked at the stop flag), and
+// hydra-ctl needs the run token that --token-file wrote.
+TEST(Commands, ServerEndsOnSigtermUnderFloodAndHydraCtlNeedsTheRunToken) {
+  const std::string dir = ::testing::TempDir() + "hydra_sigterm_" + std::to_string(getpid());
+  ASSERT_EQ(std::system(("mkdir -p " + dir).c_str()), 0);
+  const std::string token_file = dir + "/token";
+  Proc server(
+      {HYDRA_PEER, "server", "--listen", "127.0.0.1:0", "--pps-period-ms", "10", "--token-file", token_file});
+  ASSERT_TRUE(server.WaitLine("ready", 10000));
+  auto listening = server.WaitLine("", 1000, 0, "server listening on 127.0.0.1:");
+  ASSERT_TRUE(listening);
+  const std::string addr = listening->substr(listening->find("127.0.0.1:"));
+  auto token = ReadTokenFile(token_file);
+  ASSERT_TRUE(token.ok()) << token.error().message;
+  EXPECT_EQ(token->size(), kTokenChars);
+
+  Proc good({HYDRA_PEER, "hydra-ctl", "start", "--server", addr, "--token-file", token_file});
+  auto line = good.WaitLine("run state", 10000);
+  ASSERT_TRUE(line);
+  EXPECT_EQ(*line, "run state running");
+  EXPECT_EQ(good.Wait(), 0);
+  const std::string wrong_file = dir + "/wrong";
+  ASSERT_TRUE(WriteTokenFile(wrong_file, std::string(kTokenChars, 'f')).ok());
+  Proc wrong({HYDRA_PEER, "hydra-ctl", "stop", "--server", addr, "--token-file", wrong_file});
+  EXPECT_EQ(wrong.Wait(), 1);  // refused at the hello
+  EXPECT_TRUE(server.WaitLine("", 5000, 0, "refused client 'hydra-ctl-"));
+
+  std::atomic<bool> stop{false};
+  std::atomic<int> floods{0};
+  std::thread flooder([&] {
+    auto where = ParseHostPort(addr, 0);
+    std::vector<std::byte> burst;
+    const auto one = EncodeControl(msg::Heartbeat{}, 1);
+    while (burst.size() < 1'000'000) burst.insert(burst.end(), one.begin(), one.end());
+    while (!stop.load()) {
+      auto fd = ConnectTcp(*where, 200 * kMs);
+      if (!fd.ok()) return;  // the server is gone
+      msg::Hello h;
+      h.name = "flood";
+      h.token = *token;
+      h.lease_ns = 60'000 * kMs;
+      (void)WriteAll(fd->get(), EncodeControl(h, 1));
+      while (!stop.load() && WriteAll(fd->get(), burst).ok()) {
+      }
+      ++floods;
+    }
+  });
+  ASSERT_TRUE(WaitFor([&] { return floods.load() >= 3; }, 10000));
+  kill(server.pid(), SIGTERM);
+  // A watchdog: a server that does not end within 10 s is killed, and the test fails.
+  std::atomic<bool> ended{false};
+  std::thread watchdog([&] {
+    if (!WaitFor([&] { return ended.load(); }, 10000)) kill(server.pid(), SIGKILL);
+  });
+  const int code = server.Wait();
+  ended = true;
+  stop = true;
+  watchdog.join();
+  flooder.join();
+  EXPECT_EQ(code, 0);
+  EXPECT_FALSE(std::ifstream(token_file).good());  // removed at stop
+  (void)std::system(("rm -rf " + dir).c_str());
 }
 
 // Three network namespaces: S (server, bridge br0), A (provider) and B (consumer), joined by veth
