@@ -1,16 +1,21 @@
 // HYDRA benchmark: one-way latency (half the ping-pong round trip, Packet encode and decode
 // included) and throughput for 64 B and 1 KiB payloads over every connector, plus Cyclone's own
-// `ddsperf` ping-pong in the same network namespace for the dds ratio.
+// `ddsperf` ping-pong in the same network namespace for the dds ratio; and the server_flood rows:
+// the server's PPS and a well-behaved client's declaration round trip while 1, 5 or 20 other
+// clients flood it (valid packets, as fast as they can, reconnecting when dropped) or stall (ask
+// for replies and never read them).
 //
-//   bench_hydra [--json PATH] [--roundtrips N]
+//   bench_hydra [--json PATH] [--roundtrips N] [--only server_flood]
 //
 // Every measurement runs in fresh processes pinned to separate cores (CPU 0 pings, CPU 1 echoes);
 // inproc uses two threads of one process. dds and ddsperf run in a private network namespace.
 #include <fcntl.h>
 #include <linux/futex.h>
+#include <netinet/in.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/mman.h>
+#include <sys/socket.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -21,14 +26,17 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "fast/hydra/client.h"
 #include "fast/hydra/connector.h"
 #include "fast/hydra/net.h"
 #include "fast/hydra/packet.h"
+#include "fast/hydra/server.h"
 #include "network_namespace.h"
 
 namespace hy = fast::hydra;
@@ -449,10 +457,198 @@ Result RawFutexFloor(int roundtrips) {
   return r;
 }
 
+// ---- server_flood ----
+
+struct FloodRow {
+  std::string mode;                       // idle, flood or stall
+  int clients = 0;                        // misbehaving clients
+  double pps_gap_ms = 0;                  // largest |interval - period| between PPS arrivals at the watcher
+  double rtt_p50_us = 0, rtt_max_us = 0;  // Provide() of the well-behaved client
+  double rtt_ratio = 0;                   // p50 over the idle p50
+  std::uint64_t dropped = 0;              // misbehaving connections the server dropped
+  bool ok = false;
+  std::string error;
+};
+
+// The misbehaving clients, in a child process on the other CPU: `n` threads, each connecting,
+// saying hello (with the token: the worst case) and then flooding or stalling until dropped, then
+// again, until the parent kills the process.
+[[noreturn]] void Misbehave(std::uint16_t port, const std::string& token, const std::string& mode, int n) {
+  Pin(1);
+  std::vector<std::thread> ts;
+  for (int k = 0; k < n; ++k) {
+    ts.emplace_back([=] {
+      std::vector<std::byte> burst;
+      std::uint64_t seq = 1;
+      while (burst.size() < 256 * 1024) {
+        std::vector<std::byte> one;
+        if (mode == "flood") {
+          one = hy::EncodeControl(hy::msg::Heartbeat{}, seq);
+        } else {
+          hy::Service s;
+          s.name = "x";
+          s.type = hy::DataType{"T", 1, 1};
+          s.max_payload = 0;  // invalid: refused with a message, which is never read
+          one = hy::EncodeControl(hy::msg::Declare{static_cast<std::uint32_t>(seq), s}, seq);
+        }
+        ++seq;
+        burst.insert(burst.end(), one.begin(), one.end());
+      }
+      for (int round = 0;; ++round) {
+        hy::UniqueFd fd(socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
+        if (mode == "stall") {
+          int small = 4096;
+          setsockopt(fd.get(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+        }
+        sockaddr_in sa{};
+        sa.sin_family = AF_INET;
+        sa.sin_port = htons(port);
+        sa.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        if (connect(fd.get(), reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
+          continue;
+        }
+        hy::msg::Hello h;
+        h.name = mode + std::to_string(k) + "-" + std::to_string(round);
+        h.lease_ns = 60'000'000'000;
+        h.token = token;
+        if (!hy::WriteAll(fd.get(), hy::EncodeControl(h, 1)).ok()) continue;
+        while (hy::WriteAll(fd.get(), burst).ok()) {
+        }
+      }
+    });
+  }
+  for (auto& t : ts) t.join();
+  _exit(0);
+}
+
+FloodRow MeasureServer(hy::Server& server, hy::Client& watcher, const std::string& mode, int n,
+                       std::int64_t period_ns, std::int64_t duration_ns) {
+  FloodRow row;
+  row.mode = mode;
+  row.clients = n;
+  pid_t child = -1;
+  const std::uint64_t dropped0 = server.stats().dropped_flooding + server.stats().dropped_slow;
+  if (n > 0) {
+    child = fork();
+    if (child == 0) Misbehave(server.port(), server.token(), mode, n);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the misbehaviour under way
+  }
+  std::mutex mu;
+  std::vector<std::int64_t> pps;
+  watcher.OnPps([&](std::uint64_t, std::int64_t) {
+    std::lock_guard lock(mu);
+    pps.push_back(hy::MonotonicNs());
+  });
+  std::vector<std::int64_t> rtt;
+  const std::int64_t end = hy::MonotonicNs() + duration_ns;
+  for (int i = 0; hy::MonotonicNs() < end; ++i) {
+    hy::Service s;
+    s.name = "rt" + std::to_string(i);
+    s.type = hy::DataType{"T", 1, 1};
+    const std::int64_t t0 = hy::MonotonicNs();
+    auto p = watcher.Provide(s);
+    if (!p.ok()) {
+      row.error = p.error().message;
+      break;
+    }
+    rtt.push_back(hy::MonotonicNs() - t0);
+  }
+  watcher.OnPps({});
+  if (child > 0) {
+    kill(child, SIGKILL);
+    waitpid(child, nullptr, 0);
+  }
+  row.dropped = server.stats().dropped_flooding + server.stats().dropped_slow - dropped0;
+  std::lock_guard lock(mu);
+  if (pps.size() < 3 || rtt.empty()) {
+    if (row.error.empty()) row.error = "no PPS or no round trip";
+    return row;
+  }
+  std::int64_t gap = 0;
+  for (std::size_t i = 1; i < pps.size(); ++i) gap = std::max(gap, std::abs(pps[i] - pps[i - 1] - period_ns));
+  gap = std::max(gap, hy::MonotonicNs() - pps.back() - period_ns);
+  std::sort(rtt.begin(), rtt.end());
+  row.pps_gap_ms = static_cast<double>(gap) / 1e6;
+  row.rtt_p50_us = static_cast<double>(rtt[rtt.size() / 2]) / 1e3;
+  row.rtt_max_us = static_cast<double>(rtt.back()) / 1e3;
+  row.ok = row.error.empty();
+  return row;
+}
+
+std::vector<FloodRow> RunServerFlood() {
+  Pin(0);
+  constexpr std::int64_t kPeriod = 10'000'000;
+  hy::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.pps_period_ns = kPeriod;
+  so.runtime_token_file = false;
+  auto server = hy::Server::Start(so);
+  std::vector<FloodRow> rows;
+  if (!server.ok()) {
+    FloodRow r;
+    r.error = server.error().message;
+    rows.push_back(r);
+    return rows;
+  }
+  hy::ClientOptions co;
+  co.name = "watcher";
+  co.server = (*server)->address();
+  co.token = (*server)->token();
+  co.lease_ns = 5'000'000'000;
+  auto watcher = hy::Client::Connect(co);
+  if (!watcher.ok()) {
+    FloodRow r;
+    r.error = watcher.error().message;
+    rows.push_back(r);
+    return rows;
+  }
+  rows.push_back(MeasureServer(**server, **watcher, "idle", 0, kPeriod, 2'000'000'000));
+  const double idle = rows.back().rtt_p50_us;
+  for (const char* mode : {"flood", "stall"}) {
+    for (int n : {1, 5, 20}) {
+      rows.push_back(MeasureServer(**server, **watcher, mode, n, kPeriod, 2'000'000'000));
+      rows.back().rtt_ratio = idle > 0 ? rows.back().rtt_p50_us / idle : 0;
+    }
+  }
+  rows.front().rtt_ratio = 1;
+  cpu_set_t all;
+  CPU_ZERO(&all);
+  for (int c = 0; c < CPU_SETSIZE; ++c) CPU_SET(c, &all);
+  sched_setaffinity(0, sizeof all, &all);
+  return rows;
+}
+
+std::string FloodJson(const FloodRow& r) {
+  char line[512];
+  std::snprintf(
+      line, sizeof line,
+      "  {\"connector\": \"server_flood\", \"mode\": \"%s\", \"clients\": %d, \"pps_gap_ms\": %.3f, "
+      "\"rtt_p50_us\": %.1f, \"rtt_max_us\": %.1f, \"rtt_ratio\": %.2f, \"dropped\": %llu}",
+      r.mode.c_str(), r.clients, r.pps_gap_ms, r.rtt_p50_us, r.rtt_max_us, r.rtt_ratio,
+      static_cast<unsigned long long>(r.dropped));
+  return line;
+}
+
+void PrintFlood(const std::vector<FloodRow>& rows) {
+  std::printf("%-12s %-6s %7s %10s %11s %11s %9s %8s\n", "row", "mode", "clients", "pps_gap_ms", "rtt_p50_us",
+              "rtt_max_us", "rtt_ratio", "dropped");
+  for (const auto& r : rows) {
+    if (!r.ok) {
+      std::printf("%-12s %-6s %7d  FAILED: %s\n", "server_flood", r.mode.c_str(), r.clients, r.error.c_str());
+      continue;
+    }
+    std::printf("%-12s %-6s %7d %10.3f %11.1f %11.1f %9.2f %8llu\n", "server_flood", r.mode.c_str(),
+                r.clients, r.pps_gap_ms, r.rtt_p50_us, r.rtt_max_us, r.rtt_ratio,
+                static_cast<unsigned long long>(r.dropped));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string json;
+  std::string only;
   int roundtrips = 20000;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -460,10 +656,29 @@ int main(int argc, char** argv) {
       json = argv[++i];
     } else if (a == "--roundtrips" && i + 1 < argc) {
       roundtrips = std::stoi(argv[++i]);
+    } else if (a == "--only" && i + 1 < argc && std::string(argv[i + 1]) == "server_flood") {
+      only = argv[++i];
     } else {
-      std::cerr << "usage: bench_hydra [--json PATH] [--roundtrips N]\n";
+      std::cerr << "usage: bench_hydra [--json PATH] [--roundtrips N] [--only server_flood]\n";
       return 2;
     }
+  }
+  // The server rows first: the DDS rows below move this process into a network namespace.
+  const std::vector<FloodRow> flood = RunServerFlood();
+  PrintFlood(flood);
+  bool flood_ok = std::all_of(flood.begin(), flood.end(), [](const FloodRow& r) { return r.ok; });
+  if (only == "server_flood") {
+    if (!json.empty()) {
+      std::ofstream f(json);
+      f << "[\n";
+      for (std::size_t i = 0; i < flood.size(); ++i) f << (i ? ",\n" : "") << FloodJson(flood[i]);
+      f << "\n]\n";
+      if (!f) {
+        std::cerr << "cannot write " << json << '\n';
+        return 1;
+      }
+    }
+    return flood_ok ? 0 : 1;
   }
   std::vector<Case> cases;
   for (std::size_t bytes : {std::size_t{64}, std::size_t{1024}}) {
@@ -496,6 +711,10 @@ int main(int argc, char** argv) {
   std::ostringstream js;
   js << "[\n";
   bool first = true;
+  for (const auto& r : flood) {
+    js << (first ? "" : ",\n") << FloodJson(r);
+    first = false;
+  }
   std::printf("%-10s %6s %9s %9s %9s %12s\n", "connector", "bytes", "p50_us", "p99_us", "p999_us",
               "msgs_per_s");
   for (const auto& r : results) {
@@ -539,7 +758,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  bool all = true;
+  bool all = flood_ok;
   for (const auto& r : results) {
     all = all && r.ok;
   }
