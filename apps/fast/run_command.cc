@@ -62,6 +62,7 @@ struct RunArgs {
   // fast spacecraft
   std::string name, server = "127.0.0.1:7400", run, host_id, interfaces;
   double progress_lines = 0;  // > 0: machine-readable progress every this many simulated seconds
+  bool view_feed = false;     // fast spacecraft --view-feed
   double connect_timeout_s = 30, peer_timeout_s = 10;
   // fast run --view
   bool view = false, view_keep = false;
@@ -248,15 +249,16 @@ int RunMain(const RunArgs& a) {
   std::unique_ptr<view::LiveView> live;
   if (a.view) {
     const scenario::FormationSpec resolved = run::Resolve(*spec, o);
-    if (a.processes || resolved.timing.mode != scenario::TimingSpec::Mode::kLockstep) {
-      std::fprintf(stderr,
-                   "fast run: --view needs an embedded lockstep run (not --processes, not realtime)\n");
-      return 2;
-    }
+    // Real time and split runs go at their own pace and cannot wait: the view follows them, and
+    // its pause is refused (its stop ends the run, as Ctrl-C does for a split run).
+    const bool follows = a.processes || resolved.timing.mode != scenario::TimingSpec::Mode::kLockstep;
     view::LiveOptions lo;
     lo.address = a.view_address;
     lo.port = static_cast<std::uint16_t>(a.view_port);
-    lo.pace = a.view_pace;
+    lo.pace = follows ? 0 : a.view_pace;
+    if (follows)
+      lo.no_pause = a.processes ? "a run of spacecraft processes cannot pause; stop ends it"
+                                : "a real-time run cannot pause (the wall clock goes on); stop ends it";
     lo.stop = &g_stop;
     auto v = view::LiveView::Start(resolved, lo);
     if (!v.ok()) {
@@ -369,6 +371,7 @@ int SpacecraftMain(const RunArgs& a) {
   p.host_id = a.host_id;
   p.connect_timeout_ns = static_cast<std::int64_t>(a.connect_timeout_s * 1e9);
   p.peer_timeout_ns = static_cast<std::int64_t>(a.peer_timeout_s * 1e9);
+  p.view_feed = a.view_feed;
   if (a.progress_lines > 0) {
     p.progress_lines = true;
     o.progress_period_s = a.progress_lines;
@@ -562,6 +565,9 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   sc->add_option("--progress-lines", s->progress_lines,
                  "Print 'progress' lines every this many simulated seconds (for fast run --processes)");
+  sc->add_flag(
+      "--view-feed", s->view_feed,
+      "Publish the telemetry rows and ISC records for a live view (for fast run --processes --view)");
   sc->callback([s] { std::exit(SpacecraftMain(*s)); });
 
   auto l = std::make_shared<LaunchArgs>();

@@ -1,5 +1,5 @@
 find_package(yaml-cpp REQUIRED)
-fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc checkpoint.cc checkpointing.cc
+fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc checkpoint.cc checkpointing.cc live_feed.cc
            DEPS FAST::scenario FAST::telemetry FAST::spacecraft FAST::spacecraft_rmem FAST::spacecraft_hydra
                 FAST::hydra FAST::rmem fmt::fmt NO_INSTALL)
 # Flight software run as threads comes from the build's registry (fsw/apps/fsw_registry.h); part
@@ -27,4 +27,9 @@ if(TARGET processes_test)
   target_compile_definitions(processes_test PRIVATE FAST_RUN_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata"
                                                     FAST_EXECUTABLE="$<TARGET_FILE:fast>")
   add_dependencies(processes_test fast)
+endif()
+# The live view's copies of running spacecraft (live_feed.h).
+fast_test(live_feed_test SOURCES live_feed_test.cc DEPS FAST::run FAST::hydra LABELS "concurrent")
+if(TARGET live_feed_test)
+  target_compile_definitions(live_feed_test PRIVATE FAST_RUN_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata")
 endif()

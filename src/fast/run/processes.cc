@@ -33,6 +33,7 @@
 #include "fast/hydra/pps.h"
 #include "fast/hydra/server.h"
 #include "fast/run/checkpointing.h"
+#include "fast/run/live_feed.h"
 #include "fast/run/simulation.h"
 #include "fast/scenario/wiring.h"
 #include "fast/spacecraft/hydra_peers.h"
@@ -659,10 +660,20 @@ core::Result<RunSummary> RunSpacecraft(const scenario::FormationSpec& in, const 
                   fmt::format("{}", k ? t.p[k - 1].z() : 0.0).c_str());
       std::fflush(stdout);
     };
+  // `fast run --processes --view`: this spacecraft's rows and ISC records, published as they come.
+  std::unique_ptr<ViewFeedPublisher> feed;
+  if (p.view_feed) {
+    auto v = ViewFeedPublisher::Start(
+        p.server, run, index, RowTap::Attach(s->formation()),
+        [s](std::size_t k, std::vector<IscRecord>* out) { s->IscSince(k, out); }, p.host_id);
+    if (!v.ok()) return v.error();
+    feed = std::move(*v);
+  }
   std::function<bool()> stop;
   if (o.stop) stop = [flag = o.stop] { return flag->load(); };
   auto ran = s->Run(progress, o.progress_period_s, stop, {}, 0.05, checkpoint,
                     core::SimTime::FromSeconds(o.checkpoint_every_s));
+  feed.reset();  // its last rows sent
   if (pps) {
     pps->Stop();
     std::lock_guard lock(origin->mu);
@@ -824,6 +835,15 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
     pps = std::move(*src);
   }
 
+  // --view: every spacecraft process publishes its rows (live_feed.h); the observer sees them all.
+  std::unique_ptr<ViewFeedObserver> viewer;
+  if (o.observe) {
+    auto v = ViewFeedObserver::Start((*server)->address(), run, static_cast<int>(spec.spacecraft.size()),
+                                     o.observe);
+    if (!v.ok()) return v.error();
+    viewer = std::move(*v);
+  }
+
   std::vector<std::string> env;
   const std::string key = std::string(kSupervisorEnv) + "=";
   for (char** e = environ; *e != nullptr; ++e)
@@ -845,6 +865,7 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
     if (o.checkpoint_every_s > 0)
       args.insert(args.end(), {"--checkpoint-every", fmt::format("{}", o.checkpoint_every_s)});
     if (o.fsw_processes) args.push_back("--fsw-processes");
+    if (viewer) args.push_back("--view-feed");
     if (!o.interfaces_dir.empty()) args.insert(args.end(), {"--interfaces", o.interfaces_dir.string()});
     if (o.progress) args.insert(args.end(), {"--progress-lines", fmt::format("{}", o.progress_period_s)});
     Child c;
@@ -907,7 +928,8 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
           std::fprintf(stderr, "fast run: spacecraft process '%s' (pid %d) %s\n", c.name.c_str(), c.pid,
                        DescribeStatus(c.status).c_str());
       }
-    if (o.stop && o.stop->load() && !forwarded) {
+    // Ctrl-C, or the viewer's stop: every process ends at its next chunk.
+    if (((o.stop && o.stop->load()) || (viewer && viewer->stop_requested())) && !forwarded) {
       forwarded = true;
       kill_at = spacecraft::MonotonicNs() + 10'000'000'000;
       for (auto& c : kids.list)
@@ -954,6 +976,7 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
     if (all) break;
   }
   KillStrays();
+  if (viewer) viewer->Stop();
   if (pps) {
     pps->Stop();
     const std::string why = pps->setup_message();

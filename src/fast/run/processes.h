@@ -49,6 +49,9 @@ struct SpacecraftProcessOptions {
   // Machine-readable progress on stdout: "progress SIM_S SAMPLES TRUE_NS X Y Z" every
   // progress_period_s (the last formation sample), for `fast run --processes`.
   bool progress_lines = false;
+  // Publishes its telemetry rows and ISC records for a live view (live_feed.h: ViewFeed), as
+  // `fast run --processes --view` asks.
+  bool view_feed = false;
   // Test hook: the process kills itself (SIGKILL, as kill -9) when its spacecraft reaches this tick.
   std::int64_t abort_at_tick = -1;
 };

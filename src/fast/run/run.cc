@@ -4,9 +4,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <optional>
 #include <system_error>
 #include <thread>
@@ -14,6 +17,7 @@
 
 #include "fast/run/checkpoint.h"
 #include "fast/run/checkpointing.h"
+#include "fast/run/live_feed.h"
 #include "fast/run/simulation.h"
 #include "fast/telemetry/telemetry.h"
 
@@ -54,8 +58,6 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
   so.fsw.interfaces_dir = o.interfaces_dir;
   so.fsw.process_host = o.fsw_process_host;
   so.fsw.force_processes = o.fsw_processes;
-  if (o.observe && spec.timing.mode != scenario::TimingSpec::Mode::kLockstep)
-    return core::Error{"a live view needs lockstep mode (a real-time run cannot wait for it)"};
   if (from) so.fsw.restore_images = &from->fsw_images;
   auto sim = Simulation::Build(spec, std::move(so));
   if (!sim.ok()) return sim.error();
@@ -74,7 +76,43 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
   std::function<bool()> stop;
   if (o.stop) stop = [flag = o.stop] { return flag->load(); };
   std::function<bool(core::SimTime)> observe;
-  if (o.observe)
+  // Real time cannot wait for its observer: it sees copies (live_feed.h) from a thread of its own.
+  std::shared_ptr<RowTap> tap;
+  std::thread observer;
+  std::mutex observer_mu;
+  std::condition_variable observer_cv;
+  bool observer_done = false;
+  const bool realtime = spec.timing.mode != scenario::TimingSpec::Mode::kLockstep;
+  if (o.observe && realtime) {
+    tap = RowTap::Attach((*sim)->formation());
+    observer = std::thread([&, s = sim->get()] {
+      LiveMirror m;
+      m.telemetry = tap->Columns();
+      for (bool last = false; !last;) {
+        {
+          std::unique_lock lock(observer_mu);
+          observer_cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return observer_done; });
+          last = observer_done;  // once more, for the rows of the end
+        }
+        tap->Drain(m.telemetry);
+        s->IscSince(m.isc.size(), &m.isc);
+        if (!o.observe(m.State())) {
+          s->EndEarly();
+          return;
+        }
+      }
+    });
+  }
+  auto join_observer = [&] {
+    if (!observer.joinable()) return;
+    {
+      std::lock_guard lock(observer_mu);
+      observer_done = true;
+    }
+    observer_cv.notify_all();
+    observer.join();
+  };
+  if (o.observe && !realtime)
     observe = [&o, s = sim->get()](core::SimTime at) {
       LiveState st;
       st.sim_s = at.seconds();
@@ -86,6 +124,7 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
     };
   auto ran = (*sim)->Run(o.progress, o.progress_period_s, stop, observe, o.observe_period_s, checkpoint,
                          core::SimTime::FromSeconds(o.checkpoint_every_s));
+  join_observer();
   if (checkpointing) {
     auto f = checkpointing->Finish();  // the last checkpoint on disk
     if (ran.ok() && !f.ok()) return f.error();

@@ -65,10 +65,11 @@ double FormationError(const scenario::FormationSpec& spec, const std::vector<con
 // The scenario's links, recording every message presented to them (isc/<sender>.csv).
 class RecordingLinks final : public spacecraft::LinkModel {
  public:
-  RecordingLinks(std::unique_ptr<spacecraft::LinkModel> links, std::vector<IscRecord>* out)
-      : links_(std::move(links)), out_(out) {}
+  RecordingLinks(std::unique_ptr<spacecraft::LinkModel> links, std::vector<IscRecord>* out, std::mutex* mu)
+      : links_(std::move(links)), out_(out), mu_(mu) {}
   bool Route(spacecraft::Message& m) override {
     const bool ok = links_->Route(m);
+    std::lock_guard lock(*mu_);
     out_->push_back({m.sent_true.ns, m.from, m.to, ok, ok ? m.deliver_true.ns : -1});
     return ok;
   }
@@ -77,6 +78,7 @@ class RecordingLinks final : public spacecraft::LinkModel {
  private:
   std::unique_ptr<spacecraft::LinkModel> links_;
   std::vector<IscRecord>* out_;
+  std::mutex* mu_;
 };
 
 // Samples every track has (the lost ones aside).
@@ -168,7 +170,7 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
     auto l = spacecraft::IscLinks::FromScenario(spec, pos->get());
     if (!l.ok()) return core::Error{fmt::format("{}: {}", spec.file, l.error().message)};
     sim->positions_ = std::move(*pos);
-    f.SetLinks(std::make_unique<RecordingLinks>(std::move(*l), &sim->isc_));
+    f.SetLinks(std::make_unique<RecordingLinks>(std::move(*l), &sim->isc_, &sim->isc_mu_));
     sim->has_links_ = true;
   }
   // Devices after every spacecraft is in the formation, so relative sensors resolve their targets.
@@ -323,7 +325,11 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
   } else {
     mode_ = "realtime";
     spacecraft::RealtimeReport rep;
-    status = f.RunRealtime(duration, &rep, stop);
+    status = f.RunRealtime(duration, &rep, [&] { return end_early_.load() || (stop && stop()); });
+    if (!status.ok() && end_early_.load() && status.message() == "interrupted") {
+      status = {};
+      if (f.now() < duration) ended_early_ = f.now();
+    }
     if (status.ok()) {
       overruns_ = rep.overruns;
       spacecraft_overruns_ = rep.spacecraft_overruns;
@@ -343,6 +349,12 @@ core::Status Simulation::Run(const std::function<void(const Progress&)>& progres
   auto fin = Finish();
   if (!status.ok()) return status;
   return fin;
+}
+
+void Simulation::IscSince(std::size_t from, std::vector<IscRecord>* out) const {
+  std::lock_guard lock(isc_mu_);
+  if (from < isc_.size())
+    out->insert(out->end(), isc_.begin() + static_cast<std::ptrdiff_t>(from), isc_.end());
 }
 
 void Simulation::Save(core::StateWriter& w) const {

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <string>
 #include <utility>
@@ -132,6 +133,11 @@ class Simulation {
   core::SimTime ended_early() const { return ended_early_; }
   // Every ISC message the local spacecraft presented to a link, in routing order.
   const std::vector<IscRecord>& isc_records() const { return isc_; }
+  // From any thread while the run goes: appends the records from index `from` on to `out`.
+  void IscSince(std::size_t from, std::vector<IscRecord>* out) const;
+  // From any thread while a real-time run goes: the run ends at its spacecraft's next ticks, as if
+  // that were its duration (ended_early() says when), rather than "interrupted".
+  void EndEarly() { end_early_.store(true); }
   // isc/<name>.csv of every local spacecraft that sent on a link (its messages as presented).
   core::Status WriteIsc(const std::filesystem::path& dir) const;
   // Stops the flight software and, split, says done to the peers. Run calls it.
@@ -161,6 +167,8 @@ class Simulation {
   std::vector<Track> tracks_;
   std::vector<telemetry::Event> lost_events_;
   std::vector<IscRecord> isc_;  // written by the links' Route (exchange thread, or under its lock)
+  mutable std::mutex isc_mu_;   // and under this one, for IscSince
+  std::atomic<bool> end_early_{false};
   core::SimTime ended_early_{-1};
   bool has_links_ = false;
   bool finished_ = false;

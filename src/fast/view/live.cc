@@ -152,7 +152,9 @@ std::string LiveView::OnMessage(const std::string& text) {
   if (type != "control")
     return R"({"type": "error", "message": "expected {\"type\": \"control\", \"command\": \"pause\" | \"resume\" | \"stop\"}"})";
   hydra::RunState s;
-  if (command == "pause") {
+  if (command == "pause" && !o_.no_pause.empty()) {
+    return fmt::format(R"({{"type": "error", "message": {}}})", JsonString(o_.no_pause));
+  } else if (command == "pause") {
     s = hydra::RunState::kPaused;
   } else if (command == "resume") {
     s = hydra::RunState::kRunning;

@@ -33,6 +33,9 @@ struct LiveOptions {
   std::string page;  // the viewer page (empty: the embedded one, or a note that it was not built)
   // Set (Ctrl-C): a paused or paced run is let go, so that the run sees it at its next chunk.
   const std::atomic<bool>* stop = nullptr;
+  // Not empty: the run cannot pause (real time, spacecraft processes); the page's pause is refused
+  // with this message.
+  std::string no_pause;
 };
 
 struct LiveStats {
