@@ -472,7 +472,13 @@ std::string EnvironmentJson(const scenario::FormationSpec& spec) {
 
 std::string AssembleDocument(const DocumentParts& p) {
   const Sampler& s = *p.sampler;
-  const auto& frames = *p.frames;
+  std::vector<const Frame*> frames;  // from either source
+  if (p.shared_frames) {
+    for (const auto& f : *p.shared_frames) frames.push_back(f.get());
+  } else {
+    for (const auto& f : *p.frames) frames.push_back(&f);
+  }
+  const std::vector<Series>& series = p.series ? *p.series : s.series();
   const std::size_t n = s.spacecraft().size();
   std::string out;
   out.reserve(frames.size() * n * 600 + 4096);
@@ -484,27 +490,28 @@ std::string AssembleDocument(const DocumentParts& p) {
   out += "\"spacecraft\": " + SpacecraftJson(s.spacecraft()) + ",\n";
   out += "\"links\": " + LinksJson(s, p.isc) + ",\n";
   out += "\"frames\": {\"t_s\": [";
-  for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + JsonNumber(frames[k].t_s);
+  for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + JsonNumber(frames[k]->t_s);
   out += "],\n\"spacecraft\": [";
   for (std::size_t i = 0; i < n; ++i) {
     out += i ? ",\n{\"bodies\": [" : "\n{\"bodies\": [";
     const std::size_t nb = s.spacecraft()[i].bodies.size();
     for (std::size_t b = 0; b < nb; ++b) {
       out += b ? ",\n {\"position_m\": [" : "\n {\"position_m\": [";
-      for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + PoseP(frames[k].poses[i][b]);
+      for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + PoseP(frames[k]->poses[i][b]);
       out += "],\n  \"attitude\": [";
-      for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + PoseQ(frames[k].poses[i][b]);
+      for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + PoseQ(frames[k]->poses[i][b]);
       out += "]}";
     }
     out += "],\n \"thrust\": [";
-    for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + Thrust(frames[k].thrust[i]);
+    for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + Thrust(frames[k]->thrust[i]);
     out += "]}";
   }
   out += "],\n\"links_dropping\": [";
-  for (std::size_t k = 0; k < frames.size(); ++k) out += (k ? "," : "") + BoolArray(frames[k].links_dropping);
+  for (std::size_t k = 0; k < frames.size(); ++k)
+    out += (k ? "," : "") + BoolArray(frames[k]->links_dropping);
   out += "]},\n\"series\": [";
   bool first = true;
-  for (const auto& se : s.series()) {
+  for (const auto& se : series) {
     if (se.t_s.empty()) continue;  // nothing reported (e.g. no clock-offset estimate)
     out += first ? "\n" : ",\n";
     first = false;

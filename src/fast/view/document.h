@@ -182,6 +182,10 @@ struct DocumentParts {
   std::string summary_json = "null";
   const Sampler* sampler = nullptr;
   const std::vector<Frame>* frames = nullptr;
+  // Instead of `frames` and the sampler's series: a live view's snapshot of them (live.h), which
+  // shares its frames with the next one.
+  const std::vector<std::shared_ptr<const Frame>>* shared_frames = nullptr;
+  const std::vector<Series>* series = nullptr;
   const std::vector<EventItem>* events = nullptr;
   const std::vector<IscRecord>* isc = nullptr;  // every record of the run (link totals)
 };

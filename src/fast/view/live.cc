@@ -18,6 +18,8 @@ using telemetry::JsonString;
 
 namespace {
 
+constexpr std::int64_t kSnapshotPeriodNs = 100'000'000;  // between document snapshots, at most 10 a second
+
 std::int64_t MonoNs() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -50,8 +52,12 @@ core::Result<std::unique_ptr<LiveView>> LiveView::Start(const scenario::Formatio
   if (!a.ok()) return a.error();
   auto b = Sampler::Create(resolved);
   if (!b.ok()) return b.error();
+  auto c = Sampler::Create(resolved);
+  if (!c.ok()) return c.error();
   v->doc_sampler_ = std::move(*a);
   v->stream_sampler_ = std::move(*b);
+  v->head_sampler_ = std::move(*c);
+  v->Publish("null", nullptr);  // the document with no frame yet
   std::string page = o.page;
   if (page.empty()) page = ViewerBuilt() ? std::string(ViewerHtml()) : FallbackReportHtml("null");
   v->page_ = std::make_shared<const std::string>(std::move(page));
@@ -112,7 +118,10 @@ hydra::RunState LiveView::run_state() const {
 
 LiveStats LiveView::stats() const {
   std::lock_guard lock(mu_);
-  return stats_;
+  LiveStats s = stats_;
+  s.snapshots = snapshots_.load();
+  s.documents_built = documents_built_.load();
+  return s;
 }
 
 std::string LiveView::StateMessage() const {
@@ -174,17 +183,46 @@ std::string LiveView::OnMessage(const std::string& text) {
   return "";  // the state message follows from HYDRA's run control, to every client
 }
 
+void LiveView::Publish(std::string summary_json, std::shared_ptr<const std::string> final_doc) {
+  auto s = std::make_shared<Snapshot>();
+  s->version = snapshots_.load() + 1;
+  s->frames = frames_;  // pointers: the frames themselves are shared
+  s->series = doc_sampler_->series();
+  s->summary_json = std::move(summary_json);
+  s->final_doc = std::move(final_doc);
+  published_frames_ = frames_.size();
+  last_publish_ns_ = MonoNs();
+  std::shared_ptr<const Snapshot> old;  // released after the lock
+  {
+    std::lock_guard lock(snap_mu_);
+    old = std::move(snap_);
+    snap_ = std::move(s);
+  }
+  ++snapshots_;
+}
+
 std::shared_ptr<const std::string> LiveView::Document() {
-  std::lock_guard lock(mu_);
-  if (final_doc_) return final_doc_;
+  std::shared_ptr<const Snapshot> snap;
+  {
+    std::lock_guard lock(snap_mu_);
+    snap = snap_;
+  }
+  if (snap->final_doc) return snap->final_doc;
+  std::lock_guard lock(cache_mu_);
+  if (cached_doc_ && cached_version_ == snap->version) return cached_doc_;
+  if (o_.on_document_build) o_.on_document_build();
   DocumentParts p;
   p.live = true;
-  p.summary_json = summary_json_;
-  p.sampler = doc_sampler_.get();
-  p.frames = &frames_;
+  p.summary_json = snap->summary_json;
+  p.sampler = head_sampler_.get();
+  p.shared_frames = &snap->frames;
+  p.series = &snap->series;
   static const std::vector<EventItem> kNone;
   p.events = &kNone;
-  return std::make_shared<const std::string>(AssembleDocument(p));
+  cached_doc_ = std::make_shared<const std::string>(AssembleDocument(p));
+  cached_version_ = snap->version;
+  ++documents_built_;
+  return cached_doc_;
 }
 
 bool LiveView::Observe(double sim_s, const std::vector<const spacecraft::Telemetry*>& telemetry,
@@ -194,6 +232,7 @@ bool LiveView::Observe(double sim_s, const std::vector<const spacecraft::Telemet
     std::unique_lock lock(mu_);
     // Paused (while the chunk ran): nothing new is shown until it resumes.
     while (!finished_ && state_ == hydra::RunState::kPaused && !Interrupted()) {
+      if (frames_.size() > published_frames_) Publish("null", nullptr);  // paused: all it has
       const std::int64_t p0 = MonoNs();
       cv_.wait_for(lock, std::chrono::milliseconds(100));
       paused_ns_ += MonoNs() - p0;
@@ -216,7 +255,7 @@ bool LiveView::Observe(double sim_s, const std::vector<const spacecraft::Telemet
         if (ref->times[next_row_ * nt] % doc_sampler_->sample_ticks() != 0) continue;
         auto f = doc_sampler_->Sample(telemetry, next_row_, isc);
         if (f.ok()) {
-          frames_.push_back(std::move(*f));
+          frames_.push_back(std::make_shared<const Frame>(std::move(*f)));
           ++stats_.doc_frames;
         }
       }
@@ -260,12 +299,16 @@ bool LiveView::Observe(double sim_s, const std::vector<const spacecraft::Telemet
     }
   }
   if (!frame_msg.empty()) server_->Broadcast(std::move(frame_msg));
+  // New document frames: a snapshot for /api/run, at most every 100 ms (each copies the series).
+  if (frames_.size() > published_frames_ && MonoNs() - last_publish_ns_ >= kSnapshotPeriodNs)
+    Publish("null", nullptr);
 
   std::unique_lock lock(mu_);
   for (;;) {
     if (finished_ || state_ == hydra::RunState::kStopped) return false;
     if (Interrupted()) return true;  // the run stops itself at its next chunk
     if (state_ == hydra::RunState::kPaused) {
+      if (frames_.size() > published_frames_) Publish("null", nullptr);  // paused: all it has
       const std::int64_t p0 = MonoNs();
       cv_.wait_for(lock, std::chrono::milliseconds(100));
       paused_ns_ += MonoNs() - p0;
@@ -290,12 +333,12 @@ void LiveView::Finish(const std::filesystem::path& run_dir, const std::string& s
   {
     std::lock_guard lock(mu_);
     summary_json_ = summary_json.empty() ? "null" : summary_json;
-    if (doc) final_doc_ = doc;
     state_ = hydra::RunState::kStopped;
     finished_ = true;
     state = StateMessage();
   }
   cv_.notify_all();
+  Publish(summary_json_, doc);  // the run directory's document, or every frame so far and the summary
   server_->Broadcast(fmt::format("{{\"type\": \"summary\", \"summary\": {}}}", summary_json_));
   server_->Broadcast(std::move(state));
 }

@@ -4,12 +4,18 @@
 // in-process HYDRA server on loopback and a client of it whose run-control callback is the run's
 // gate. The run thread calls Observe between its chunks; Observe paces the run (sim seconds per
 // wall second), blocks while the run state is paused and returns false once it is stopped.
+//
+// /api/run never holds the run: the run thread publishes a snapshot of the document's frames and
+// series (at most every 100 ms of wall time, when it has new ones; the frames shared, not copied)
+// by swapping a pointer under a lock of its own, and the server's thread builds the JSON of the
+// latest snapshot from it, once per snapshot however many ask, holding no lock the run takes.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -33,6 +39,8 @@ struct LiveOptions {
   std::string page;  // the viewer page (empty: the embedded one, or a note that it was not built)
   // Set (Ctrl-C): a paused or paced run is let go, so that the run sees it at its next chunk.
   const std::atomic<bool>* stop = nullptr;
+  // Tests: called on the server's thread as it starts building a document from a snapshot.
+  std::function<void()> on_document_build;
   // Not empty: the run cannot pause (real time, spacecraft processes); the page's pause is refused
   // with this message.
   std::string no_pause;
@@ -44,6 +52,8 @@ struct LiveStats {
   std::int64_t doc_frames = 0;                           // frames of the document (<= 2 per simulated second)
   double first_frame_wall_s = 0, last_frame_wall_s = 0;  // monotonic, of the first and last frame sent
   std::int64_t state_changes = 0;
+  std::int64_t snapshots = 0;        // document snapshots published (the first at Start)
+  std::int64_t documents_built = 0;  // documents built from them for /api/run (one per snapshot at most)
 };
 
 class LiveView {
@@ -58,6 +68,8 @@ class LiveView {
   Server& server() { return *server_; }
   hydra::RunState run_state() const;
 
+  // Observe and Finish come from one thread at a time (the run's, or an observer thread joined
+  // before Finish).
   // From the run thread between chunks: `sim_s` simulated so far, every spacecraft's telemetry
   // (not written to while Observe runs; null: not in this process) and the ISC records so far.
   // Samples the new rows, pushes a frame when one is due, paces, waits while paused. False: stop.
@@ -77,15 +89,36 @@ class LiveView {
   std::string OnMessage(const std::string& text);
   std::shared_ptr<const std::string> Document();
 
+  // What /api/run serves: the document's frames and series so far, or the finished run's document.
+  struct Snapshot {
+    std::int64_t version = 0;
+    std::vector<std::shared_ptr<const Frame>> frames;
+    std::vector<Series> series;
+    std::string summary_json = "null";
+    std::shared_ptr<const std::string> final_doc;  // set: served as it is
+  };
+  // From the run thread (Start, Observe, Finish): a new snapshot in place of the last.
+  void Publish(std::string summary_json, std::shared_ptr<const std::string> final_doc);
+
   LiveOptions o_;
-  std::unique_ptr<Sampler> doc_sampler_, stream_sampler_;
-  std::vector<Frame> frames_;
+  // doc_sampler_, frames_ and the rows below are the run thread's alone; head_sampler_ (never
+  // sampled) gives the server's thread the document's fixed parts.
+  std::unique_ptr<Sampler> doc_sampler_, stream_sampler_, head_sampler_;
+  std::vector<std::shared_ptr<const Frame>> frames_;
   std::size_t next_row_ = 0;              // the next telemetry row to sample for the document
   std::size_t last_stream_row_ = 0;       // the row of the last frame streamed
   std::vector<std::size_t> series_sent_;  // points of each series already streamed
   std::shared_ptr<const std::string> page_;
-  std::shared_ptr<const std::string> final_doc_;
   std::string summary_json_ = "null";
+  std::size_t published_frames_ = 0;  // frames_ in the last snapshot
+  std::int64_t last_publish_ns_ = 0;
+
+  mutable std::mutex snap_mu_;  // held for a pointer copy or swap, nothing else
+  std::shared_ptr<const Snapshot> snap_;
+  std::atomic<std::int64_t> snapshots_{0}, documents_built_{0};
+  std::mutex cache_mu_;  // the server's thread: the document of the last snapshot built
+  std::int64_t cached_version_ = -1;
+  std::shared_ptr<const std::string> cached_doc_;
 
   mutable std::mutex mu_;
   std::condition_variable cv_;

@@ -1,15 +1,22 @@
 // fast run --view: a real FCT run observed live over the WebSocket; pause, resume and stop through
-// HYDRA's run control; a viewed run gives the same telemetry as one not viewed.
+// HYDRA's run control; a viewed run gives the same telemetry as one not viewed; /api/run is served
+// from snapshots and never holds the run.
 #include "fast/view/live.h"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <condition_variable>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include "fast/run/run.h"
@@ -182,6 +189,152 @@ TEST(LiveView, FramesPauseResumeStop) {
   EXPECT_TRUE(fs::exists(dir / "summary.json"));
   EXPECT_TRUE(fs::exists(dir / "telemetry" / "robot1.csv"));
   EXPECT_TRUE(fs::exists(dir / "isc" / "robot1.csv"));
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+// GET /api/run?token= of the live view's server: the whole answer (the server closes).
+std::string GetDocument(const Server& server) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(server.port());
+  ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  std::string out;
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+    const std::string req = "GET /api/run?token=" + server.token() +
+                            " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(server.port()) +
+                            "\r\nConnection: close\r\n\r\n";
+    ::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+    char buf[65536];
+    for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return out;
+}
+
+std::string StatusLine(const std::string& r) {
+  return r.substr(0, r.find("\r\n"));
+}
+
+YAML::Node Body(const std::string& r) {
+  const auto at = r.find("\r\n\r\n");
+  return YAML::Load(at == std::string::npos ? "null" : r.substr(at + 4));
+}
+
+// A request for the document is held on the server's thread while it builds (on_document_build
+// waits): the whole run goes meanwhile, every Observe returning, because the build holds no lock the
+// run takes. The held request answers with the snapshot it took (no frame yet: the run had not
+// started), a later one with the run's 20 frames.
+TEST(LiveView, ADocumentBeingBuiltDoesNotHoldTheRun) {
+  const fs::path dir = TestRunDir("held");
+  scenario::FormationSpec spec = TestScenario();
+  spec.duration_s = 10;
+  std::mutex m;
+  std::condition_variable cv;
+  bool building = false, release = false, ran = false;
+  LiveOptions lo;
+  lo.pace = 0;
+  lo.page = "<html>P</html>";
+  lo.on_document_build = [&] {
+    std::unique_lock lock(m);
+    building = true;
+    cv.notify_all();
+    cv.wait(lock, [&] { return release; });
+  };
+  run::RunOptions plain;
+  auto live = LiveView::Start(run::Resolve(spec, plain), lo);
+  ASSERT_TRUE(live.ok()) << live.error().message;
+  LiveView& v = **live;
+  std::string held;
+  std::thread client([&] { held = GetDocument(v.server()); });
+  core::Result<run::RunSummary> result = core::Error{"not run"};
+  std::thread runner;
+  {
+    std::unique_lock lock(m);
+    const bool in_flight = cv.wait_for(lock, std::chrono::seconds(10), [&] { return building; });
+    EXPECT_TRUE(in_flight) << "the request never reached the document build";
+    if (in_flight) {
+      lock.unlock();
+      runner = std::thread([&] {
+        result = run::Run(spec, Observed(dir, &v));
+        std::lock_guard l(m);
+        ran = true;
+        cv.notify_all();
+      });
+      lock.lock();
+      // Far longer than the run takes (about 0.5 s); the old server built under the run's lock,
+      // and the run waited here for good.
+      EXPECT_TRUE(cv.wait_for(lock, std::chrono::seconds(60), [&] { return ran; }))
+          << "the run waited for the document being built";
+    }
+    release = true;
+    cv.notify_all();
+  }
+  if (runner.joinable()) runner.join();
+  client.join();
+  ASSERT_TRUE(result.ok()) << result.error().message;
+  EXPECT_EQ(v.stats().observed, 209);
+  EXPECT_EQ(v.stats().doc_frames, 20);
+  EXPECT_EQ(StatusLine(held), "HTTP/1.1 200 OK");
+  const YAML::Node first = Body(held);
+  EXPECT_TRUE(first["live"].as<bool>());
+  EXPECT_EQ(first["frames"]["t_s"].size(), 0u);
+  // The run is over (its directory not given: the live document with every frame and the summary).
+  v.Finish(fs::path(), run::SummaryJson(*result));
+  const std::string after = GetDocument(v.server());
+  EXPECT_EQ(StatusLine(after), "HTTP/1.1 200 OK");
+  const YAML::Node last = Body(after);
+  EXPECT_EQ(last["frames"]["t_s"].size(), 20u);
+  EXPECT_EQ(last["summary"]["telemetry_sha256"].as<std::string>(), result->telemetry_sha256);
+  EXPECT_EQ(v.stats().documents_built, 2);
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+// /api/run asked for without pause while the run goes: every answer is a document whose frames only
+// grow, the run observes every chunk, and a document is built at most once per snapshot.
+TEST(LiveView, DocumentAskedForWithoutPauseDuringTheRun) {
+  const fs::path dir = TestRunDir("hammer");
+  scenario::FormationSpec spec = TestScenario();
+  spec.duration_s = 10;
+  LiveOptions lo;
+  lo.pace = 0;
+  lo.page = "<html>P</html>";
+  run::RunOptions plain;
+  auto live = LiveView::Start(run::Resolve(spec, plain), lo);
+  ASSERT_TRUE(live.ok()) << live.error().message;
+  LiveView& v = **live;
+  std::atomic<bool> done{false};
+  int answers = 0, bad = 0;
+  std::size_t frames = 0, shrank = 0;
+  std::thread client([&] {
+    while (!done.load()) {
+      const std::string r = GetDocument(v.server());
+      ++answers;
+      if (StatusLine(r) != "HTTP/1.1 200 OK") {
+        ++bad;
+        continue;
+      }
+      const std::size_t n = Body(r)["frames"]["t_s"].size();
+      if (n < frames) ++shrank;
+      frames = n;
+    }
+  });
+  auto result = run::Run(spec, Observed(dir, &v));
+  done = true;
+  client.join();
+  ASSERT_TRUE(result.ok()) << result.error().message;
+  EXPECT_EQ(v.stats().observed, 209);
+  EXPECT_GE(answers, 1);
+  EXPECT_EQ(bad, 0);
+  EXPECT_EQ(shrank, 0u);
+  EXPECT_LE(frames, 20u);
+  const LiveStats st = v.stats();
+  EXPECT_GE(st.snapshots, 1);
+  EXPECT_LE(st.documents_built, st.snapshots);
+  std::printf("%d answers during the run, %lld snapshots, %lld documents built\n", answers,
+              static_cast<long long>(st.snapshots), static_cast<long long>(st.documents_built));
   std::error_code ec;
   fs::remove_all(dir, ec);
 }
