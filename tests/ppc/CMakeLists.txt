@@ -18,3 +18,18 @@ if(TARGET ppc_scenario_test)
                              FAST_RUN_TESTDATA="${PROJECT_SOURCE_DIR}/src/fast/run/testdata"
                              FAST_FSW_PPC_BUILT=${_ppc_built})
 endif()
+# The same flight software in distributed real time (fct-ppc.yaml, 20 s of the wall clock, a process
+# per spacecraft): label realtime, run alone.
+fast_test(ppc_realtime_test SOURCES ppc_realtime_test.cc DEPS FAST::run LABELS "realtime;ppc;integration" SLOW SERIAL TIMEOUT 120)
+if(TARGET ppc_realtime_test)
+  if(FAST_FSW_PPC)
+    set(_ppc_built 1)
+    add_dependencies(ppc_realtime_test fsw_ppc)
+  else()
+    set(_ppc_built 0)
+  endif()
+  target_compile_definitions(ppc_realtime_test PRIVATE FAST_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios"
+                                                       FAST_EXECUTABLE="$<TARGET_FILE:fast>" FAST_FSW_PPC_BUILT=${_ppc_built})
+  target_link_libraries(ppc_realtime_test PRIVATE yaml-cpp)
+  add_dependencies(ppc_realtime_test fast)
+endif()
