@@ -230,6 +230,50 @@ TEST_F(ServerTest, LoopbackOnlyByDefault) {
             "HTTP/1.1 200 OK");
 }
 
+// Every local interface address (IPv6 in brackets, link-local left out), loopback included.
+std::vector<std::string> LocalAddressesAsHosts() {
+  ifaddrs* list = nullptr;
+  std::vector<std::string> out;
+  if (::getifaddrs(&list) != 0) return out;
+  for (ifaddrs* i = list; i; i = i->ifa_next) {
+    if (!i->ifa_addr) continue;
+    char buf[INET6_ADDRSTRLEN] = {};
+    if (i->ifa_addr->sa_family == AF_INET) {
+      ::inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr, buf, sizeof buf);
+      out.emplace_back(buf);
+    } else if (i->ifa_addr->sa_family == AF_INET6) {
+      const auto* a6 = reinterpret_cast<const sockaddr_in6*>(i->ifa_addr);
+      if (IN6_IS_ADDR_LINKLOCAL(&a6->sin6_addr)) continue;
+      ::inet_ntop(AF_INET6, &a6->sin6_addr, buf, sizeof buf);
+      out.push_back("[" + std::string(buf) + "]");
+    }
+  }
+  ::freeifaddrs(list);
+  return out;
+}
+
+// Listening on every address (asked for), the server answers to each local address as Host, and to
+// the address it was given, but still to no other name.
+TEST(ServerStart, OnEveryAddressItAnswersToEachLocalAddress) {
+  ServerOptions o;
+  o.address = "0.0.0.0";
+  o.document = [] { return std::make_shared<const std::string>("D"); };
+  auto s = Server::Start(std::move(o));
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  const std::uint16_t port = (*s)->port();
+  const std::string target = "/api/run?token=" + (*s)->token();
+  std::vector<std::string> hosts = LocalAddressesAsHosts();
+  ASSERT_NE(std::find(hosts.begin(), hosts.end(), "127.0.0.1"), hosts.end());
+  hosts.push_back("0.0.0.0");
+  for (const auto& h : hosts)
+    EXPECT_EQ(StatusLine(Get(port, target, "Host: " + h + ":" + std::to_string(port) + "\r\n")),
+              "HTTP/1.1 200 OK")
+        << h;
+  EXPECT_EQ(StatusLine(Get(port, target, "Host: attacker.example:" + std::to_string(port) + "\r\n")),
+            "HTTP/1.1 403 Forbidden");
+  EXPECT_EQ((*s)->counters().bad_host, 1);
+}
+
 TEST(ServerStart, BadAddressAndBusyPort) {
   ServerOptions o;
   o.address = "not-an-address";
