@@ -323,6 +323,14 @@ int RunMain(const RunArgs& a) {
       while (!g_stop.load()) ::usleep(100'000);
     }
   }
+  // Ctrl-C (SIGINT, SIGTERM): a whole run directory up to where it stopped, and the shell's 130.
+  if (r->ended == "interrupted") {
+    std::fprintf(stderr, "%s",
+                 fmt::format("fast run: interrupted at {} s simulated; {} holds the run up to then\n",
+                             r->duration_s, o.out_dir.string())
+                     .c_str());
+    return 130;
+  }
   return report;
 }
 

@@ -1,14 +1,27 @@
 // Run directories through `fast run` as a user runs it: the scenario name is a plain name (it is
 // the default run directory runs/<name>); --out is checked before anything runs; an existing
 // non-empty run directory is refused unless --overwrite, which cleans only a FAST run directory and
-// never follows a link out of it; a full disk gives a clear error and no summary.json.
+// never follows a link out of it; a full disk gives a clear error and no summary.json. Telemetry
+// streams to disk as the run goes: SIGINT or SIGTERM leaves the whole run directory up to where the
+// run stopped (the telemetry of a run of that duration, byte for byte), SIGKILL leaves CSV of whole
+// rows.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "fast_cli.h"
 
@@ -32,6 +45,16 @@ fs::path Scenario(const fs::path& dir, const std::string& file,
   fs::create_directories(dir);
   Spit(dir / file, s);
   return dir / file;
+}
+
+// A number as fast writes it (shortest round trip).
+std::string Shortest(double v) {
+  char buf[64];
+  for (int p = 1; p <= 17; ++p) {
+    std::snprintf(buf, sizeof buf, "%.*g", p, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
 }
 
 std::string FirstLine(const std::string& s) {
@@ -212,6 +235,155 @@ TEST(RunDir, AFullDiskGivesAClearErrorAndNoSummary) {
   EXPECT_EQ(listing.find("summary.json"), std::string::npos) << listing;
   EXPECT_EQ(listing.find(".tmp"), std::string::npos) << listing;
   EXPECT_NE(listing.find("./.fast-run\n"), std::string::npos) << listing;
+}
+
+// ---- interrupted runs (scenarios/fct.yaml: three robots with flight software, 10 Hz telemetry) ----
+
+const std::string kFct = std::string(FAST_SOURCE_DIR) + "/scenarios/fct.yaml";
+
+// `fast args...` started in the background, its output to `log`.
+pid_t Start(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    static const std::string exe = FAST_EXECUTABLE;
+    argv.push_back(const_cast<char*>(exe.c_str()));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Waits (60 s at most) until `file` holds at least `bytes`; false if the process ended first.
+bool WaitForBytes(pid_t pid, const fs::path& file, std::uintmax_t bytes) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < until) {
+    std::error_code ec;
+    if (fs::file_size(file, ec) >= bytes && !ec) return true;
+    if (::waitpid(pid, nullptr, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+// The exit code (or 128 + signal), waiting 60 s at most (then SIGKILL, -1).
+int Reap(pid_t pid, rusage* usage = nullptr) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  int status = 0;
+  rusage ru{};
+  while (::wait4(pid, &status, WNOHANG, &ru) == 0) {
+    if (std::chrono::steady_clock::now() > until) {
+      ::kill(pid, SIGKILL);
+      ::wait4(pid, &status, 0, &ru);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  if (usage) *usage = ru;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// A number after `"key": ` in a summary.json or events line.
+double Number(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": ");
+  return at == std::string::npos ? -1 : std::stod(json.substr(at + key.size() + 4));
+}
+std::string Text(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": \"");
+  if (at == std::string::npos) return "";
+  const auto from = at + key.size() + 5;
+  return json.substr(from, json.find('"', from) - from);
+}
+
+// SIGINT or SIGTERM mid-run: exit 130 and a whole run directory: summary.json ended "interrupted"
+// at the simulated time reached, an "interrupted" event, every robot's telemetry up to then (one
+// row per 100 ms), and exactly the files and digest of a run of that duration.
+void ExpectInterruptedRunDirectory(int sig, const std::string& name) {
+  const fs::path d = FreshDir("rundir_test", name);
+  const fs::path out = d / "run";
+  fs::create_directories(d);
+  const pid_t pid = Start({"run", kFct, "--out", out.string()}, d / "log");
+  // Over 20 s simulated (rows of about 1.3 kB, 10 a second) before the signal.
+  ASSERT_TRUE(WaitForBytes(pid, out / "telemetry/robot3.csv", 300'000)) << Slurp(d / "log");
+  ::kill(pid, sig);
+  ASSERT_EQ(Reap(pid), 130) << Slurp(d / "log");
+  const std::string summary = Slurp(out / "summary.json");
+  EXPECT_EQ(Text(summary, "ended"), "interrupted") << summary;
+  const double at = Number(summary, "duration_s");
+  EXPECT_GT(at, 20);
+  EXPECT_LT(at, 1800);
+  const auto at_ms = static_cast<long long>(std::llround(at * 1000));
+  EXPECT_EQ(at_ms % 999, 0) << at;  // at a chunk's end (a second of whole 3 ms windows)
+  EXPECT_NE(Slurp(d / "log").find("fast run: interrupted at " + Shortest(at) + " s simulated; " +
+                                  out.string() + " holds the run up to then\n"),
+            std::string::npos)
+      << Slurp(d / "log");
+  const std::string events = Slurp(out / "events.jsonl");
+  EXPECT_NE(events.find("\"kind\": \"interrupted\", \"detail\": {\"at_s\": " + Shortest(at) +
+                        ", \"duration_s\": 1800}}\n"),
+            std::string::npos)
+      << events;
+  for (const char* sc : {"robot1", "robot2", "robot3"}) {
+    const std::string csv = Slurp(out / "telemetry" / (std::string(sc) + ".csv"));
+    EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + (at_ms + 99) / 100) << sc;
+  }
+  // The same as a run of that duration: telemetry and digest.
+  const fs::path plain = d / "plain";
+  const Ran r =
+      RunFast("run " + kFct + " --duration " + Shortest(at) + " --out " + plain.string(), d / "plain.log");
+  ASSERT_EQ(r.code, 0) << r.log;
+  EXPECT_EQ(Text(Slurp(plain / "summary.json"), "telemetry_sha256"), Text(summary, "telemetry_sha256"));
+  for (const char* sc : {"robot1", "robot2", "robot3"})
+    EXPECT_TRUE(Slurp(plain / "telemetry" / (std::string(sc) + ".csv")) ==
+                Slurp(out / "telemetry" / (std::string(sc) + ".csv")))
+        << sc;
+  EXPECT_EQ(Listing(out), Listing(plain));
+}
+
+TEST(RunDir, SigintLeavesTheRunDirectoryOfTheRunSoFar) {
+  ExpectInterruptedRunDirectory(SIGINT, "sigint");
+}
+
+TEST(RunDir, SigtermLeavesTheRunDirectoryOfTheRunSoFar) {
+  ExpectInterruptedRunDirectory(SIGTERM, "sigterm");
+}
+
+// SIGKILL mid-run: no summary.json, and each robot's CSV is its header and whole rows, every one
+// with the header's number of cells.
+TEST(RunDir, SigkillLeavesWholeCsvRows) {
+  const fs::path d = FreshDir("rundir_test", "sigkill");
+  const fs::path out = d / "run";
+  fs::create_directories(d);
+  const pid_t pid = Start({"run", kFct, "--out", out.string()}, d / "log");
+  ASSERT_TRUE(WaitForBytes(pid, out / "telemetry/robot3.csv", 400'000)) << Slurp(d / "log");
+  ::kill(pid, SIGKILL);
+  ASSERT_EQ(Reap(pid), 128 + SIGKILL);
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+  for (const char* sc : {"robot1", "robot2", "robot3"}) {
+    const std::string csv = Slurp(out / "telemetry" / (std::string(sc) + ".csv"));
+    ASSERT_FALSE(csv.empty()) << sc;
+    EXPECT_EQ(csv.back(), '\n') << sc << ": the last row is not whole";
+    const auto header = csv.substr(0, csv.find('\n'));
+    const auto cells = std::count(header.begin(), header.end(), ',') + 1;
+    EXPECT_GT(cells, 50) << header;
+    std::size_t rows = 0, bad = 0;
+    for (std::size_t from = csv.find('\n') + 1, nl; (nl = csv.find('\n', from)) != std::string::npos;
+         from = nl + 1) {
+      ++rows;
+      if (std::count(csv.begin() + static_cast<std::ptrdiff_t>(from),
+                     csv.begin() + static_cast<std::ptrdiff_t>(nl), ',') +
+              1 !=
+          cells)
+        ++bad;
+    }
+    EXPECT_GE(rows, 300u) << sc;  // written while it ran
+    EXPECT_EQ(bad, 0u) << sc;
+  }
 }
 
 }  // namespace

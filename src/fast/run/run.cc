@@ -19,6 +19,7 @@
 #include "fast/run/checkpointing.h"
 #include "fast/run/live_feed.h"
 #include "fast/run/simulation.h"
+#include "fast/telemetry/stream.h"
 #include "fast/telemetry/telemetry.h"
 
 namespace fast::run {
@@ -35,6 +36,61 @@ scenario::FormationSpec Resolve(const scenario::FormationSpec& spec, const RunOp
 }
 
 namespace {
+
+// The local spacecraft's telemetry streamed to RUN_DIR/telemetry/<name>.csv (telemetry/stream.h).
+class TelemetryOut {
+ public:
+  // Opens the files (their header lines on disk); `release`: the simulation drops the rows handed over.
+  core::Status Open(Simulation& sim, const fs::path& dir, bool release) {
+    sim_ = &sim;
+    release_ = release;
+    std::error_code ec;
+    fs::create_directories(dir / "telemetry", ec);
+    if (ec)
+      return core::Error{fmt::format("{}: cannot create: {}", (dir / "telemetry").string(), ec.message())};
+    std::vector<const spacecraft::Telemetry*> columns;
+    for (int i : sim.local()) {
+      files_.push_back(dir / "telemetry" / (sim.formation().name_of(i) + ".csv"));
+      columns.push_back(&sim.formation().at(i).telemetry());
+    }
+    handed_.assign(files_.size(), 0);
+    auto s = telemetry::CsvStream::Open(files_, columns);
+    if (!s.ok()) return s.error();
+    stream_ = std::move(*s);
+    return {};
+  }
+  // Hands the rows recorded since the last call to the writer: between lockstep chunks, or after
+  // the run (the spacecraft are not ticking).
+  core::Status Hand() {
+    const auto& local = sim_->local();
+    for (std::size_t k = 0; k < local.size(); ++k) {
+      const auto& t = sim_->formation().at(local[k]).telemetry();
+      if (t.rows() == handed_[k]) continue;
+      if (auto a = stream_->Append(k, t, handed_[k], t.rows()); !a.ok()) return a;
+      handed_[k] = t.rows();
+    }
+    if (release_) {
+      sim_->ReleaseTelemetry();
+      handed_.assign(handed_.size(), 0);
+    }
+    return {};
+  }
+  core::Status Finish() { return stream_->Finish(); }
+  // telemetry_sha256: the files in spacecraft order as FormatCsv feeds the digest (after Finish).
+  core::Result<std::string> Digest() const {
+    telemetry::Sha256 digest;
+    for (const auto& f : files_)
+      if (auto d = telemetry::DigestCsvFile(f, digest); !d.ok()) return d.error();
+    return digest.HexDigest();
+  }
+
+ private:
+  Simulation* sim_ = nullptr;
+  bool release_ = false;
+  std::vector<fs::path> files_;
+  std::vector<std::size_t> handed_;  // rows of each held telemetry already handed over
+  std::unique_ptr<telemetry::CsvStream> stream_;
+};
 
 // The run itself; `from` is the checkpoint it continues (null: from the start).
 core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunOptions& o,
@@ -73,8 +129,17 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
     checkpointing = std::move(*c);
     checkpoint = checkpointing->Function();
   }
-  std::function<bool()> stop;
-  if (o.stop) stop = [flag = o.stop] { return flag->load(); };
+  // Telemetry streams to disk as the run goes: in lockstep between chunks (a simulated second at
+  // most, on this thread, while the formation waits), dropped from memory once handed over unless
+  // checkpoints or a live view read it; in real time after the run.
+  TelemetryOut out;
+  if (auto t = out.Open(**sim, o.out_dir, lockstep && !checkpointing && !o.observe); !t.ok())
+    return t.error();
+  core::Status out_error;  // the writer's: it ends the run
+  std::function<bool()> stop = [&] {
+    if (lockstep && out_error.ok()) out_error = out.Hand();
+    return !out_error.ok() || (o.stop && o.stop->load());
+  };
   std::function<bool(core::SimTime)> observe;
   // Real time cannot wait for its observer: it sees copies (live_feed.h) from a thread of its own.
   std::shared_ptr<RowTap> tap;
@@ -129,16 +194,30 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
     auto f = checkpointing->Finish();  // the last checkpoint on disk
     if (ran.ok() && !f.ok()) return f.error();
   }
-  if (!ran.ok()) return ran.error();
-  telemetry::Sha256 digest;
-  auto w = (*sim)->WriteTelemetry(o.out_dir, &digest);
-  if (!w.ok()) return w.error();
+  if (!out_error.ok()) return out_error.error();
+  // Ctrl-C (SIGINT, SIGTERM): the run directory holds the run up to where it stopped.
+  const bool interrupted = !ran.ok() && ran.message() == "interrupted" && o.stop && o.stop->load();
+  if (!ran.ok() && !interrupted) return ran.error();
+  if (auto h = out.Hand(); !h.ok()) return h.error();
+  if (auto f = out.Finish(); !f.ok()) return f.error();
+  auto digest = out.Digest();
+  if (!digest.ok()) return digest.error();
   auto wi = (*sim)->WriteIsc(o.out_dir);
   if (!wi.ok()) return wi.error();
   telemetry::EventLog events;
   RunSummary sum = Summarize(spec, {(*sim)->Collect()}, &events);
-  sum.telemetry_sha256 = digest.HexDigest();
+  sum.telemetry_sha256 = *digest;
+  if (interrupted) {
+    const core::SimTime end = (*sim)->formation().now();
+    sum.ended = "interrupted";
+    sum.duration_s = static_cast<double>(end.ns) / 1e9;  // the nearest double to the whole ms
+    sum.realtime_factor = sum.wall_s > 0 ? sum.duration_s / sum.wall_s : 0;
+    events.Add({end.ns, "", "interrupted",
+                fmt::format("{{\"at_s\": {}, \"duration_s\": {}}}", telemetry::JsonNumber(sum.duration_s),
+                            telemetry::JsonNumber(spec.duration_s))});
+  }
   if (const core::SimTime end = (*sim)->ended_early(); end.ns >= 0) {  // stopped by its observer
+    sum.ended = "stopped";
     sum.duration_s = end.seconds();
     sum.realtime_factor = sum.wall_s > 0 ? sum.duration_s / sum.wall_s : 0;
     events.Add({end.ns, "", "stopped",
@@ -344,7 +423,8 @@ std::string SummaryJson(const RunSummary& s) {
                         JsonNumber(s.formation_final_error_m), JsonNumber(s.settling_s), s.formation_samples)
                   : std::string("null");
   return fmt::format(
-      "{{\n  \"scenario\": {},\n  \"seed\": {},\n  \"mode\": {},\n  \"timing\": {},\n  \"duration_s\": {},\n"
+      "{{\n  \"scenario\": {},\n  \"seed\": {},\n  \"mode\": {},\n  \"timing\": {},\n  \"ended\": {},\n"
+      "  \"duration_s\": {},\n"
       "  \"wall_s\": {},\n  \"realtime_factor\": {},\n  \"overruns\": {},\n  \"lateness_p99_us\": {},\n"
       "  \"spacecraft\": [\n{}  ],\n  \"formation\": {},\n"
       "  \"isc\": {{\"sent\": {}, \"delivered\": {}, \"dropped\": {}}},\n"
@@ -354,10 +434,10 @@ std::string SummaryJson(const RunSummary& s) {
       "{}}},\n"
       "  \"pps\": {},\n  \"windows\": {},\n  \"window_ms\": {},\n  \"step_ms\": {},\n  \"schedule\": {},\n"
       "  \"telemetry_sha256\": {}\n}}\n",
-      JsonString(s.scenario), s.seed, JsonString(s.mode), JsonString(s.timing), JsonNumber(s.duration_s),
-      JsonNumber(s.wall_s), JsonNumber(s.realtime_factor), s.overruns, JsonNumber(s.lateness_p99_us), sc,
-      formation, s.isc_sent, s.isc_delivered, s.isc_dropped, opt(s.max_offset_estimate_error_s),
-      s.offset_estimates, opt(s.event_skew_s), s.synchronised_events,
+      JsonString(s.scenario), s.seed, JsonString(s.mode), JsonString(s.timing), JsonString(s.ended),
+      JsonNumber(s.duration_s), JsonNumber(s.wall_s), JsonNumber(s.realtime_factor), s.overruns,
+      JsonNumber(s.lateness_p99_us), sc, formation, s.isc_sent, s.isc_delivered, s.isc_dropped,
+      opt(s.max_offset_estimate_error_s), s.offset_estimates, opt(s.event_skew_s), s.synchronised_events,
       JsonNumber(s.max_integrator_time_error_s), JsonNumber(s.integrator_time_spread_s), pps, s.windows,
       JsonNumber(s.window_ms), JsonNumber(s.step_ms), JsonString(s.schedule), JsonString(s.telemetry_sha256));
 }

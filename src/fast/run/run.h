@@ -1,7 +1,8 @@
 // Runs a scenario: builds one spacecraft simulation per spacecraft of a FormationSpec
 // (its vehicle model, initial state, devices with the scenario's overrides and faults, clock and
 // timing), drives them as a spacecraft::Formation in lockstep or real time, and writes the run
-// directory: telemetry/<spacecraft>.csv, events.jsonl, scenario.resolved.yaml and summary.json.
+// directory: telemetry/<spacecraft>.csv (streamed as the run goes: telemetry/stream.h),
+// events.jsonl, scenario.resolved.yaml and summary.json.
 #pragma once
 
 #include <atomic>
@@ -84,7 +85,9 @@ struct RunOptions {
   std::function<void(const Progress&)> progress;
   double progress_period_s = 10;
   // Set (e.g. by SIGINT): the run stops at its next chunk (1 s of simulated time at most), stops
-  // its flight software and removes its blocks, and Run returns the error "interrupted".
+  // its flight software and removes its blocks. Run and Resume then write the run directory with
+  // what ran (summary ended "interrupted", duration_s where it stopped, an "interrupted" event) and
+  // return it; RunProcesses returns the error "interrupted".
   const std::atomic<bool>* stop = nullptr;
   // Live observation (fast run --view; lockstep only): called from the running thread after every
   // chunk of at most observe_period_s simulated seconds, while the formation waits (chunks are whole
@@ -155,6 +158,9 @@ struct RunSummary {
   std::string scenario;
   std::uint64_t seed = 0;
   std::string mode, timing;
+  // How the run ended: "completed" (its duration), "stopped" (by its observer) or "interrupted"
+  // (RunOptions::stop: SIGINT, SIGTERM); duration_s is then the simulated time it ended at.
+  std::string ended = "completed";
   double duration_s = 0;
   double wall_s = 0;
   double realtime_factor = 0;
@@ -206,7 +212,8 @@ std::string SummaryJson(const RunSummary& s);
 // One spacecraft's real-time figures as a JSON object ("null" when not present), as summary.json
 // and the parts of a split run hold them.
 std::string RealtimeJson(const RealtimeFigures& r);
-// scenario.resolved.yaml, events.jsonl and summary.json of a run directory (created if missing).
+// scenario.resolved.yaml, events.jsonl and summary.json of a run directory (created if missing),
+// each through a temporary file and a rename, summary.json last.
 core::Status WriteRunFiles(const std::filesystem::path& dir, const scenario::FormationSpec& spec,
                            const RunSummary& sum, const telemetry::EventLog& events);
 

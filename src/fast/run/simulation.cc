@@ -239,9 +239,11 @@ core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::Form
   }
   auto started = f.Start();
   if (!started.ok()) return started.error();
-  // Room for the whole run's telemetry, so a long run does not regrow (and copy) it.
-  const auto rows =
-      static_cast<std::size_t>(duration.ns / (core::kTick.ns * spec.telemetry.rate_divider)) + 2;
+  // Room for a minute of telemetry: a run streams its rows to disk and drops them as it goes
+  // (ReleaseTelemetry); one that keeps them (checkpoints, a live view) grows it.
+  const auto rows = static_cast<std::size_t>(std::min(duration.ns, SimTime::FromSeconds(60).ns) /
+                                             (core::kTick.ns * spec.telemetry.rate_divider)) +
+                    2;
   for (int i = 0; i < f.size(); ++i)
     if (f.is_local(i)) f.at(i).ReserveTelemetry(rows);
   return sim;
@@ -530,6 +532,64 @@ void Simulation::SetPpsStats(const hydra::PpsStats& stats, const std::string& se
   if (!setup_message.empty()) std::fprintf(stderr, "%s\n", setup_message.c_str());
 }
 
+namespace {
+
+// Adds the rows of `t` (spacecraft i of n) to `y`: the clock-offset estimates its flight software
+// reports (bit q of fsw.status.clock_valid: fsw.status.clock_offset_q against the clocks' truth),
+// the manoeuvre starts (fsw.status.manoeuvre_sclk_ns when fsw.status.manoeuvres counts up) and
+// integrator time - true time per row.
+void TallyRows(const spacecraft::Telemetry& t, int i, int n, const std::vector<sclk::Sclk>& clocks,
+               SimTime horizon, RowTally& y) {
+  const int valid = Column(t, "fsw.status.clock_valid");
+  const int count = Column(t, "fsw.status.manoeuvres");
+  const int when = Column(t, "fsw.status.manoeuvre_sclk_ns");
+  const std::size_t nt = t.time_columns.size(), nc = t.columns.size();
+  if (valid >= 0) {
+    for (int q = 0; q < n && q < 32; ++q) {
+      const int col = Column(t, fmt::format("fsw.status.clock_offset_{}", q));
+      if (col < 0 || q == i) continue;
+      for (std::size_t r = 0; r < t.rows(); ++r) {
+        const auto bits = static_cast<std::uint32_t>(t.values[r * nc + static_cast<std::size_t>(valid)]);
+        if (!(bits >> q & 1u)) continue;
+        const SimTime at{t.times[r * nt + 1]};
+        const double truth = static_cast<double>(
+            (clocks[static_cast<std::size_t>(q)].Fine(at) - clocks[static_cast<std::size_t>(i)].Fine(at)).ns);
+        const double err = (t.values[r * nc + static_cast<std::size_t>(col)] - truth) * 1e-9;
+        y.max_offset_estimate_error_s = std::max(y.max_offset_estimate_error_s, std::abs(err));
+        ++y.offset_estimates;
+      }
+    }
+  }
+  if (count >= 0 && when >= 0) {
+    for (std::size_t r = 0; r < t.rows(); ++r) {
+      const double m = t.values[r * nc + static_cast<std::size_t>(count)];
+      if (m <= y.last_manoeuvre) continue;
+      y.last_manoeuvre = m;
+      const SimTime s{static_cast<std::int64_t>(t.values[r * nc + static_cast<std::size_t>(when)])};
+      y.manoeuvre_starts.emplace_back(
+          static_cast<std::int64_t>(m),
+          TrueTimeOfSclk(clocks[static_cast<std::size_t>(i)], s, horizon).seconds());
+    }
+  }
+  y.integrator_error_ns.reserve(y.integrator_error_ns.size() + t.rows());
+  for (std::size_t r = 0; r < t.rows(); ++r)
+    y.integrator_error_ns.push_back(t.times[r * nt + 3] - t.times[r * nt + 1]);
+}
+
+}  // namespace
+
+void Simulation::ReleaseTelemetry() {
+  const auto clocks = ScenarioClocks(spec_);
+  const SimTime horizon = SimTime::FromSeconds(spec_.duration_s) + SimTime::FromSeconds(1);
+  tallies_.resize(static_cast<std::size_t>(f_->size()));
+  for (int i : local_) {
+    auto& t = f_->at(i).telemetry();
+    TallyRows(t, i, f_->size(), clocks, horizon, tallies_[static_cast<std::size_t>(i)]);
+    t.times.clear();
+    t.values.clear();
+  }
+}
+
 ProcessPart Simulation::Collect() const {
   const spacecraft::Formation& f = *f_;
   ProcessPart pp;
@@ -642,45 +702,14 @@ ProcessPart Simulation::Collect() const {
                          telemetry::JsonNumber(spec_.environment.wall_radius_m))});
       }
     }
-    // Clock sync from the flight software's telemetry.
-    const auto& t = sc.telemetry();
-    const int valid = Column(t, "fsw.status.clock_valid");
-    const int count = Column(t, "fsw.status.manoeuvres");
-    const int when = Column(t, "fsw.status.manoeuvre_sclk_ns");
-    const std::size_t nt = t.time_columns.size(), nc = t.columns.size();
-    if (valid >= 0) {
-      for (int q = 0; q < n && q < 32; ++q) {
-        const int col = Column(t, fmt::format("fsw.status.clock_offset_{}", q));
-        if (col < 0 || q == i) continue;
-        for (std::size_t r = 0; r < t.rows(); ++r) {
-          const auto bits = static_cast<std::uint32_t>(t.values[r * nc + static_cast<std::size_t>(valid)]);
-          if (!(bits >> q & 1u)) continue;
-          const SimTime at{t.times[r * nt + 1]};
-          const double truth = static_cast<double>(
-              (clocks[static_cast<std::size_t>(q)].Fine(at) - clocks[static_cast<std::size_t>(i)].Fine(at))
-                  .ns);
-          const double err = (t.values[r * nc + static_cast<std::size_t>(col)] - truth) * 1e-9;
-          part.max_offset_estimate_error_s = std::max(part.max_offset_estimate_error_s, std::abs(err));
-          ++part.offset_estimates;
-        }
-      }
-    }
-    if (count >= 0 && when >= 0) {
-      double last = 0;
-      for (std::size_t r = 0; r < t.rows(); ++r) {
-        const double m = t.values[r * nc + static_cast<std::size_t>(count)];
-        if (m <= last) continue;
-        last = m;
-        const SimTime s{static_cast<std::int64_t>(t.values[r * nc + static_cast<std::size_t>(when)])};
-        part.manoeuvre_starts.emplace_back(
-            static_cast<std::int64_t>(m),
-            TrueTimeOfSclk(clocks[static_cast<std::size_t>(i)], s, horizon).seconds());
-      }
-    }
-    // Its own time frame, row by row.
-    part.integrator_error_ns.reserve(t.rows());
-    for (std::size_t r = 0; r < t.rows(); ++r)
-      part.integrator_error_ns.push_back(t.times[r * nt + 3] - t.times[r * nt + 1]);
+    // Clock sync and its own time frame from its telemetry: the rows released so far, then those held.
+    RowTally y =
+        static_cast<std::size_t>(i) < tallies_.size() ? tallies_[static_cast<std::size_t>(i)] : RowTally{};
+    TallyRows(sc.telemetry(), i, n, clocks, horizon, y);
+    part.max_offset_estimate_error_s = y.max_offset_estimate_error_s;
+    part.offset_estimates = y.offset_estimates;
+    part.manoeuvre_starts = std::move(y.manoeuvre_starts);
+    part.integrator_error_ns = std::move(y.integrator_error_ns);
     pp.spacecraft.push_back(std::move(part));
   }
   return pp;

@@ -92,6 +92,17 @@ struct OutputCursor {
   std::size_t isc_records = 0;
 };
 
+// What Collect takes from each telemetry row of a spacecraft (its flight software's clock-offset
+// estimates and manoeuvre starts, its integrator time error), added up row by row, so that rows
+// streamed to disk and dropped (Simulation::ReleaseTelemetry) still count.
+struct RowTally {
+  double max_offset_estimate_error_s = -1;
+  std::int64_t offset_estimates = 0;
+  std::vector<std::pair<std::int64_t, double>> manoeuvre_starts;
+  double last_manoeuvre = 0;
+  std::vector<std::int64_t> integrator_error_ns;
+};
+
 class Simulation {
  public:
   // Builds and starts the formation (split: exchanges the hello with every peer).
@@ -146,6 +157,10 @@ class Simulation {
   ProcessPart Collect() const;
   // Distributed real time: the head node's pulses as this process received them, for Collect.
   void SetPpsStats(const hydra::PpsStats& stats, const std::string& setup_message);
+  // Drops the telemetry rows every local spacecraft holds (once they are streamed to disk), having
+  // tallied what Collect needs of them, so a long run's memory stays flat. Between lockstep chunks;
+  // not with checkpoints or a live view, which read the rows held.
+  void ReleaseTelemetry();
   // Writes telemetry/<name>.csv of every local spacecraft, in index order, feeding `digest`.
   core::Status WriteTelemetry(const std::filesystem::path& dir, telemetry::Sha256* digest) const;
 
@@ -164,6 +179,7 @@ class Simulation {
   std::vector<std::vector<std::shared_ptr<devices::Device>>> created_;
   std::vector<std::vector<double>> propellant0_;
   std::unique_ptr<FswHost> host_;
+  std::vector<RowTally> tallies_;  // by spacecraft index: what Collect needs of the rows dropped
   std::vector<Track> tracks_;
   std::vector<telemetry::Event> lost_events_;
   std::vector<IscRecord> isc_;  // written by the links' Route (exchange thread, or under its lock)
