@@ -937,18 +937,25 @@ class Server::Impl {
   std::atomic<bool> stop_{false};
   mutable std::mutex mu_;
   std::map<std::uint32_t, UniqueFd> fds_;
+  std::map<std::uint32_t, std::size_t> recent_;  // bytes read lately (halved each round it sends)
   std::vector<std::string> remove_at_stop_;
+
+  // Bytes read in one round from all connections together: a round, and so the wait of the PPS
+  // and of every other client, stays short however many clients flood.
+  static constexpr std::size_t kRoundBytes = 128 * 1024;
+  static constexpr std::size_t kReadBytes = 64 * 1024;  // from one connection in one round
 
   void Run() {
     std::vector<pollfd> fds;
     std::vector<std::uint32_t> ids;
-    std::vector<std::byte> buf(std::size_t{64} * 1024);
+    std::vector<std::pair<std::size_t, std::size_t>> ready;  // (recent bytes, index in fds)
+    std::vector<std::byte> buf(kReadBytes);
     {
       std::lock_guard lock(mu_);
       core_.Tick(MonotonicNs());
     }
     while (!stop_.load()) {
-      int timeout_ms = 10;
+      std::int64_t wait_ns = 10'000'000;
       {
         std::lock_guard lock(mu_);
         fds.clear();
@@ -965,12 +972,15 @@ class Server::Impl {
         }
         const std::int64_t due = core_.NextDue();
         if (due != INT64_MAX) {
-          const std::int64_t until = (due - MonotonicNs() + 999'999) / 1'000'000;
-          timeout_ms = static_cast<int>(std::clamp<std::int64_t>(until, 0, 10));
+          wait_ns = std::clamp<std::int64_t>(due - MonotonicNs(), 0, wait_ns);
         }
       }
-      const int n = poll(fds.data(), fds.size(), timeout_ms);
+      const timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000),
+                        static_cast<long>(wait_ns % 1'000'000'000)};
+      const int n = ppoll(fds.data(), fds.size(), &ts, nullptr);
       std::lock_guard lock(mu_);
+      core_.Tick(MonotonicNs());  // the PPS first, if due
+      FlushAndClose();
       if (n > 0) {
         if (fds[1].revents & POLLIN) {
           std::uint64_t v;
@@ -979,10 +989,22 @@ class Server::Impl {
         if (fds[0].revents & POLLIN) {
           Accept();
         }
+        // The connections that sent least lately first, each answered at once: a well-behaved
+        // client waits for no flooder's packets.
+        ready.clear();
         for (std::size_t i = 2; i < fds.size(); ++i) {
           if (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) {
-            ReadFrom(ids[i - 2], fds[i].fd, buf);
+            ready.emplace_back(recent_[ids[i - 2]], i);
           }
+        }
+        std::sort(ready.begin(), ready.end());
+        const std::size_t share = ready.empty()
+                                      ? kReadBytes
+                                      : std::clamp<std::size_t>(kRoundBytes / ready.size(), 4096, kReadBytes);
+        for (auto [recent, i] : ready) {
+          const std::uint32_t id = ids[i - 2];
+          recent_[id] = recent / 2 + ReadFrom(id, fds[i].fd, buf, share);
+          Flush(id);
         }
       }
       core_.Tick(MonotonicNs());
@@ -1003,36 +1025,46 @@ class Server::Impl {
 
   // One read per connection per round, of at most what the core takes: a client that never stops
   // sending cannot keep the loop from the PPS or the other clients.
-  void ReadFrom(std::uint32_t id, int fd, std::vector<std::byte>& buf) {
-    const std::size_t room = std::min(core_.Room(id), buf.size());
+  // Returns the number of bytes read.
+  std::size_t ReadFrom(std::uint32_t id, int fd, std::vector<std::byte>& buf, std::size_t most) {
+    const std::size_t room = std::min({core_.Room(id), buf.size(), most});
     if (room == 0) {
-      return;
+      return 0;
     }
     const ssize_t n = recv(fd, buf.data(), room, MSG_DONTWAIT);
     if (n > 0) {
       core_.Receive(id, std::span(buf).first(static_cast<std::size_t>(n)), MonotonicNs());
-    } else if (n == 0) {
+      return static_cast<std::size_t>(n);
+    }
+    if (n == 0) {
       core_.Closed(id, "connection closed");
     } else if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
       core_.Closed(id, fmt::format("connection error: {}", std::strerror(errno)));
+    }
+    return 0;
+  }
+
+  void Flush(std::uint32_t id) {
+    auto it = fds_.find(id);
+    const auto out = core_.Output(id);
+    if (it == fds_.end() || out.empty()) {
+      return;
+    }
+    const ssize_t n = send(it->second.get(), out.data(), out.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+    if (n > 0) {
+      core_.Sent(id, static_cast<std::size_t>(n));
+    } else if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
+      core_.Closed(id, fmt::format("send: {}", std::strerror(errno)));
     }
   }
 
   // Non-blocking sends of what is queued; what the socket does not take waits in the core's queue.
   void FlushAndClose() {
     for (auto& [id, fd] : fds_) {
-      const auto out = core_.Output(id);
-      if (out.empty()) {
-        continue;
-      }
-      const ssize_t n = send(fd.get(), out.data(), out.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
-      if (n > 0) {
-        core_.Sent(id, static_cast<std::size_t>(n));
-      } else if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
-        core_.Closed(id, fmt::format("send: {}", std::strerror(errno)));
-      }
+      Flush(id);
     }
     for (auto& c : core_.TakeClosing()) {
+      recent_.erase(c.conn);
       auto it = fds_.find(c.conn);
       if (it == fds_.end()) {
         continue;

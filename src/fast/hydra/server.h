@@ -51,9 +51,9 @@ struct ServerOptions {
   std::size_t max_frame_bytes = kControlMaxPayload + kPacketOverhead;  // one control packet
   std::size_t max_input_buffer_bytes = 256 * 1024;  // read from a connection and not yet handled
   // Input budget: a client may send this many bytes at once, then this many per second (a token
-  // bucket). A legitimate client sends a few kB per second.
-  std::size_t max_input_burst_bytes = 4 * 1024 * 1024;
-  std::size_t max_input_bytes_per_s = 1024 * 1024;
+  // bucket). A legitimate client sends a few kB per second (a declaration is about 100 bytes).
+  std::size_t max_input_burst_bytes = 1024 * 1024;
+  std::size_t max_input_bytes_per_s = 512 * 1024;
   std::size_t max_output_queue_bytes = 1024 * 1024;  // queued for a client that does not read
   std::size_t log_lines = 4096;                      // Log() keeps the most recent ones
   std::size_t refusals_logged_per_client = 8;        // then they are only counted

@@ -224,7 +224,7 @@ TEST(ServerHardening, BurstOfManyMegabytesIsDroppedAndCountedWhileThePpsKeepsIts
   (void)WriteAll(flooder.fd(), burst);
   ASSERT_TRUE(WaitFor([&] { return server->stats().dropped_flooding == 1; }));
   EXPECT_TRUE(InLog(*server,
-                    "client 'flooder' lost: flooding: more than 4194304 bytes at once or 1048576 bytes/s "
+                    "client 'flooder' lost: flooding: more than 1048576 bytes at once or 524288 bytes/s "
                     "(max_input_burst_bytes, max_input_bytes_per_s)"));
   const ServerStats st = server->stats();
   EXPECT_LE(st.input_high_water, o.max_input_buffer_bytes);
@@ -267,7 +267,7 @@ TEST(ServerHardening, ContinuousSenderIsDroppedAndTheServerKeepsServing) {
   EXPECT_GE(sent.load(), o.max_input_burst_bytes - o.max_input_buffer_bytes);
   EXPECT_EQ(server->stats().dropped_flooding, 1u);
   EXPECT_TRUE(InLog(*server,
-                    "client 'sender' lost: flooding: more than 4194304 bytes at once or 1048576 bytes/s "
+                    "client 'sender' lost: flooding: more than 1048576 bytes at once or 524288 bytes/s "
                     "(max_input_burst_bytes, max_input_bytes_per_s)"));
   EXPECT_LE(server->stats().input_high_water, o.max_input_buffer_bytes);
   const std::size_t seen = clock.count();
@@ -299,6 +299,7 @@ TEST(ServerHardening, OversizedPacketIsDroppedAndCounted) {
 TEST(ServerHardening, FiveClientsThatNeverReadAreDroppedWithoutStallingThePps) {
   ServerOptions o;
   o.pps_period_ns = kPpsPeriod;
+  o.max_input_burst_bytes = 8 * 1024 * 1024;  // out of the way: this is about the output bound
   auto server = Start(o);
   auto watcher = Join(*server, "watcher");
   PpsClock clock(*watcher);
@@ -422,6 +423,20 @@ TEST(ServerHardening, TenThousandDeclarationsAreMatchedOneToOne) {
   ASSERT_TRUE(WaitFor([&] { return server->Links().size() == kN; }));
 }
 
+// The hello of control protocol 1, before the run token.
+struct HelloV1 {
+  static constexpr std::uint32_t kTypeId = msg::kHello;
+  std::uint16_t protocol = 1;
+  std::string name = "old";
+  std::uint32_t pid = 0;
+  std::string host_id;
+  std::int64_t lease_ns = kDefaultLeaseNs;
+  template <typename V>
+  void Fields(V& v) {
+    v(protocol, name, pid, host_id, lease_ns);
+  }
+};
+
 TEST(ServerHardening, WithoutTheTokenAClientMayListenButNotDeclareOrControl) {
   ServerOptions o;
   o.pps_period_ns = kPpsPeriod;
@@ -459,6 +474,13 @@ TEST(ServerHardening, WithoutTheTokenAClientMayListenButNotDeclareOrControl) {
   EXPECT_EQ(server->stats().refused_unauthenticated, 2u);
   EXPECT_TRUE(InLog(*server, "client 'intruder' joined (pid " + std::to_string(getpid()) +
                                  ") without the run token: it may listen, not declare or control"));
+
+  // A client of the protocol before the token is told so.
+  Raw old(*server);
+  ASSERT_TRUE(old.Send(HelloV1{}).ok());
+  auto old_no = old.ReceiveAs<msg::Refused>();
+  ASSERT_TRUE(old_no);
+  EXPECT_EQ(old_no->message, "client speaks protocol 1, server speaks 2");
 
   // A wrong token is refused at the hello.
   Raw guesser(*server);
