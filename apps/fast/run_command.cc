@@ -179,6 +179,11 @@ int RunMain(const RunArgs& a) {
     std::fprintf(stderr, "fast run: a scenario file or --resume CHECKPOINT is needed\n");
     return 2;
   }
+  if (a.duration > scenario::kMaxTimeSeconds) {
+    std::fprintf(stderr, "fast run: --duration %g: at most %g s (simulated time counts nanoseconds in 64 bits)\n",
+                 a.duration, scenario::kMaxTimeSeconds);
+    return 2;
+  }
   core::Result<scenario::FormationSpec> spec = core::Error{""};
   if (!a.scenario.empty()) {
     spec = Load(a.scenario);

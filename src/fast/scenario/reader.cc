@@ -269,6 +269,8 @@ namespace {
 
 const Layer kNoLayer{};
 
+constexpr std::size_t kQuoteMax = 40;
+
 std::string Describe(const YAML::Node& n) {
   switch (n.Type()) {
     case YAML::NodeType::Null:
@@ -277,8 +279,18 @@ std::string Describe(const YAML::Node& n) {
       return "a sequence";
     case YAML::NodeType::Map:
       return "a mapping";
-    case YAML::NodeType::Scalar:
-      return n.Tag() == "!" ? fmt::format("the string '{}'", n.Scalar()) : fmt::format("'{}'", n.Scalar());
+    case YAML::NodeType::Scalar: {
+      // Quoted as far as a message line bears: a file that is not YAML of ours (vehicle:
+      // /etc/passwd) is one long scalar, and its contents are not the message's to repeat.
+      std::string v = n.Scalar();
+      std::replace(v.begin(), v.end(), '\n', ' ');
+      std::string more;
+      if (v.size() > kQuoteMax) {
+        more = fmt::format("... ({} characters)", v.size());
+        v.resize(kQuoteMax);
+      }
+      return (n.Tag() == "!" ? fmt::format("the string '{}'", v) : fmt::format("'{}'", v)) + more;
+    }
     default:
       return "nothing";
   }

@@ -194,6 +194,12 @@ bool ReadWholeMs(const View& v, std::string_view key, double& out) {
   View x = v.Get(key);
   auto s = x.Number();
   if (!s) return false;
+  // Simulated time is a count of nanoseconds in 64 bits (core::SimTime): about 292 years.
+  if (std::abs(*s) > kMaxTimeSeconds) {
+    x.Error(fmt::format("expected at most {:g} s (simulated time counts nanoseconds in 64 bits), got {}",
+                        kMaxTimeSeconds, x.text()));
+    return false;
+  }
   const double ms = *s * 1e3;
   if (std::abs(ms - std::round(ms)) > 1e-6) {
     x.Error(fmt::format("expected a whole number of 1 ms ticks, got {}", x.text()));

@@ -221,6 +221,11 @@ struct FormationPlanSpec {
   bool operator==(const FormationPlanSpec&) const = default;
 };
 
+// The longest simulated time a scenario may ask for (a duration, a time of day in it): simulated
+// time counts nanoseconds in 64 bits (core::SimTime), about 292 years; a little is kept in hand so
+// that sums of such times still fit.
+inline constexpr double kMaxTimeSeconds = 9.0e9;
+
 // ---- The scenario ----
 struct FormationSpec {
   std::string name;

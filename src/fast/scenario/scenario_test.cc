@@ -5,9 +5,13 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <set>
 
@@ -745,6 +749,34 @@ TEST(ScenarioErrors, TimingAndRates) {
                 ":5:70: key 'spacecraft[0].fsw.rates_hz.att': expected a rate whose period is a whole number "
                 "of 1 ms "
                 "ticks (1000 / hz an integer: 1000, 500, 250, 200, 100, 50, ... Hz), got 300");
+}
+
+TEST(ScenarioErrors, ATimeBeyondWhatSimulatedTimeHoldsNamesItsKey) {
+  EXPECT_EQ(ScenarioError("name: x\nduration_s: 1e10\nspacecraft:\n  - {name: a, vehicle: probe.yaml}\n"),
+            kS + ":2:13: key 'duration_s': expected at most 9e+09 s (simulated time counts nanoseconds in 64 "
+                 "bits), got 1e10");
+  EXPECT_EQ(ScenarioError("name: x\nduration_s: 8.9e9\nspacecraft:\n  - {name: a, vehicle: probe.yaml}\n"),
+            "OK");
+}
+
+TEST(ScenarioErrors, AFileThatIsNotOursIsNotRepeatedInTheMessage) {
+  // As `vehicle: /etc/passwd` would be: a text file of many lines, one long scalar to YAML.
+  const std::string file =
+      (std::filesystem::path(::testing::TempDir()) / ("not_a_vehicle_" + std::to_string(::getpid()) + ".txt"))
+          .string();
+  {
+    std::ofstream f(file);
+    for (int i = 0; i < 50; ++i) f << "user" << i << ":x:" << i << ":" << i << "::/home/user:/bin/sh\n";
+  }
+  EXPECT_EQ(
+      ScenarioError("name: x\nduration_s: 10\nspacecraft:\n  - {name: a, vehicle: " + file + "}\n"),
+      file +
+          ":1:1: expected a mapping at the top, got 'user0:x:0:0::/home/user:/bin/sh user1:x:'... (1719 "
+          "characters)\n" +
+          file + ":1:1: key 'vehicle': missing required key\n" + file +
+          ":1:1: key 'bodies': missing required key\n" + kS +
+          ":4:24: key 'spacecraft[0].vehicle': vehicle file '" + file + "' has errors");
+  std::remove(file.c_str());
 }
 
 TEST(ScenarioErrors, RootJointInitialState) {
