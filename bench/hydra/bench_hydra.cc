@@ -553,6 +553,9 @@ FloodRow MeasureServer(hy::Server& server, hy::Client& watcher, const std::strin
       break;
     }
     rtt.push_back(hy::MonotonicNs() - t0);
+    // One round trip every 2 ms: a well-behaved client, far inside the server's input budget.
+    std::this_thread::sleep_until(
+        std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + 2'000'000)));
   }
   watcher.OnPps({});
   if (child > 0) {
