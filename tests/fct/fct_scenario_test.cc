@@ -23,13 +23,18 @@ using fast::run::RunSummary;
 // Issue 7's targets and the bands stated for the flight software (README, "FCT formation flight
 // software"). The scenario runs stop at 760 s, after both manoeuvres ([200, 400) s, [500, 700) s)
 // and 60 s of hold: the 30 minutes belong to the benchmark (scripts/bench scenarios).
-constexpr double kDuration = 760;        // s
-constexpr double kRmsTarget = 0.05;      // m, formation error RMS after settling
-constexpr double kMaxBand = 0.01;        // m, formation error max after settling (ours, both scenarios)
-constexpr double kWall = 6.095;          // m, the room's radius
-constexpr double kPropellantMin = 0.02;  // kg per robot over the run (acquisition alone is ~0.025)
-constexpr double kPropellantMax = 0.25;  // kg per robot (5.9 kg on board)
-constexpr double kThrusterMax = 0.05;    // kg from any one thruster's 0.367 kg tank
+// The bounds below are about twice the figures measured (printed as [measured]; 760 s runs on this
+// VM, 2026-12-20): fct.yaml rms 0.5 mm, max 1.5 mm, clock-offset estimates within 107 us, manoeuvre
+// starts 75 us apart, 74-92 g of air per robot, at most 14.5 g from one thruster, radius 2.001 m;
+// fct-degraded.yaml rms 0.7 mm, max 1.7 mm, 111 us, 100 us. A figure that should not be zero (an
+// estimate error, a spread of starts) is bounded below too, so a figure never computed fails.
+constexpr double kDuration = 760;         // s
+constexpr double kRmsTarget = 0.05;       // m, formation error RMS after settling (the requirement)
+constexpr double kWall = 6.095;           // m, the room's radius
+constexpr double kPropellantMin = 0.037;  // kg per robot over the run (measured 74-92 g)
+constexpr double kPropellantMax = 0.19;   // kg per robot (5.9 kg on board)
+constexpr double kThrusterMax = 0.03;     // kg from any one thruster's 0.367 kg tank (measured 14.5 g)
+constexpr double kRadiusMax = 2.1;        // m: the farthest slot is 2 m from the centre
 
 fs::path Dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("fct_test_" + name + "_" + std::to_string(::getpid()));
@@ -106,29 +111,34 @@ void CheckRobots(const RunSummary& s) {
     EXPECT_TRUE(sc.fsw) << sc.name;
     EXPECT_EQ(sc.fsw_missed_interrupts, 0) << sc.name;
     EXPECT_LT(sc.max_radius_m, kWall) << sc.name;
+    EXPECT_LT(sc.max_radius_m, kRadiusMax) << sc.name;
     EXPECT_FALSE(sc.reached_wall) << sc.name;
     EXPECT_GT(sc.propellant_used_kg, kPropellantMin) << sc.name;
     EXPECT_LT(sc.propellant_used_kg, kPropellantMax) << sc.name;
   }
 }
 
-TEST(FctScenario, FormationHoldsWithinFiveCentimetresRms) {
+TEST(FctScenario, FormationHoldsToAMillimetreRmsAndTheClocksAgree) {
   const fs::path out = Dir("fct");
   const RunSummary s = RunScenario(FCT_SCENARIOS "/fct.yaml", out, kDuration);
   Print("fct.yaml", s);
   ASSERT_TRUE(s.formation);
   EXPECT_EQ(s.settling_s, 120);
   EXPECT_LT(s.formation_rms_error_m, kRmsTarget);
-  EXPECT_LT(s.formation_max_error_m, kMaxBand);
-  EXPECT_GT(s.formation_samples, 0);
+  EXPECT_LT(s.formation_rms_error_m, 1e-3);
+  EXPECT_LT(s.formation_max_error_m, 3e-3);
+  EXPECT_GT(s.formation_max_error_m, s.formation_rms_error_m);
+  // 10 Hz samples from settling (120 s) to the end.
+  EXPECT_GE(s.formation_samples, static_cast<std::int64_t>((kDuration - 120) * 10) - 1);
   CheckRobots(s);
   CheckThrusters(out);
-  // Both manoeuvres started on all three robots, at one true time.
+  // Both manoeuvres started on all three robots, at one true time (clocks apart by ms, so not at
+  // exactly one).
   EXPECT_EQ(s.synchronised_events, 2);
-  EXPECT_GE(s.event_skew_s, 0);
-  EXPECT_LT(s.event_skew_s, 2e-3);
-  EXPECT_GE(s.max_offset_estimate_error_s, 0);
-  EXPECT_LT(s.max_offset_estimate_error_s, 0.5e-3);
+  EXPECT_GT(s.event_skew_s, 5e-6);
+  EXPECT_LT(s.event_skew_s, 150e-6);
+  EXPECT_GT(s.max_offset_estimate_error_s, 10e-6);
+  EXPECT_LT(s.max_offset_estimate_error_s, 220e-6);
 }
 
 TEST(FctScenario, DegradedFormationHoldsAndClocksStaySynchronised) {
@@ -136,17 +146,19 @@ TEST(FctScenario, DegradedFormationHoldsAndClocksStaySynchronised) {
   const RunSummary s = RunScenario(FCT_SCENARIOS "/fct-degraded.yaml", out, kDuration);
   Print("fct-degraded.yaml", s);
   ASSERT_TRUE(s.formation);
-  EXPECT_LT(s.formation_max_error_m, kMaxBand);
   EXPECT_LT(s.formation_rms_error_m, kRmsTarget);
+  EXPECT_LT(s.formation_rms_error_m, 1.5e-3);
+  EXPECT_LT(s.formation_max_error_m, 3.5e-3);
+  EXPECT_GT(s.formation_max_error_m, s.formation_rms_error_m);
   CheckRobots(s);
   CheckThrusters(out);
   EXPECT_GT(s.isc_dropped, 0);
   EXPECT_GT(s.offset_estimates, 0);
-  EXPECT_GE(s.max_offset_estimate_error_s, 0);
-  EXPECT_LT(s.max_offset_estimate_error_s, 0.5e-3);
+  EXPECT_GT(s.max_offset_estimate_error_s, 10e-6);
+  EXPECT_LT(s.max_offset_estimate_error_s, 230e-6);
   EXPECT_EQ(s.synchronised_events, 2);
-  EXPECT_GE(s.event_skew_s, 0);
-  EXPECT_LT(s.event_skew_s, 2e-3);
+  EXPECT_GT(s.event_skew_s, 5e-6);
+  EXPECT_LT(s.event_skew_s, 200e-6);
   // The delay bursts (+100 ms each way) reached the clock sync: the leader measured round trips of
   // over 200 ms (telemetry fsw.status.sync_rtt_ns), and the estimates above still held.
   const Csv leader = ReadCsv(out / "telemetry" / "robot1.csv");
@@ -175,14 +187,15 @@ void CheckThrusters(const fs::path& out) {
   }
 }
 
-TEST(FctClockOffset, LeaderEstimateWithin200usOfTheTruthAtEverySyncAfterTheFirst) {
+TEST(FctClockOffset, LeaderEstimateWithin100usOfTheTruthAtEverySyncAfterTheFirst) {
   const fs::path out = Dir("clock");
   const RunSummary s = RunScenario(FCT_TESTDATA "/clock_offset.yaml", out);
   Print("clock_offset.yaml", s);
   // The run layer's figure: every valid estimate (both robots' status blocks) against the clocks.
   ASSERT_GT(s.offset_estimates, 0);
-  EXPECT_GE(s.max_offset_estimate_error_s, 0);
-  EXPECT_LT(s.max_offset_estimate_error_s, 200e-6);
+  // Measured 46.2 us.
+  EXPECT_GT(s.max_offset_estimate_error_s, 5e-6);
+  EXPECT_LT(s.max_offset_estimate_error_s, 100e-6);
   // Our own reading of the leader's telemetry: robot2's clock is 10 ms ahead (no drift, no jitter),
   // so the truth is 10 ms exactly. Round-trip bursts at 0, 5 and 10 s and every 20 s; the estimate
   // is valid once its standard error is small: after the 10 s burst, before the first 20 s sync.
@@ -205,7 +218,8 @@ TEST(FctClockOffset, LeaderEstimateWithin200usOfTheTruthAtEverySyncAfterTheFirst
   }
   EXPECT_GT(checked, 1000);
   EXPECT_GE(first_valid, 5.0);
-  EXPECT_LT(worst, 200e3) << "ns";
+  EXPECT_LT(worst, 100e3) << "ns";  // measured 46.1 us
+  EXPECT_GT(worst, 5e3) << "ns";
   std::printf(
       "[measured] leader's estimate of robot2's 10 ms offset: valid from %.2f s, worst error %.1f us over %d "
       "rows\n",
@@ -231,7 +245,7 @@ TEST(FctDesaturation, WheelMomentumIsDumpedWithThePlatformLevelAndTheRobotOnItsS
   EXPECT_LT(std::abs(last[static_cast<std::size_t>(wx)]), 110);
   EXPECT_LT(std::abs(last[static_cast<std::size_t>(wz)]), 110);
   EXPECT_LT(tilt, 2e-3) << "rad";
-  EXPECT_LT(off, 5e-3) << "m";
+  EXPECT_LT(off, 1.5e-3) << "m";  // measured 0.69 mm
   ASSERT_EQ(s.spacecraft.size(), 1u);
   EXPECT_LT(s.spacecraft[0].propellant_used_kg, 0.1);
   std::printf(

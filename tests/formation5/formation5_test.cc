@@ -116,9 +116,13 @@ TEST(Formation5, MetrologyHoldsTheFormationUnderOneCentimetreAndCoarseSensingDoe
       kDuration, rf.formation_rms_error_m * 1e3, rf.formation_max_error_m * 1e3,
       rf.formation_final_error_m * 1e3, rf.realtime_factor, rc.formation_rms_error_m * 1e3,
       rc.formation_max_error_m * 1e3, rc.realtime_factor);
-  EXPECT_LT(rf.formation_rms_error_m, 0.01);
-  EXPECT_LT(rf.formation_max_error_m, 0.01);
+  // About twice the figures measured (900 s, 2026-12-20): metrology rms 0.171 mm, max 0.320 mm;
+  // coarse sensing alone rms 77.2 mm, max 153.6 mm (the requirement: under 1 cm with metrology).
+  EXPECT_LT(rf.formation_rms_error_m, 0.35e-3);
+  EXPECT_LT(rf.formation_max_error_m, 0.65e-3);
+  EXPECT_GT(rf.formation_max_error_m, rf.formation_rms_error_m);
   EXPECT_GT(rc.formation_rms_error_m, 0.01);
+  EXPECT_LT(rc.formation_rms_error_m, 0.155);
   EXPECT_GT(rc.formation_rms_error_m, 10 * rf.formation_rms_error_m);
   for (const auto& s : rf.spacecraft) {
     EXPECT_TRUE(s.fsw) << s.name;
@@ -168,7 +172,7 @@ TEST(Formation5, FastAndSlowCollectorClocksLoseNoRelativeSampleOverTheWholeRun) 
       "%.1f ms\n",
       r->formation_rms_error_m * 1e3, static_cast<long long>(r->spacecraft[1].relative_queries),
       static_cast<long long>(r->spacecraft[1].relative_lost), r->spacecraft[1].relative_age_max_ms);
-  EXPECT_LT(r->formation_rms_error_m, 0.01);
+  EXPECT_LT(r->formation_rms_error_m, 1.05e-3);  // measured 0.521 mm
   fs::remove_all(out);
 }
 
