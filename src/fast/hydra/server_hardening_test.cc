@@ -161,24 +161,25 @@ class Raw {
   FrameAssembler frames_;
 };
 
-// Records when each PPS arrives at a well-behaved client.
+// Records when each PPS arrives at a well-behaved client. The record is shared with the callback,
+// which the client's thread may still be running when the test ends.
 class PpsClock {
  public:
-  explicit PpsClock(Client& c) {
-    c.OnPps([this](std::uint64_t, std::int64_t) {
-      std::lock_guard lock(mu_);
-      at_.push_back(MonotonicNs());
+  explicit PpsClock(Client& c) : s_(std::make_shared<State>()) {
+    c.OnPps([s = s_](std::uint64_t, std::int64_t) {
+      std::lock_guard lock(s->mu);
+      s->at.push_back(MonotonicNs());
     });
   }
   std::size_t count() const {
-    std::lock_guard lock(mu_);
-    return at_.size();
+    std::lock_guard lock(s_->mu);
+    return s_->at.size();
   }
   // The longest gap between pulses that arrived after `from` (the first such pulse counts from it).
   std::int64_t MaxGapSince(std::int64_t from) const {
-    std::lock_guard lock(mu_);
+    std::lock_guard lock(s_->mu);
     std::int64_t prev = from, gap = 0;
-    for (std::int64_t t : at_) {
+    for (std::int64_t t : s_->at) {
       if (t < from) {
         continue;
       }
@@ -189,8 +190,11 @@ class PpsClock {
   }
 
  private:
-  mutable std::mutex mu_;
-  std::vector<std::int64_t> at_;
+  struct State {
+    std::mutex mu;
+    std::vector<std::int64_t> at;
+  };
+  std::shared_ptr<State> s_;
 };
 
 constexpr std::int64_t kPpsPeriod = 10'000'000;
