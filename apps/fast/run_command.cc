@@ -57,6 +57,7 @@ struct RunArgs {
   bool fsw_processes = false;
   bool processes = false;
   bool overwrite = false;  // fast run: an existing non-empty run directory is cleaned, not refused
+  std::string telemetry_format = "csv";  // fast run: csv | hdf5
   double checkpoint_every = 0;
   std::string resume;
   // fast spacecraft
@@ -96,6 +97,7 @@ run::RunOptions Options(const RunArgs& a, const scenario::FormationSpec& spec) {
   o.interfaces_dir = a.interfaces;
   o.stop = &g_stop;
   o.checkpoint_every_s = a.checkpoint_every;
+  o.telemetry_format = a.telemetry_format;
   return o;
 }
 
@@ -180,7 +182,8 @@ int RunMain(const RunArgs& a) {
     return 2;
   }
   if (a.duration > scenario::kMaxTimeSeconds) {
-    std::fprintf(stderr, "fast run: --duration %g: at most %g s (simulated time counts nanoseconds in 64 bits)\n",
+    std::fprintf(stderr,
+                 "fast run: --duration %g: at most %g s (simulated time counts nanoseconds in 64 bits)\n",
                  a.duration, scenario::kMaxTimeSeconds);
     return 2;
   }
@@ -213,6 +216,10 @@ int RunMain(const RunArgs& a) {
     spec = std::move(*s);
   }
   run::RunOptions o = Options(a, spec.ok() ? *spec : scenario::FormationSpec{});
+  if (a.telemetry_format == "hdf5" && a.processes) {
+    std::fprintf(stderr, "fast run: --telemetry-format hdf5 is for runs in one process (not --processes)\n");
+    return 2;
+  }
   // The run directory, checked (created, writable, empty or cleaned) before anything runs.
   {
     run::RunDirPolicy policy;
@@ -313,7 +320,8 @@ int RunMain(const RunArgs& a) {
       *r, o.out_dir,
       a.processes ? fmt::format(", {} spacecraft processes, {:.3f} s wall in all", r->spacecraft.size(), wall)
                   : std::string());
-  const int report = WriteReport(o.out_dir);
+  // The report reads the CSV telemetry; an HDF5 run has none.
+  const int report = a.telemetry_format == "hdf5" ? 0 : WriteReport(o.out_dir);
   if (live) {
     live->Finish(o.out_dir, run::SummaryJson(*r));
     const auto st = live->stats();
@@ -527,6 +535,11 @@ void AddRunCommand(CLI::App& app) {
          "Continue the run of a checkpoint (RUN_DIR/checkpoints/tNNNms.ckpt; with --processes a split "
          "run's directory RUN_DIR/checkpoints/tNNNms) to its end; --out default: that run directory")
       ->check(CLI::ExistingPath);
+  cmd->add_option("--telemetry-format", a->telemetry_format,
+                  "csv: telemetry/<spacecraft>.csv; hdf5: telemetry/telemetry.h5, a dataset per spacecraft "
+                  "(no report.html)")
+      ->check(CLI::IsMember({"csv", "hdf5"}))
+      ->capture_default_str();
   cmd->add_flag("--overwrite", a->overwrite,
                 "Replace an existing run directory: a FAST run directory that is not empty is cleaned first "
                 "(without it, such a directory is refused)");

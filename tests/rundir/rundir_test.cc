@@ -386,4 +386,49 @@ TEST(RunDir, SigkillLeavesWholeCsvRows) {
   }
 }
 
+// --telemetry-format hdf5: telemetry/telemetry.h5 with one chunked, extendible dataset per robot,
+// its columns as the members of a compound type named as the CSV header names them; h5py (Debian's
+// python3-h5py) reads every value equal to the CSV run's, and telemetry_sha256 is the CSV run's.
+TEST(RunDir, Hdf5TelemetryIsReadByH5pyWithTheCsvRunsValuesAndDigest) {
+  const fs::path d = FreshDir("rundir_test", "hdf5");
+  const fs::path file = Scenario(d, "s.yaml");
+  const std::string args = "run " + file.string() + " --duration 15 --out ";
+  ASSERT_EQ(RunFast(args + (d / "csv").string(), d / "log1").code, 0);
+  const Ran h = RunFast(args + (d / "h5").string() + " --telemetry-format hdf5", d / "log2");
+  ASSERT_EQ(h.code, 0) << h.log;
+  EXPECT_EQ(Listing(d / "h5" / "telemetry"), "telemetry.h5\n");
+  EXPECT_EQ(Text(Slurp(d / "h5/summary.json"), "telemetry_sha256"),
+            Text(Slurp(d / "csv/summary.json"), "telemetry_sha256"));
+  Spit(d / "check.py",
+       "import sys, h5py\n"
+       "f = h5py.File(sys.argv[1], 'r')\n"
+       "print('datasets', sorted(f.keys()))\n"
+       "for name in ('robot1', 'robot2'):\n"
+       "    ds = f[name]\n"
+       "    lines = open(sys.argv[2] + '/' + name + '.csv').read().splitlines()\n"
+       "    header = lines[0].split(',')\n"
+       "    assert list(ds.dtype.names) == header, (ds.dtype.names, header)\n"
+       "    assert ds.chunks == (1024,) and ds.maxshape == (None,), (ds.chunks, ds.maxshape)\n"
+       "    assert ds.shape == (len(lines) - 1,), (ds.shape, len(lines))\n"
+       "    rows = ds[:]\n"
+       "    bad = 0\n"
+       "    for r, line in enumerate(lines[1:]):\n"
+       "        for c, cell in enumerate(line.split(',')):\n"
+       "            v = rows[r][c]\n"
+       "            if (int(cell) != v) if ds.dtype[c].kind == 'i' else (float(cell) != v): bad += 1\n"
+       "    print(name, ds.shape[0], 'rows', len(header), 'columns', bad, 'differ')\n");
+  const int rc = std::system(("/usr/bin/python3 " + (d / "check.py").string() + " " +
+                              (d / "h5/telemetry/telemetry.h5").string() + " " +
+                              (d / "csv/telemetry").string() + " > " + (d / "py.log").string() + " 2>&1")
+                                 .c_str());
+  Ran py;
+  py.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  py.log = Slurp(d / "py.log");
+  EXPECT_EQ(py.code, 0) << py.log;
+  EXPECT_EQ(
+      py.log,
+      "datasets ['robot1', 'robot2']\nrobot1 1501 rows 87 columns 0 differ\nrobot2 1500 rows 87 columns 0 "
+      "differ\n");
+}
+
 }  // namespace

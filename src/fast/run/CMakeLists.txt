@@ -1,7 +1,7 @@
 find_package(yaml-cpp REQUIRED)
 fast_layer(run SOURCES run.cc simulation.cc fsw_hosting.cc processes.cc checkpoint.cc checkpointing.cc live_feed.cc
-           DEPS FAST::scenario FAST::telemetry FAST::spacecraft FAST::spacecraft_rmem FAST::spacecraft_hydra
-                FAST::hydra FAST::rmem fmt::fmt NO_INSTALL)
+           DEPS FAST::scenario FAST::telemetry FAST::telemetry_hdf5 FAST::spacecraft FAST::spacecraft_rmem
+                FAST::spacecraft_hydra FAST::hydra FAST::rmem fmt::fmt NO_INSTALL)
 # Flight software run as threads comes from the build's registry (fsw/apps/fsw_registry.h); part
 # files (processes.h) are read with yaml-cpp.
 target_link_libraries(fast_run PRIVATE fsw_registry yaml-cpp)

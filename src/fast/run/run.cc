@@ -19,6 +19,7 @@
 #include "fast/run/checkpointing.h"
 #include "fast/run/live_feed.h"
 #include "fast/run/simulation.h"
+#include "fast/telemetry/hdf5.h"
 #include "fast/telemetry/stream.h"
 #include "fast/telemetry/telemetry.h"
 
@@ -40,8 +41,9 @@ namespace {
 // The local spacecraft's telemetry streamed to RUN_DIR/telemetry/<name>.csv (telemetry/stream.h).
 class TelemetryOut {
  public:
-  // Opens the files (their header lines on disk); `release`: the simulation drops the rows handed over.
-  core::Status Open(Simulation& sim, const fs::path& dir, bool release) {
+  // Opens the files (their header lines on disk), CSV or HDF5 (`format`); `release`: the
+  // simulation drops the rows handed over.
+  core::Status Open(Simulation& sim, const fs::path& dir, const std::string& format, bool release) {
     sim_ = &sim;
     release_ = release;
     std::error_code ec;
@@ -50,13 +52,16 @@ class TelemetryOut {
       return core::Error{fmt::format("{}: cannot create: {}", (dir / "telemetry").string(), ec.message())};
     std::vector<const spacecraft::Telemetry*> columns;
     for (int i : sim.local()) {
-      files_.push_back(dir / "telemetry" / (sim.formation().name_of(i) + ".csv"));
+      names_.push_back(sim.formation().name_of(i));
+      files_.push_back(dir / "telemetry" / (names_.back() + ".csv"));
       columns.push_back(&sim.formation().at(i).telemetry());
     }
     handed_.assign(files_.size(), 0);
-    auto s = telemetry::CsvStream::Open(files_, columns);
-    if (!s.ok()) return s.error();
-    stream_ = std::move(*s);
+    if (format == "hdf5") hdf5_ = dir / "telemetry" / "telemetry.h5";
+    auto sink = hdf5_.empty() ? telemetry::OpenCsvSink(files_, columns)
+                              : telemetry::OpenHdf5Sink(hdf5_, names_, columns);
+    if (!sink.ok()) return sink.error();
+    stream_ = telemetry::TelemetryStream::Start(std::move(*sink), columns, {});
     return {};
   }
   // Hands the rows recorded since the last call to the writer: between lockstep chunks, or after
@@ -79,6 +84,10 @@ class TelemetryOut {
   // telemetry_sha256: the files in spacecraft order as FormatCsv feeds the digest (after Finish).
   core::Result<std::string> Digest() const {
     telemetry::Sha256 digest;
+    if (!hdf5_.empty()) {
+      if (auto d = telemetry::DigestHdf5File(hdf5_, names_, digest); !d.ok()) return d.error();
+      return digest.HexDigest();
+    }
     for (const auto& f : files_)
       if (auto d = telemetry::DigestCsvFile(f, digest); !d.ok()) return d.error();
     return digest.HexDigest();
@@ -87,9 +96,11 @@ class TelemetryOut {
  private:
   Simulation* sim_ = nullptr;
   bool release_ = false;
+  std::vector<std::string> names_;
   std::vector<fs::path> files_;
+  fs::path hdf5_;                    // the HDF5 file ("": CSV)
   std::vector<std::size_t> handed_;  // rows of each held telemetry already handed over
-  std::unique_ptr<telemetry::CsvStream> stream_;
+  std::unique_ptr<telemetry::TelemetryStream> stream_;
 };
 
 // The run itself; `from` is the checkpoint it continues (null: from the start).
@@ -98,6 +109,12 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
   const bool lockstep = spec.timing.mode == scenario::TimingSpec::Mode::kLockstep;
   if (o.checkpoint_every_s > 0 && !lockstep)
     return core::Error{"checkpoints need lockstep mode (a real-time run is not repeatable)"};
+  if (o.telemetry_format != "csv" && o.telemetry_format != "hdf5")
+    return core::Error{fmt::format("telemetry format '{}': csv or hdf5", o.telemetry_format),
+                       "--telemetry-format"};
+  if (o.telemetry_format == "hdf5" && !telemetry::Hdf5Built())
+    return core::Error{"--telemetry-format hdf5: this build has no HDF5 (install libhdf5-dev: scripts/setup)",
+                       "--telemetry-format"};
   if (o.checkpoint_every_s < 0 || !std::isfinite(o.checkpoint_every_s))
     return core::Error{fmt::format("--checkpoint-every must be > 0 (got {})", o.checkpoint_every_s)};
   SimulationOptions so;
@@ -133,7 +150,8 @@ core::Result<RunSummary> RunFrom(const scenario::FormationSpec& spec, const RunO
   // most, on this thread, while the formation waits), dropped from memory once handed over unless
   // checkpoints or a live view read it; in real time after the run.
   TelemetryOut out;
-  if (auto t = out.Open(**sim, o.out_dir, lockstep && !checkpointing && !o.observe); !t.ok())
+  if (auto t = out.Open(**sim, o.out_dir, o.telemetry_format, lockstep && !checkpointing && !o.observe);
+      !t.ok())
     return t.error();
   core::Status out_error;  // the writer's: it ends the run
   std::function<bool()> stop = [&] {

@@ -99,6 +99,9 @@ struct RunOptions {
   // > 0 (lockstep only): a checkpoint into out_dir/checkpoints/ at the first window boundary at or
   // after every multiple of this many simulated seconds (checkpoint.h).
   double checkpoint_every_s = 0;
+  // "csv" (telemetry/<spacecraft>.csv) or "hdf5" (telemetry/telemetry.h5, a dataset per spacecraft:
+  // telemetry/hdf5.h; Run and Resume only, the build must have HDF5). telemetry_sha256 is the same.
+  std::string telemetry_format = "csv";
   // Set: Resume prepares out_dir with this policy (PrepareRunDir) once the checkpoint is accepted,
   // so a refused checkpoint touches no directory.
   std::optional<RunDirPolicy> prepare_out;

@@ -45,9 +45,9 @@ fs::path Tmp(const std::string& name) {
 TEST(CsvStream, WritesFormatCsvsTextInPiecesThroughABoundedQueue) {
   const spacecraft::Telemetry t = Rows(5000);
   const fs::path a = Tmp("a.csv"), b = Tmp("b.csv");
-  CsvStream::Options o;
+  TelemetryStream::Options o;
   o.max_queued_bytes = 4096;  // a few dozen rows
-  auto s = CsvStream::Open({a, b}, {&t, &t}, o);
+  auto s = TelemetryStream::OpenCsv({a, b}, {&t, &t}, o);
   ASSERT_TRUE(s.ok()) << s.error().message;
   EXPECT_EQ(Slurp(a), "tick,true_ns,wall_ns,integ_ns,a,b,c\n");  // the header before any row
   std::size_t r = 0;
@@ -97,10 +97,10 @@ TEST(CsvStream, DigestOfAFileLeavesOutTheWallColumnWhereverItIs) {
 // A write that fails (a full device) is the stream's error from then on; Append says so.
 TEST(CsvStream, AWriteErrorIsReported) {
   const spacecraft::Telemetry t = Rows(10);
-  auto s = CsvStream::Open({"/dev/full"}, {&t});
+  auto s = TelemetryStream::OpenCsv({"/dev/full"}, {&t});
   EXPECT_FALSE(s.ok());
   EXPECT_EQ(s.error().message, "/dev/full: write failed: No space left on device");
-  auto n = CsvStream::Open({"/nonexistent-dir/x.csv"}, {&t});
+  auto n = TelemetryStream::OpenCsv({"/nonexistent-dir/x.csv"}, {&t});
   ASSERT_FALSE(n.ok());
   EXPECT_EQ(n.error().message, "/nonexistent-dir/x.csv: cannot open for writing: No such file or directory");
 }
