@@ -81,6 +81,7 @@ std::shared_ptr<RowTap> RowTap::Attach(spacecraft::Formation& f, std::size_t cap
 void RowTap::Capture(std::size_t i, const spacecraft::Telemetry& t) {
   Ring& r = *rings_[i];
   const std::size_t rows = t.rows();
+  if (rows < r.seen) r.seen = 0;  // the rows held were handed to disk and dropped: these are new
   for (; r.seen < rows; ++r.seen) {
     const std::uint64_t head = r.head.load(std::memory_order_relaxed);
     if (head - r.tail.load(std::memory_order_acquire) >= r.capacity) {
