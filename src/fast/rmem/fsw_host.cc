@@ -1,8 +1,9 @@
 #include "fast/rmem/fsw_host.h"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -44,11 +45,46 @@ core::Result<std::unique_ptr<FswInstance>> FswInstance::Start(const FswLaunch& l
     });
     return f;
   }
-  pid_t pid = 0;
-  const int e = posix_spawn(&pid, launch.program.c_str(), nullptr, nullptr, f->argv_.data(), environ);
-  if (e != 0)
+  auto fail = [&](int e) {
     return core::Error{fmt::format("flight software '{}': cannot start {}: {}", launch.name, launch.program,
                                    std::strerror(e))};
+  };
+  // fork, not posix_spawn: the child must ask for SIGKILL at its parent's death before it execs
+  // (PR_SET_PDEATHSIG survives execve of a binary that is not set-id), so a run killed by SIGKILL
+  // takes its flight software with it: `fast fsw` and qemu-ppc alike (user-mode qemu runs the
+  // PowerPC program in its own process). A pipe closed on exec carries an exec failure's errno.
+  int err_pipe[2];
+  if (pipe2(err_pipe, O_CLOEXEC) != 0) return fail(errno);
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) {
+    const int e = errno;
+    close(err_pipe[0]);
+    close(err_pipe[1]);
+    return fail(e);
+  }
+  if (pid == 0) {
+    // Only async-signal-safe calls between fork and exec (the parent has threads).
+    close(err_pipe[0]);
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    // The parent may have died before the prctl took effect: then nobody would kill us.
+    if (getppid() != parent) _exit(127);
+    execve(launch.program.c_str(), f->argv_.data(), environ);
+    const int e = errno;
+    (void)!write(err_pipe[1], &e, sizeof e);
+    _exit(127);
+  }
+  close(err_pipe[1]);
+  int child_errno = 0;
+  ssize_t n;
+  do {
+    n = read(err_pipe[0], &child_errno, sizeof child_errno);
+  } while (n < 0 && errno == EINTR);
+  close(err_pipe[0]);
+  if (n == static_cast<ssize_t>(sizeof child_errno)) {
+    waitpid(pid, nullptr, 0);
+    return fail(child_errno);
+  }
   f->pid_ = pid;
   return f;
 }

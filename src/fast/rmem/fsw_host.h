@@ -5,7 +5,7 @@
 // program finds its block by the name it is given (--block NAME) either way.
 //
 // Thread mode runs the entry point on a std::thread; such a program must return rather than call
-// exit() and keep no global state (the HAL keeps none). Process mode posix_spawns the executable.
+// exit() and keep no global state (the HAL keeps none). Process mode forks and execs the executable.
 #pragma once
 
 #include <atomic>
@@ -33,6 +33,9 @@ struct FswLaunch {
 
 class FswInstance {
  public:
+  // Process mode: fork, then in the child PR_SET_PDEATHSIG(SIGKILL) (checked against the parent's
+  // pid, which may already have gone) and exec, so the process dies with the thread that started
+  // it, even when that is killed by SIGKILL. Start it from a thread that lives as long as the run.
   static core::Result<std::unique_ptr<FswInstance>> Start(const FswLaunch& launch);
   // Waits for the program to end (stop the block first); a process still running after 2 s is
   // killed.

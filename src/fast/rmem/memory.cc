@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -167,6 +168,31 @@ core::Result<std::string> BlockName(std::string_view run_id, std::string_view sp
   return fmt::format("/fast.{}.{}.rmem", run_id, spacecraft);
 }
 
+std::vector<StaleBlock> ReclaimStaleBlocks() {
+  std::vector<StaleBlock> removed;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm", ec)) {
+    const std::string file = e.path().filename().string();
+    if (file.size() < 10 || file.rfind("fast.", 0) != 0 || !file.ends_with(".rmem")) continue;
+    const std::string name = "/" + file;
+    // O_NOFOLLOW and no O_CREAT: only an existing object, never through a link.
+    Fd fd(shm_open(name.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW, 0));
+    if (fd.get() < 0) continue;
+    std::uint8_t header[off::kVehicle] = {};
+    // Ours: this uid, owner-only, our magic and version (a block being created has no magic yet).
+    if (!CheckExisting(fd.get(), name, nullptr, header).ok()) continue;
+    const auto pid = static_cast<pid_t>(LoadBe32(header + off::kOwnerPid));
+    const std::uint64_t start = LoadBe64(header + off::kOwnerStart);
+    if (pid <= 0 || Alive(pid, start)) continue;
+    // The same object still has the name (not replaced since it was read): then unlink it.
+    struct stat a {
+    }, b{};
+    if (fstat(fd.get(), &a) != 0 || stat(e.path().c_str(), &b) != 0 || a.st_ino != b.st_ino) continue;
+    if (shm_unlink(name.c_str()) == 0) removed.push_back({name, static_cast<int>(pid)});
+  }
+  return removed;
+}
+
 ReflectiveMemory::ReflectiveMemory(Layout layout, std::string name, std::uint8_t* base, std::size_t bytes,
                                    bool creator)
     : layout_(std::move(layout)), name_(std::move(name)), base_(base), bytes_(bytes), creator_(creator) {}
@@ -186,6 +212,8 @@ core::Result<std::unique_ptr<ReflectiveMemory>> ReflectiveMemory::Create(const L
   if (auto s = layout.Validate(); !s.ok()) return s.error();
   if (name.size() < 2 || name[0] != '/' || name.find('/', 1) != std::string::npos || name.size() > 250)
     return core::Error{fmt::format("{}: a name is '/' then up to 249 characters without '/'", Who(name))};
+  // Blocks of runs killed before this one (kill -9 runs no destructor) go first.
+  const std::vector<StaleBlock> reclaimed = ReclaimStaleBlocks();
   int fd = shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR | O_CLOEXEC, 0600);
   if (fd < 0 && errno == EEXIST) {
     // Somebody's block: refuse a live owner's, clean up a dead run's.
@@ -204,6 +232,10 @@ core::Result<std::unique_ptr<ReflectiveMemory>> ReflectiveMemory::Create(const L
   }
   if (fd < 0) return core::Error{fmt::format("{}: shm_open: {}", Who(name), std::strerror(errno))};
   Fd guard(fd);
+  if (report != nullptr)
+    for (const auto& r : reclaimed)
+      if (r.name == name)
+        *report = fmt::format("{}: removed a stale block of dead process {}", Who(name), r.owner_pid);
   // Owner-only whatever the umask.
   if (fchmod(fd, 0600) != 0 || ftruncate(fd, static_cast<off_t>(layout.size)) != 0) {
     const int e = errno;

@@ -5,8 +5,10 @@
 // Creation: shm_open(O_CREAT | O_EXCL, 0600), fchmod 0600 whatever the umask, ftruncate, header.
 // When the name exists, the block's owner pid (and its start time, against pid reuse) decides: a
 // block of a live process is refused ("... is in use by live process 123"); a block whose owner is
-// gone is removed, reported, and created anew. Opening checks, in order and with these messages
-// (NAME is the object's name):
+// gone is removed, reported, and created anew. Before creating, every /dev/shm/fast.*.rmem block that is ours
+// (this uid, mode 0600, our magic and version) and whose owner is gone is removed
+// (ReclaimStaleBlocks): a run killed by SIGKILL leaves its blocks, the next run takes them away. Opening
+// checks, in order and with these messages (NAME is the object's name):
 //   reflective memory 'NAME': owned by uid U (expected U2)
 //   reflective memory 'NAME': mode 0644 (expected 0600)
 //   reflective memory 'NAME': size 4096 bytes (expected 16384)        (the object's real size)
@@ -39,6 +41,16 @@ enum class WaitMode { kBlocking, kSpin };
 // "/fast.<run_id>.<spacecraft>.rmem"; both parts from [A-Za-z0-9_-], at most 64 characters each.
 core::Result<std::string> BlockName(std::string_view run_id, std::string_view spacecraft);
 
+// Removes every /dev/shm/fast.*.rmem block that passes the uid, mode, magic and version checks
+// below and whose owner process (pid and start time, so a reused pid is not mistaken for it) is
+// gone; a live owner's block, a block being created (no magic yet) and anything not ours are left.
+// Returns what it removed. Create calls it.
+struct StaleBlock {
+  std::string name;   // "/fast.<run>.<spacecraft>.rmem"
+  int owner_pid = 0;  // the dead owner
+};
+std::vector<StaleBlock> ReclaimStaleBlocks();
+
 // An ISC message in a mailbox slot.
 struct MailboxMessage {
   std::uint32_t from = 0, to = 0;
@@ -68,8 +80,9 @@ struct CdsHeader {
 class ReflectiveMemory {
  public:
   // Creates the block `name` for `layout` (validated), owner-only; header written, run state
-  // kCreating. A stale block of a dead run is removed first and `*report` says so (else it is
-  // cleared). The creator unlinks the name when destroyed.
+  // kCreating. Stale blocks of dead runs (this name's and any other, ReclaimStaleBlocks) are removed
+  // first; `*report` says so of this name's (else it is cleared). The creator unlinks the name when
+  // destroyed.
   static core::Result<std::unique_ptr<ReflectiveMemory>> Create(const Layout& layout, const std::string& name,
                                                                 std::string* report = nullptr);
   // Opens an existing block with every check above (a second simulator-side view, tools, tests).

@@ -33,3 +33,15 @@ fast_test(live_feed_test SOURCES live_feed_test.cc DEPS FAST::run FAST::hydra LA
 if(TARGET live_feed_test)
   target_compile_definitions(live_feed_test PRIVATE FAST_RUN_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}/testdata")
 endif()
+# Clean-up after kills (docs/reliability.md): a run killed by SIGKILL takes its flight-software
+# processes (native and qemu-ppc) with it, and the next run removes its reflective-memory blocks.
+fast_test(kill_cleanup_test SOURCES kill_cleanup_test.cc DEPS FAST::run LABELS "xproc;integration")
+if(TARGET kill_cleanup_test)
+  target_compile_definitions(kill_cleanup_test PRIVATE FAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                       FAST_EXECUTABLE="$<TARGET_FILE:fast>"
+                                                       FAST_FSW_PPC_BUILT=${_fsw_ppc_built})
+  add_dependencies(kill_cleanup_test fast)
+  if(FAST_FSW_PPC)
+    add_dependencies(kill_cleanup_test fsw_ppc)
+  endif()
+endif()
