@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "fast/hydra/net.h"
+#include "fast/hydra/server.h"
 
 namespace fast::hydra {
 
@@ -809,11 +810,17 @@ PacketCounters Subscription::counters() const {
 
 namespace {
 
-// The token a client presents: the option, the environment, or the file a server on this host
-// wrote for the address it listens on (its own host, or 0.0.0.0).
+// The token a client presents: the option, that of a server in this process on the address, the
+// environment, or the file a server on this host wrote for the address it listens on (its own
+// host, or 0.0.0.0).
 std::string FindToken(const ClientOptions& o, const HostPort& where) {
-  if (!o.token.empty()) {
+  if (!o.token.empty() || !o.look_for_token) {
     return o.token;
+  }
+  for (const std::string& host : {where.host, std::string("0.0.0.0")}) {
+    if (std::string t = InProcessToken(host, where.port); !t.empty()) {
+      return t;
+    }
   }
   if (const char* t = std::getenv(kTokenEnv); t != nullptr && *t != '\0') {
     return t;

@@ -29,10 +29,12 @@ struct ClientOptions {
   std::int64_t lease_ns = kDefaultLeaseNs;  // the server drops us after this much silence
   std::int64_t connect_timeout_ns = 5'000'000'000;
   std::string host_id;  // empty: HostIdentity(); tests may set it to emulate other hosts
-  // The run token (server.h). Empty: $FAST_HYDRA_TOKEN, else the file $FAST_HYDRA_TOKEN_FILE names,
-  // else the file a server on this host wrote for the address (RuntimeTokenPath), else none: the
-  // client may then listen (PPS, run state) but its declarations and run control are refused.
+  // The run token (server.h). Empty: that of a Server in this process on the address, else
+  // $FAST_HYDRA_TOKEN, else the file $FAST_HYDRA_TOKEN_FILE names, else the file a server on this
+  // host wrote for the address (RuntimeTokenPath), else none: the client may then listen (PPS, run
+  // state) but its declarations and run control are refused.
   std::string token;
+  bool look_for_token = true;  // false: present `token` only (a client meant to be a listener)
 };
 
 struct PeerEvent {

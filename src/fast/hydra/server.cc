@@ -1111,7 +1111,17 @@ core::Status CheckOptions(const ServerOptions& o) {
   return {};
 }
 
+// The servers of this process by listen address, for InProcessToken.
+std::mutex g_local_mu;
+std::map<std::pair<std::string, std::uint16_t>, std::string> g_local_tokens;
+
 }  // namespace
+
+std::string InProcessToken(const std::string& host, std::uint16_t port) {
+  std::lock_guard lock(g_local_mu);
+  auto it = g_local_tokens.find({host, port});
+  return it == g_local_tokens.end() ? "" : it->second;
+}
 
 core::Result<std::unique_ptr<Server>> Server::Start(ServerOptions options) {
   if (auto st = CheckOptions(options); !st.ok()) {
@@ -1162,6 +1172,10 @@ core::Result<std::unique_ptr<Server>> Server::Start(ServerOptions options) {
       impl->core_.Log(fmt::format("run token for this user's clients on this host in {}", path));
     }
   }
+  {
+    std::lock_guard lock(g_local_mu);
+    g_local_tokens[{s->host_, s->port_}] = token;
+  }
   impl->core_.Log(fmt::format("server listening on {}:{}", s->host_, s->port_));
   Impl* raw = impl.get();
   s->impl_ = std::move(impl);
@@ -1172,6 +1186,10 @@ core::Result<std::unique_ptr<Server>> Server::Start(ServerOptions options) {
 Server::~Server() {
   if (!impl_) {
     return;
+  }
+  {
+    std::lock_guard lock(g_local_mu);
+    g_local_tokens.erase({host_, port_});
   }
   impl_->stop_ = true;
   std::uint64_t one = 1;

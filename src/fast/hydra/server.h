@@ -135,6 +135,10 @@ class ServerCore {
   std::unique_ptr<Impl> impl_;
 };
 
+// The token of a Server running in this process that listens on host:port, or empty. A client in
+// the same process as its server takes it from here (it could read the server's memory anyway).
+std::string InProcessToken(const std::string& host, std::uint16_t port);
+
 class Server {
  public:
   static core::Result<std::unique_ptr<Server>> Start(ServerOptions options);

@@ -75,6 +75,8 @@ std::unique_ptr<Client> Join(const Server& server, const std::string& name, bool
   o.lease_ns = 5'000'000'000;
   if (with_token) {
     o.token = server.token();
+  } else {
+    o.look_for_token = false;  // nor the in-process server's, the environment's or a file's
   }
   auto c = Client::Connect(o);
   EXPECT_TRUE(c.ok()) << c.error().message;
@@ -494,12 +496,10 @@ TEST(ServerHardening, WithoutTheTokenAClientMayListenButNotDeclareOrControl) {
   EXPECT_EQ(no->message, "wrong run token (it is not this server's; " + help + ")");
   EXPECT_EQ(server->stats().refused_bad_token, 1u);
 
-  // The client library without a token (none in the environment, no file): the same refusals.
-  ASSERT_EQ(unsetenv(kTokenEnv), 0);
-  ASSERT_EQ(unsetenv(kTokenFileEnv), 0);
+  // The client library without a token: the same refusals.
   auto listener = Join(*server, "listener", false);
   auto p = listener->Provide(Svc("imu", 2));
-  ASSERT_FALSE(p.ok());
+  ASSERT_FALSE(p.ok()) << ::testing::PrintToString(server->Log());
   EXPECT_EQ(p.error().message, "declaring 'imu@2' needs " + help);
   ASSERT_TRUE(listener->RequestRunControl(RunState::kPaused).ok());
   ASSERT_TRUE(WaitFor([&] {
@@ -529,12 +529,14 @@ TEST(ServerHardening, TokenFilesAreOwnerOnlyAndRemovedAtStop) {
   std::filesystem::create_directories(dir);
   const std::string file = dir + "/token";
   std::string token, runtime;
+  std::uint16_t port = 0;
   {
     ServerOptions o;
     o.token_file = file;
     auto server = Start(o);
     token = server->token();
     runtime = server->runtime_token_path();
+    port = server->port();
     for (const std::string& f : {file, runtime}) {
       ASSERT_FALSE(f.empty());
       struct stat st {};
@@ -547,18 +549,19 @@ TEST(ServerHardening, TokenFilesAreOwnerOnlyAndRemovedAtStop) {
     std::ifstream in(file);
     std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     EXPECT_EQ(content, token + "\n");
-    // A client on this host finds the token without being told.
+    // A client in this process finds its server's token without being told (one in another
+    // process finds the runtime file: Commands.ServerEndsOnSigtermUnderFloodAndHydraCtlNeedsTheRunToken).
+    EXPECT_EQ(InProcessToken("127.0.0.1", server->port()), token);
     ClientOptions co;
     co.name = "local";
     co.server = server->address();
-    ASSERT_EQ(unsetenv(kTokenEnv), 0);
-    ASSERT_EQ(unsetenv(kTokenFileEnv), 0);
     auto c = Client::Connect(co);
     ASSERT_TRUE(c.ok());
     EXPECT_TRUE((*c)->Provide(Svc("imu")).ok());
   }
   EXPECT_FALSE(std::filesystem::exists(file));
   EXPECT_FALSE(std::filesystem::exists(runtime));
+  EXPECT_EQ(InProcessToken("127.0.0.1", port), "");
   // A token file others can read is not trusted.
   const std::string loose = dir + "/loose";
   ASSERT_TRUE(WriteTokenFile(loose, "abc").ok());

@@ -347,6 +347,12 @@ TEST(Commands, ServerEndsOnSigtermUnderFloodAndHydraCtlNeedsTheRunToken) {
   ASSERT_TRUE(line);
   EXPECT_EQ(*line, "run state running");
   EXPECT_EQ(good.Wait(), 0);
+  // Without --token-file, from the file the server wrote for this user on this host.
+  Proc local({HYDRA_PEER, "hydra-ctl", "pause", "--server", addr});
+  line = local.WaitLine("run state", 10000);
+  ASSERT_TRUE(line);
+  EXPECT_EQ(*line, "run state paused");
+  EXPECT_EQ(local.Wait(), 0);
   const std::string wrong_file = dir + "/wrong";
   ASSERT_TRUE(WriteTokenFile(wrong_file, std::string(kTokenChars, 'f')).ok());
   Proc wrong({HYDRA_PEER, "hydra-ctl", "stop", "--server", addr, "--token-file", wrong_file});
