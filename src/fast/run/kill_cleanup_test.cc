@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "fast/rmem/fsw_host.h"
 #include "fast/rmem/interface_file.h"
 #include "fast/rmem/layout.h"
 #include "fast/rmem/memory.h"
@@ -182,6 +183,54 @@ std::string PpcUnavailable() {
 TEST(KillCleanup, PpcFswDiesWithItsRunAndTheNextRunRemovesTheBlocks) {
   if (const std::string why = PpcUnavailable(); !why.empty()) GTEST_SKIP() << why;
   KillMidRun("fct-ppc.yaml", "ppc");
+}
+
+// Whether `pid` is a live process (a zombie, or no such process: not).
+bool Running(pid_t pid) {
+  const std::string stat = Slurp("/proc/" + std::to_string(pid) + "/stat");
+  const auto rp = stat.rfind(')');
+  return rp != std::string::npos && rp + 2 < stat.size() && stat[rp + 2] != 'Z' && stat[rp + 2] != 'X';
+}
+
+// FswInstance's own guarantee, with a program that does not follow FAST_SUPERVISOR_PID itself
+// (as qemu-ppc during its start-up): a parent killed by SIGKILL takes the process with it.
+TEST(KillCleanup, AProcessStartedByFswInstanceDiesWithItsParent) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t parent = fork();
+  ASSERT_GE(parent, 0);
+  if (parent == 0) {
+    close(fds[0]);
+    rmem::FswLaunch l;
+    l.name = "sleeper";
+    l.mode = rmem::FswMode::kProcess;
+    l.program = "/bin/sleep";
+    l.args = {"30"};
+    auto f = rmem::FswInstance::Start(l);
+    const int pid = f.ok() ? (*f)->pid() : -1;
+    (void)!write(fds[1], &pid, sizeof pid);
+    for (;;) pause();  // until killed
+  }
+  close(fds[1]);
+  int child = 0;
+  ASSERT_EQ(read(fds[0], &child, sizeof child), static_cast<ssize_t>(sizeof child));
+  close(fds[0]);
+  struct Reap {
+    pid_t pid;
+    ~Reap() {
+      if (pid > 0 && ::kill(pid, SIGKILL) == 0) ::waitpid(pid, nullptr, 0);
+    }
+  } reap{parent}, reap_child{child};
+  ASSERT_GT(child, 0);
+  EXPECT_TRUE(Running(child));
+  ASSERT_EQ(::kill(parent, SIGKILL), 0);
+  ASSERT_EQ(::waitpid(parent, nullptr, 0), parent);
+  reap.pid = 0;
+  const auto killed = Clock::now();
+  while (Running(child) && Clock::now() < killed + std::chrono::seconds(2))
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_FALSE(Running(child)) << "sleep (pid " << child << ") outlived its parent by 2 s";
+  if (!Running(child)) reap_child.pid = 0;
 }
 
 // The sweep itself: a dead owner's block goes; a live owner's and one that is not ours stay.
