@@ -159,21 +159,14 @@ class ClientImpl : public std::enable_shared_from_this<ClientImpl> {
       if (!(p[0].revents & (POLLIN | POLLHUP | POLLERR))) {
         continue;
       }
+      // One read per wake-up, handled before the next: what a server that never stops sending can
+      // make this client hold is one read and one partial packet, and heartbeats still go out.
       bool gone = false;
-      for (;;) {
-        const ssize_t n = recv(fd.get(), buf.data(), buf.size(), MSG_DONTWAIT);
-        if (n > 0) {
-          frames.Append(std::span(buf).first(static_cast<std::size_t>(n)));
-          continue;
-        }
-        if (n < 0 && errno == EINTR) {
-          continue;
-        }
-        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-          break;
-        }
+      const ssize_t n = recv(fd.get(), buf.data(), buf.size(), MSG_DONTWAIT);
+      if (n > 0) {
+        frames.Append(std::span(buf).first(static_cast<std::size_t>(n)));
+      } else if (n == 0 || (errno != EINTR && errno != EAGAIN && errno != EWOULDBLOCK)) {
         gone = true;
-        break;
       }
       for (;;) {
         auto next = frames.Next();
