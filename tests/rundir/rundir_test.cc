@@ -431,4 +431,30 @@ TEST(RunDir, Hdf5TelemetryIsReadByH5pyWithTheCsvRunsValuesAndDigest) {
       "differ\n");
 }
 
+// SIGINT of an HDF5 run: the file is closed whole, every robot's dataset holding a row per 100 ms up
+// to where the run stopped.
+TEST(RunDir, SigintLeavesAWholeHdf5File) {
+  const fs::path d = FreshDir("rundir_test", "hdf5_sigint");
+  const fs::path out = d / "run";
+  fs::create_directories(d);
+  const pid_t pid = Start({"run", kFct, "--telemetry-format", "hdf5", "--out", out.string()}, d / "log");
+  ASSERT_TRUE(WaitForBytes(pid, out / "telemetry/telemetry.h5", 3'000'000)) << Slurp(d / "log");
+  ::kill(pid, SIGINT);
+  ASSERT_EQ(Reap(pid), 130) << Slurp(d / "log");
+  const std::string summary = Slurp(out / "summary.json");
+  EXPECT_EQ(Text(summary, "ended"), "interrupted") << summary;
+  const auto at_ms = static_cast<long long>(std::llround(Number(summary, "duration_s") * 1000));
+  Spit(d / "rows.py",
+       "import sys, h5py\n"
+       "f = h5py.File(sys.argv[1], 'r')\n"
+       "print(' '.join('%s %d' % (k, f[k].shape[0]) for k in sorted(f.keys())))\n");
+  const int rc =
+      std::system(("/usr/bin/python3 " + (d / "rows.py").string() + " " +
+                   (out / "telemetry/telemetry.h5").string() + " > " + (d / "py.log").string() + " 2>&1")
+                      .c_str());
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << Slurp(d / "py.log");
+  const std::string n = std::to_string((at_ms + 99) / 100);
+  EXPECT_EQ(Slurp(d / "py.log"), "robot1 " + n + " robot2 " + n + " robot3 " + n + "\n");
+}
+
 }  // namespace
