@@ -482,9 +482,15 @@ int LaunchMain(const LaunchArgs& l) {
       "# joined by the HYDRA server at {}, started here (this host must be reachable there).\n"
       "# Every host needs this build and the scenario and vehicle files at the same paths; set FAST to\n"
       "# the fast executable if it is elsewhere on them.\n"
+      "# The server's run token (declarations and run control need it) goes to each process through\n"
+      "# an owner-only file here and through ssh's standard input there, never on a command line.\n"
       "set -uo pipefail\nFAST=${{FAST:-{}}}\ncd {}\n"
-      "\"$FAST\" server --listen {} --pps-period-ms 0{} & server=$!\n"
-      "trap 'kill $server 2>/dev/null' EXIT\nsleep 1\npids=()\n",
+      "token=$(mktemp) || exit 1\n"
+      "\"$FAST\" server --listen {} --pps-period-ms 0 --token-file \"$token\"{} & server=$!\n"
+      "trap 'kill $server 2>/dev/null; rm -f \"$token\"' EXIT\n"
+      "for i in $(seq 100); do [ -s \"$token\" ] && break; sleep 0.1; done\n"
+      "[ -s \"$token\" ] || {{ echo 'fast launch: the server wrote no run token' >&2; exit 1; }}\n"
+      "export FAST_HYDRA_TOKEN_FILE=\"$token\"\npids=()\n",
       spec->name, spec->spacecraft.size(), a.server, Quote(SelfExe()), Quote(cwd), Quote(a.server), head);
   std::vector<std::string> remote;
   for (std::size_t i = 0; i < spec->spacecraft.size(); ++i) {
@@ -494,8 +500,11 @@ int LaunchMain(const LaunchArgs& l) {
     if (host == "local") {
       s += cmd + " & pids+=($!)\n";
     } else {
-      s += fmt::format("ssh {} \"cd {} && $FAST spacecraft {} --name {} {}\" & pids+=($!)\n", Quote(host),
-                       Quote(cwd), Quote(scen), Quote(spec->spacecraft[i].name), common);
+      s += fmt::format(
+          "ssh {} \"read -r FAST_HYDRA_TOKEN && export FAST_HYDRA_TOKEN && cd {} && $FAST spacecraft {} "
+          "--name {} "
+          "{}\" < \"$token\" & pids+=($!)\n",
+          Quote(host), Quote(cwd), Quote(scen), Quote(spec->spacecraft[i].name), common);
       if (std::find(remote.begin(), remote.end(), host) == remote.end()) remote.push_back(host);
     }
   }

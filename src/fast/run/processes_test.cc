@@ -389,6 +389,59 @@ TEST(Processes, ALaunchScriptForThisHostGivesTheEmbeddedRunDirectory) {
   for (const auto& f : {script, fs::path(out.string() + ".log")}) fs::remove(f);
 }
 
+// `fast launch` for other hosts: each `fast spacecraft` goes through ssh and gets the server's run
+// token on ssh's standard input, never on a command line. Here `ssh` runs the command on this host
+// (a stand-in first on PATH that logs its arguments) and `rsync` has nothing to gather.
+TEST(Processes, ALaunchScriptGivesOtherHostsTheRunTokenThroughSshsInput) {
+  const auto spec = Load("two_robots.yaml");
+  RunOptions eo;
+  eo.out_dir = Dir("launch_ssh_embedded");
+  ASSERT_TRUE(fast::run::Run(spec, eo).ok());
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const int port = ntohs(addr.sin_port);
+  ::close(fd);
+  const fs::path out = Dir("launch_ssh");
+  const fs::path bin = Dir("launch_ssh_bin");
+  fs::create_directories(bin);
+  const fs::path ssh_log = bin / "ssh.log";
+  {
+    std::ofstream f(bin / "ssh");
+    // As on another host: none of this host's environment or token files.
+    f << "#!/bin/sh\nprintf '%s\\n' \"$*\" >> " << ssh_log.string()
+      << "\nshift\nunset FAST_HYDRA_TOKEN FAST_HYDRA_TOKEN_FILE\nexport XDG_RUNTIME_DIR="
+      << (bin / "other-host").string() << "\nexec bash -c \"$*\"\n";
+  }
+  { std::ofstream(bin / "rsync") << "#!/bin/sh\nexit 0\n"; }
+  fs::permissions(bin / "ssh", fs::perms::owner_all);
+  fs::permissions(bin / "rsync", fs::perms::owner_all);
+  const fs::path script = out.string() + ".sh";
+  Proc gen({FAST_EXECUTABLE, "launch", Testdata("two_robots.yaml"), "--server",
+            "127.0.0.1:" + std::to_string(port), "--out", out.string(), "--run",
+            "launchssh" + std::to_string(::getpid()), "--hosts", "hostA,hostB"},
+           script);
+  ASSERT_EQ(gen.Wait(10000), 0) << gen.Log();
+  Proc run(
+      {"bash", "-c", "PATH=" + bin.string() + ":$PATH FAST=" FAST_EXECUTABLE " exec bash " + script.string()},
+      out.string() + ".log");
+  ASSERT_EQ(run.Wait(40000), 0) << run.Log() << "\nscript:\n" << Slurp(script);
+  ExpectSameRunDirectory(spec, eo.out_dir, out);
+  // Both spacecraft went through ssh, and no ssh command line held the token.
+  const std::string calls = Slurp(ssh_log);
+  EXPECT_NE(calls.find("hostA "), std::string::npos) << calls;
+  EXPECT_NE(calls.find("hostB "), std::string::npos) << calls;
+  EXPECT_EQ(calls.find("FAST_HYDRA_TOKEN="), std::string::npos) << calls;
+  EXPECT_NE(calls.find("read -r FAST_HYDRA_TOKEN"), std::string::npos) << calls;
+  EXPECT_TRUE(ProcessesWith(out.string()).empty()) << Join(ProcessesWith(out.string()));
+  for (const auto& d : {eo.out_dir, out, bin}) fs::remove_all(d);
+  for (const auto& f : {script, fs::path(out.string() + ".log")}) fs::remove(f);
+}
+
 // ---- several hosts: network namespaces ----
 
 TEST(Processes, TwoHostsInNetworkNamespacesOverDdsGiveTheEmbeddedDigest) {
