@@ -30,13 +30,7 @@ int Processes(const std::string& what) {
 }
 
 int LeftoverShm() {
-  int n = 0;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator("/dev/shm", ec)) {
-    const std::string f = e.path().filename().string();
-    if (f.rfind("fast.p", 0) == 0 || f.rfind("fast-hydra-", 0) == 0) ++n;
-  }
-  return n;
+  return fast::testing::RunShmObjects();
 }
 
 TEST(PpcRealtime, PowerPcFlightSoftwareProcessesRunInRealTimeOverSpacecraftProcesses) {

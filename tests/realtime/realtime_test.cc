@@ -38,15 +38,8 @@ Ran Fast(const std::string& args, const fs::path& log, const std::string& env = 
 
 const std::string kFct = std::string(FAST_SCENARIOS) + "/fct.yaml";
 
-// No shared-memory object of a run is left behind.
 int LeftoverShm() {
-  int n = 0;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator("/dev/shm", ec)) {
-    const std::string f = e.path().filename().string();
-    if (f.rfind("fast.p", 0) == 0 || f.rfind("fast-hydra-", 0) == 0) ++n;
-  }
-  return n;
+  return fast::testing::RunShmObjects();
 }
 
 TEST(RealtimeProcesses, FctWithFlightSoftwareProcessesHoldsTheFormationOnTheWallClock) {

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <system_error>
 
 namespace fast::testing {
 
@@ -54,6 +55,18 @@ inline Ran RunFast(const std::string& args, const std::filesystem::path& log, co
   r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
   r.log = Slurp(log);
   return r;
+}
+
+// Shared-memory objects a run of `fast run --processes` leaves if it does not clean up: its
+// reflective-memory blocks (/dev/shm/fast.p<pid>...) and HYDRA rings (/dev/shm/fast-hydra-...).
+inline int RunShmObjects() {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm", ec)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind("fast.p", 0) == 0 || f.rfind("fast-hydra-", 0) == 0) ++n;
+  }
+  return n;
 }
 
 }  // namespace fast::testing
