@@ -788,8 +788,9 @@ core::Result<RunSummary> RunProcesses(const scenario::FormationSpec& in, const R
   if (realtime && (!p.resume.empty() || o.checkpoint_every_s > 0))
     return core::Error{"checkpoints are taken and resumed in lockstep only: use --mode lockstep"};
   if (!(std::abs(spec.duration_s) <= scenario::kMaxTimeSeconds))
-    return core::Error{fmt::format("duration {} s: at most {:g} s (simulated time counts nanoseconds in 64 bits)",
-                                   spec.duration_s, scenario::kMaxTimeSeconds)};
+    return core::Error{
+        fmt::format("duration {} s: at most {:g} s (simulated time counts nanoseconds in 64 bits)",
+                    spec.duration_s, scenario::kMaxTimeSeconds)};
   const core::SimTime duration = core::SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};

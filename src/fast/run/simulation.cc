@@ -107,8 +107,9 @@ std::vector<sclk::Sclk> ScenarioClocks(const scenario::FormationSpec& spec) {
 core::Result<std::unique_ptr<Simulation>> Simulation::Build(const scenario::FormationSpec& spec,
                                                             SimulationOptions o) {
   if (!(std::abs(spec.duration_s) <= scenario::kMaxTimeSeconds))
-    return core::Error{fmt::format("duration {} s: at most {:g} s (simulated time counts nanoseconds in 64 bits)",
-                                   spec.duration_s, scenario::kMaxTimeSeconds)};
+    return core::Error{
+        fmt::format("duration {} s: at most {:g} s (simulated time counts nanoseconds in 64 bits)",
+                    spec.duration_s, scenario::kMaxTimeSeconds)};
   const SimTime duration = SimTime::FromSeconds(spec.duration_s);
   if (duration.ns <= 0 || duration.ns % core::kTick.ns != 0)
     return core::Error{fmt::format("duration {} s must be a positive whole number of ms", spec.duration_s)};
