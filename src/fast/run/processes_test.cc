@@ -358,22 +358,29 @@ TEST(Processes, CtrlCInRealTimeStopsEveryProcessAndRemovesTheBlocks) {
   ExpectCtrlCStopsEverything("interrupted_realtime", {"--mode", "realtime"});
 }
 
+// A free loopback port (the kernel's pick, released for a script's server); 0 if none.
+int FreeLoopbackPort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  int port = 0;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0 &&
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0)
+    port = ntohs(addr.sin_port);
+  ::close(fd);
+  return port;
+}
+
 // `fast launch` for this host alone: the script starts the server and the processes and merges.
 TEST(Processes, ALaunchScriptForThisHostGivesTheEmbeddedRunDirectory) {
   const auto spec = Load("two_robots.yaml");
   RunOptions eo;
   eo.out_dir = Dir("launch_embedded");
   ASSERT_TRUE(fast::run::Run(spec, eo).ok());
-  // A free port (the kernel's pick, released for the script's server).
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof addr;
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
-  const int port = ntohs(addr.sin_port);
-  ::close(fd);
+  const int port = FreeLoopbackPort();
+  ASSERT_GT(port, 0);
   const fs::path out = Dir("launch");
   const fs::path script = out.string() + ".sh";
   Proc gen({FAST_EXECUTABLE, "launch", Testdata("two_robots.yaml"), "--server",
@@ -397,15 +404,8 @@ TEST(Processes, ALaunchScriptGivesOtherHostsTheRunTokenThroughSshsInput) {
   RunOptions eo;
   eo.out_dir = Dir("launch_ssh_embedded");
   ASSERT_TRUE(fast::run::Run(spec, eo).ok());
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof addr;
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
-  const int port = ntohs(addr.sin_port);
-  ::close(fd);
+  const int port = FreeLoopbackPort();
+  ASSERT_GT(port, 0);
   const fs::path out = Dir("launch_ssh");
   const fs::path bin = Dir("launch_ssh_bin");
   fs::create_directories(bin);
