@@ -5,13 +5,16 @@
 #   ppc_scenario_test   rate damping (bit-identical to native), the FCT formation with the leader
 #                       on PowerPC (fct_one_ppc.yaml), a killed PowerPC FSW process (fsw_lost),
 #                       scenarios/fct.yaml with every robot on PowerPC against native (digest)
+#   ppc_realtime_test   fct-ppc.yaml in distributed real time (label realtime, run alone)
+if(FAST_FSW_PPC)
+  set(_ppc_built 1)
+else()
+  set(_ppc_built 0)
+endif()
 fast_test(ppc_scenario_test SOURCES ppc_scenario_test.cc DEPS FAST::run LABELS "ppc;integration" SLOW TIMEOUT 120)
 if(TARGET ppc_scenario_test)
   if(FAST_FSW_PPC)
-    set(_ppc_built 1)
     add_dependencies(ppc_scenario_test fsw_ppc)
-  else()
-    set(_ppc_built 0)
   endif()
   target_compile_definitions(ppc_scenario_test PRIVATE
                              PPC_TESTDATA="${CMAKE_CURRENT_SOURCE_DIR}" FAST_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios"
@@ -23,10 +26,7 @@ endif()
 fast_test(ppc_realtime_test SOURCES ppc_realtime_test.cc DEPS FAST::run LABELS "realtime;ppc;integration" SLOW SERIAL TIMEOUT 120)
 if(TARGET ppc_realtime_test)
   if(FAST_FSW_PPC)
-    set(_ppc_built 1)
     add_dependencies(ppc_realtime_test fsw_ppc)
-  else()
-    set(_ppc_built 0)
   endif()
   target_compile_definitions(ppc_realtime_test PRIVATE FAST_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios"
                                                        FAST_EXECUTABLE="$<TARGET_FILE:fast>" FAST_FSW_PPC_BUILT=${_ppc_built})
